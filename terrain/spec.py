@@ -1,0 +1,72 @@
+"""Parameters of the world: the planning box, the terrain and the no-fly zones.
+
+Pure data, validated once by the scenario loader (``uavform.scenario``). Frame: world ENU,
+metres. Nothing here computes; see ``terrain.heightfield``, ``terrain.zones``, ``terrain.world``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+
+@dataclass(frozen=True)
+class WorldBox:
+    """The planning box; leaving it is a planner failure."""
+
+    x: tuple[float, float] = field(metadata={"ordered": True})  # m, [min, max] east
+    y: tuple[float, float] = field(metadata={"ordered": True})  # m, [min, max] north
+    z: tuple[float, float] = field(metadata={"ordered": True})  # m, [min, max] up
+
+    @property
+    def lo(self) -> tuple[float, float, float]:
+        return (self.x[0], self.y[0], self.z[0])
+
+    @property
+    def hi(self) -> tuple[float, float, float]:
+        return (self.x[1], self.y[1], self.z[1])
+
+
+@dataclass(frozen=True)
+class Peak:
+    """One Gaussian bump: height * exp(-((x - x0)^2 + (y - y0)^2) / (2 sigma^2))."""
+
+    x: float  # m, centre east
+    y: float  # m, centre north
+    height: float  # m, may be negative (a valley)
+    sigma: float = field(metadata={"gt": 0.0})  # m, standard deviation of the bump
+
+
+@dataclass(frozen=True)
+class TerrainSpec:
+    """``[terrain]``: the surface under the box.
+
+    kind "flat": z = base everywhere. kind "peaks": z = base + sum of Gaussian bumps, listed in
+    ``peaks`` or, when ``peaks`` is absent, ``count`` bumps drawn from the scenario seed (centres
+    uniform in the box, height and sigma uniform in their ranges). kind "file": a 2-D ``.npy``
+    array of heights (rows along y) spanning the box, resampled onto the grid.
+    """
+
+    kind: Literal["flat", "peaks", "file"] = "flat"
+    resolution: float = field(default=25.0, metadata={"gt": 0.0})  # m between height samples
+    clearance: float = field(default=30.0, metadata={"ge": 0.0})  # m, lowest allowed height above the surface
+    base: float = 0.0  # m, the height of the flat surface / the plane the peaks stand on
+    peaks: tuple[Peak, ...] | None = None  # explicit bumps (kind = "peaks")
+    count: int = field(default=12, metadata={"ge": 0})  # number of seeded bumps
+    height: tuple[float, float] = field(default=(200.0, 900.0), metadata={"ordered": True})  # m
+    sigma: tuple[float, float] = field(default=(150.0, 500.0), metadata={"ordered": True, "gt": 0.0})  # m
+    path: str | None = None  # kind = "file": .npy path, resolved against the scenario's folder
+
+
+@dataclass(frozen=True)
+class Zone:
+    """``[[zones]]``: a no-fly zone.
+
+    "radar": a dome (upper half ball) of ``radius`` standing on the terrain height at ``center``.
+    "weather": a vertical cylinder of ``radius`` around ``center`` from z[0] to z[1].
+    """
+
+    kind: Literal["radar", "weather"]
+    center: tuple[float, float]  # m, (x, y)
+    radius: float = field(metadata={"gt": 0.0})  # m
+    z: tuple[float, float] | None = field(default=None, metadata={"ordered": True})  # m, weather only

@@ -1,0 +1,38 @@
+"""uavform: multi-UAV formation path planning (Chen et al. 2014) evaluated in MuJoCo.
+
+The public API of SPEC.md. Imports are lazy so that ``import uavform`` (and the scenario
+loader) never pulls in MuJoCo: only ``build_model``, ``fly`` and ``run`` do.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__version__ = "0.1.0"
+
+_EXPORTS = {
+    "load_scenario": "uavform.scenario",
+    "Scenario": "uavform.scenario",
+    "ScenarioError": "uavform.scenario",
+    "plan": "planner.api",
+    "Plan": "planner.api",
+    "build_model": "mjcf.scene",
+    "fly": "harness.flight",
+    "Flight": "harness.flight",
+    "run": "harness.run",
+    "RunResult": "harness.run",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'uavform' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_EXPORTS])

@@ -1,0 +1,154 @@
+"""Turn a TOML table into a frozen dataclass, checking names, types and ranges.
+
+The dataclass is the schema: its field names are the allowed keys (an unknown key is an error),
+its annotations the types, its defaults the defaults and its field metadata the range checks:
+``gt``, ``ge``, ``lt``, ``le`` (each element of a tuple is checked) and ``ordered`` (a pair
+[lo, hi] with lo < hi). Errors are ``ScenarioError`` naming the key path, e.g. ``[planner] dt``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from typing import Any, Literal, Union, get_args, get_origin
+
+
+class ScenarioError(ValueError):
+    """Bad scenario input. ``str(err)`` is one line: ``FILE: KEY: problem``."""
+
+    def __init__(self, message: str, *, file: str | None = None, key: str | None = None):
+        self.file = file
+        self.key = key
+        self.problem = message
+        parts = [p for p in (file, key) if p]
+        super().__init__(": ".join([*parts, message]))
+
+    def with_file(self, file: str) -> ScenarioError:
+        return ScenarioError(self.problem, file=file, key=self.key)
+
+
+def _fmt(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _type_name(tp: Any) -> str:
+    origin = get_origin(tp)
+    if tp is float:
+        return "a number"
+    if tp is int:
+        return "an integer"
+    if tp is str:
+        return "a string"
+    if tp is bool:
+        return "true or false"
+    if origin is Literal:
+        return "one of " + ", ".join(repr(a) for a in get_args(tp))
+    if origin is tuple:
+        args = get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return "a list"
+        return f"a list of {len(args)} numbers"
+    if dataclasses.is_dataclass(tp):
+        return "a table"
+    return str(tp)
+
+
+def _check_range(value: float, meta: typing.Mapping[str, Any], key: str) -> None:
+    for name, op, word in (
+        ("gt", lambda a, b: a > b, "greater than"),
+        ("ge", lambda a, b: a >= b, "at least"),
+        ("lt", lambda a, b: a < b, "less than"),
+        ("le", lambda a, b: a <= b, "at most"),
+    ):
+        if name in meta and not op(value, meta[name]):
+            raise ScenarioError(f"must be {word} {meta[name]} (got {_fmt(value)})", key=key)
+
+
+def convert(tp: Any, value: Any, key: str, meta: typing.Mapping[str, Any] | None = None) -> Any:
+    """Convert a TOML value ``value`` to the type ``tp``; ``key`` names it in errors."""
+    meta = meta or {}
+    origin = get_origin(tp)
+    if origin in (Union, types.UnionType):
+        args = [a for a in get_args(tp) if a is not type(None)]
+        if value is None:
+            return None
+        if len(args) != 1:  # pragma: no cover - schema error, not user error
+            raise TypeError(f"unsupported union {tp}")
+        return convert(args[0], value, key, meta)
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ScenarioError(f"must be a number (got {_fmt(value)})", key=key)
+        value = float(value)
+        if not math.isfinite(value):
+            raise ScenarioError(f"must be finite (got {value})", key=key)
+        _check_range(value, meta, key)
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(f"must be an integer (got {_fmt(value)})", key=key)
+        _check_range(value, meta, key)
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"must be true or false (got {_fmt(value)})", key=key)
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"must be a string (got {_fmt(value)})", key=key)
+        if not value.strip():
+            raise ScenarioError("must not be empty", key=key)
+        return value
+    if origin is Literal:
+        if value not in get_args(tp):
+            raise ScenarioError(f"must be {_type_name(tp)} (got {_fmt(value)})", key=key)
+        return value
+    if origin is tuple:
+        args = get_args(tp)
+        if not isinstance(value, list | tuple):
+            raise ScenarioError(f"must be {_type_name(tp)} (got {_fmt(value)})", key=key)
+        if len(args) == 2 and args[1] is Ellipsis:
+            out = tuple(convert(args[0], v, f"{key}[{i}]", meta) for i, v in enumerate(value))
+        else:
+            if len(value) != len(args):
+                raise ScenarioError(
+                    f"must be a list of {len(args)} values (got {len(value)})", key=key
+                )
+            out = tuple(convert(a, v, f"{key}[{i}]", meta) for i, (a, v) in enumerate(zip(args, value)))
+        if meta.get("ordered") and len(out) == 2 and not out[0] < out[1]:
+            raise ScenarioError(f"must be ordered [low, high] with low < high (got {list(out)})", key=key)
+        return out
+    if dataclasses.is_dataclass(tp):
+        return from_table(tp, value, key)
+    raise TypeError(f"unsupported type {tp} for {key}")  # pragma: no cover - schema error
+
+
+def from_table(cls: type, table: Any, key: str) -> Any:
+    """Build dataclass ``cls`` from the TOML table ``table`` named ``key`` (e.g. ``[planner]``)."""
+    if not isinstance(table, dict):
+        raise ScenarioError(f"must be a table (got {_fmt(table)})", key=key)
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(table) - set(fields))
+    if unknown:
+        allowed = ", ".join(fields)
+        raise ScenarioError(f"unknown key {unknown[0]!r} (allowed: {allowed})", key=key)
+    kwargs = {}
+    for name, f in fields.items():
+        sub = f"{key} {name}" if key.endswith("]") else f"{key}.{name}"
+        if name in table:
+            kwargs[name] = convert(hints[name], table[name], sub, f.metadata)
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise ScenarioError("missing required key", key=sub)
+    return cls(**kwargs)
+
+
+def to_plain(obj: Any) -> Any:
+    """A dataclass tree as plain JSON-able dicts, lists and numbers."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, list | tuple):
+        return [to_plain(v) for v in obj]
+    return obj
