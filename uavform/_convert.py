@@ -116,9 +116,13 @@ def convert(tp: Any, value: Any, key: str, meta: typing.Mapping[str, Any] | None
                 raise ScenarioError(
                     f"must be a list of {len(args)} values (got {len(value)})", key=key
                 )
-            out = tuple(convert(a, v, f"{key}[{i}]", meta) for i, (a, v) in enumerate(zip(args, value)))
+            out = tuple(
+                convert(a, v, f"{key}[{i}]", meta) for i, (a, v) in enumerate(zip(args, value, strict=False))
+            )
         if meta.get("ordered") and len(out) == 2 and not out[0] < out[1]:
-            raise ScenarioError(f"must be ordered [low, high] with low < high (got {list(out)})", key=key)
+            raise ScenarioError(
+                f"must be ordered [low, high] with low < high (got {list(out)})", key=key
+            )
         return out
     if dataclasses.is_dataclass(tp):
         return from_table(tp, value, key)

@@ -26,7 +26,7 @@ from terrain.spec import TerrainSpec, WorldBox, Zone
 
 from ._convert import ScenarioError, convert, from_table, to_plain
 
-__all__ = ["Scenario", "ScenarioError", "Target", "UAV", "load_scenario", "scenario_to_dict"]
+__all__ = ["UAV", "Scenario", "ScenarioError", "Target", "load_scenario", "scenario_to_dict"]
 
 
 @dataclass(frozen=True)
@@ -147,22 +147,31 @@ def scenario_from_dict(
     unknown = sorted(set(data) - set(_TABLES))
     if unknown:
         raise ScenarioError(
-            f"unknown key (allowed: {', '.join(_TABLES)})", key=f"[{unknown[0]}]"
-            if isinstance(data[unknown[0]], dict) else unknown[0]
+            f"unknown key (allowed: {', '.join(_TABLES)})",
+            key=f"[{unknown[0]}]" if isinstance(data[unknown[0]], dict) else unknown[0],
         )
     kwargs: dict[str, Any] = {}
     for name, f in _TABLES.items():
         if name not in data:
             if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-                key = f"[[{name}]]" if name == "uav" else (f"[{name}]" if name in ("world", "target") else name)
-                raise ScenarioError("missing required table" if key.startswith("[") else "missing required key", key=key)
+                key = (
+                    f"[[{name}]]"
+                    if name == "uav"
+                    else (f"[{name}]" if name in ("world", "target") else name)
+                )
+                raise ScenarioError(
+                    "missing required table" if key.startswith("[") else "missing required key",
+                    key=key,
+                )
             continue
         value = data[name]
         if name in ("uav", "zones"):
             item = UAV if name == "uav" else Zone
             if not isinstance(value, list):
                 raise ScenarioError("must be an array of tables", key=f"[[{name}]]")
-            kwargs[name] = tuple(from_table(item, v, f"[[{name}]] #{i + 1}") for i, v in enumerate(value))
+            kwargs[name] = tuple(
+                from_table(item, v, f"[[{name}]] #{i + 1}") for i, v in enumerate(value)
+            )
         elif name in ("name", "seed"):
             kwargs[name] = convert(int if name == "seed" else str, value, name)
         else:
@@ -175,6 +184,12 @@ def scenario_from_dict(
 def scenario_to_dict(scenario: Scenario) -> dict:
     """The scenario as plain data with every default filled in (what ``scenario.json`` holds)."""
     out = {name: to_plain(getattr(scenario, name)) for name in _TABLES}
+    # Paths are written absolute, so that the run's scenario.json reads back from anywhere.
+    if scenario.terrain.path is not None:
+        out["terrain"]["path"] = str(scenario.resolve(scenario.terrain.path).resolve())
+    quad = scenario.resolve(scenario.flight.quadrotor)
+    if quad.is_file():
+        out["flight"]["quadrotor"] = str(quad.resolve())
     return out
 
 
@@ -198,7 +213,10 @@ def _validate(s: Scenario) -> None:
                 key="[formation] slots",
             )
     elif f.slots is not None:
-        raise ScenarioError(f'slots are only read with shape = "custom" (shape is {f.shape!r})', key="[formation] slots")
+        raise ScenarioError(
+            f'slots are only read with shape = "custom" (shape is {f.shape!r})',
+            key="[formation] slots",
+        )
     for i, z in enumerate(s.zones):
         key = f"[[zones]] #{i + 1} z"
         if z.kind == "weather" and z.z is None:
@@ -209,13 +227,18 @@ def _validate(s: Scenario) -> None:
     if t.kind == "file" and t.path is None:
         raise ScenarioError('kind = "file" needs path', key="[terrain] path")
     if t.kind != "file" and t.path is not None:
-        raise ScenarioError(f'path is only read with kind = "file" (kind is {t.kind!r})', key="[terrain] path")
+        raise ScenarioError(
+            f'path is only read with kind = "file" (kind is {t.kind!r})', key="[terrain] path"
+        )
     if t.kind != "peaks" and t.peaks is not None:
-        raise ScenarioError(f'peaks are only read with kind = "peaks" (kind is {t.kind!r})', key="[terrain] peaks")
+        raise ScenarioError(
+            f'peaks are only read with kind = "peaks" (kind is {t.kind!r})', key="[terrain] peaks"
+        )
     span = min(s.world.x[1] - s.world.x[0], s.world.y[1] - s.world.y[0])
     if t.resolution > span / 2:
         raise ScenarioError(
-            f"{t.resolution} m is coarser than half the box ({span / 2:g} m)", key="[terrain] resolution"
+            f"{t.resolution} m is coarser than half the box ({span / 2:g} m)",
+            key="[terrain] resolution",
         )
     if s.flight.control_dt < s.flight.physics_dt - 1e-12:
         raise ScenarioError("must be at least physics_dt", key="[flight] control_dt")
@@ -242,7 +265,9 @@ def _validate_points(s: Scenario) -> None:
             )
         for zi in range(inside.shape[0]):
             if inside[zi, j] <= 0.0:
-                raise ScenarioError(f"{where} is inside zone #{zi + 1} ({s.zones[zi].kind})", key=key)
+                raise ScenarioError(
+                    f"{where} is inside zone #{zi + 1} ({s.zones[zi].kind})", key=key
+                )
 
 
 def _load_dem(s: Scenario) -> np.ndarray:
@@ -256,7 +281,9 @@ def _load_dem(s: Scenario) -> np.ndarray:
     except (OSError, ValueError) as err:
         raise ScenarioError(f"{str(path)!r} is not a .npy array ({err})", key=key) from None
     if not isinstance(heights, np.ndarray) or heights.ndim != 2 or min(heights.shape) < 2:
-        raise ScenarioError(f"{str(path)!r} must hold a 2-D array of at least 2 x 2 heights", key=key)
+        raise ScenarioError(
+            f"{str(path)!r} must hold a 2-D array of at least 2 x 2 heights", key=key
+        )
     if not np.issubdtype(heights.dtype, np.number) or not np.all(np.isfinite(heights)):
         raise ScenarioError(f"{str(path)!r} must hold finite numbers", key=key)
     return heights.astype(float)

@@ -1,0 +1,310 @@
+"""The ``uavform`` command. The only place that prints, and turns exceptions into exit codes.
+
+Exit codes: 0 done and every bound held; 1 done but a bound failed (the files are written);
+2 bad input or a failure to run (one line on stderr; ``--debug`` adds the traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import traceback
+from pathlib import Path
+
+EXIT_OK, EXIT_BOUND_FAILED, EXIT_ERROR = 0, 1, 2
+
+
+class _Bars:
+    """One tqdm bar per stage, on stderr, fed by the library's ``progress(stage, fraction)``."""
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled
+        self.bars: dict = {}
+
+    def __call__(self, stage: str, fraction: float) -> None:
+        if not self.enabled:
+            return
+        from tqdm import tqdm
+
+        bar = self.bars.get(stage)
+        if bar is None:
+            bar = self.bars[stage] = tqdm(
+                total=1000,
+                desc=f"{stage:>6}",
+                unit="‰",
+                file=sys.stderr,
+                leave=True,
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
+            )
+        bar.update(max(0, round(fraction * 1000) - bar.n))
+        if fraction >= 1.0:
+            bar.close()
+
+    def close(self) -> None:
+        for bar in self.bars.values():
+            bar.close()
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="uavform",
+        description="Multi-UAV formation path planning (Chen et al. 2014) evaluated in MuJoCo.",
+    )
+    p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bars")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    r = sub.add_parser(
+        "run", help="plan, fly, score, draw figures, render the video, write the report"
+    )
+    r.add_argument("scenario", type=Path)
+    r.add_argument("--out", type=Path, help="run directory (default: a fresh runs/<name>-<time>)")
+    r.add_argument("--no-video", action="store_true", help="skip flight.mp4")
+
+    pl = sub.add_parser("plan", help="plan only: scenario.json, terrain.npz, plan.npz")
+    pl.add_argument("scenario", type=Path)
+    pl.add_argument("--out", type=Path)
+
+    f = sub.add_parser("fly", help="fly a saved plan in MuJoCo: flight.npz, metrics.json")
+    f.add_argument("scenario", type=Path)
+    f.add_argument("--plan", type=Path, required=True, help="a plan.npz")
+    f.add_argument("--out", type=Path, help="default: the plan's folder")
+
+    rd = sub.add_parser("render", help="figures, views, video and report again from a finished run")
+    rd.add_argument("dir", type=Path)
+    rd.add_argument("--no-video", action="store_true")
+
+    c = sub.add_parser("campaign", help="many perturbed runs: runs.csv, summary.json, figures")
+    c.add_argument("scenario", type=Path)
+    c.add_argument("--runs", type=int, required=True)
+    c.add_argument("--backend", choices=("local", "ray"), default="local")
+    c.add_argument(
+        "--workers", type=int, default=None, help="local: processes (default: the cores)"
+    )
+    c.add_argument(
+        "--address", default=None, help="ray: cluster address (default: start a local one)"
+    )
+    c.add_argument("--out", type=Path)
+    c.add_argument(
+        "--resume", action="store_true", help="keep the finished rows of --out, run the rest"
+    )
+
+    b = sub.add_parser("bench", help="the performance figures, as JSON")
+    b.add_argument("--out", type=Path, help="write the JSON here too")
+    b.add_argument("--quick", action="store_true", help="smaller problem sizes")
+    return p
+
+
+def _fresh_out(args, name: str) -> Path:
+    from .rundir import fresh_run_dir
+
+    return fresh_run_dir(name)
+
+
+def _cmd_run(args, bars) -> int:
+    from .run import as_scenario, run
+
+    scenario = as_scenario(args.scenario)
+    result = run(scenario, args.out, video=not args.no_video, progress=bars)
+    bars.close()
+    return _finish(result.out, result.metrics)
+
+
+def _cmd_plan(args, bars) -> int:
+    from .run import PLAN_FILES, WORLD_FILES, as_scenario, plan_stage, write_world
+    from .rundir import claim_dir
+
+    scenario = as_scenario(args.scenario)
+    out = (
+        _fresh_out(args, scenario.name)
+        if args.out is None
+        else claim_dir(args.out, (*WORLD_FILES, *PLAN_FILES), must_be_empty=False)
+    )
+    write_world(scenario, out)
+    result = plan_stage(scenario, out, bars)
+    bars.close()
+    print(
+        f"plan: {len(result.names)} UAVs, {result.t[-1]:.1f} s mission, leader reached: {result.reached}"
+    )
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
+def _cmd_fly(args, bars) -> int:
+    from planner.api import Plan
+
+    from .run import FLIGHT_FILES, PLAN_FILES, WORLD_FILES, as_scenario, fly_stage, write_world
+    from .rundir import claim_dir
+
+    scenario = as_scenario(args.scenario)
+    plan = _load_plan(args.plan, scenario)
+    out = args.out or args.plan.parent
+    same = out.resolve() == args.plan.parent.resolve()
+    extra = () if same else (*WORLD_FILES, *PLAN_FILES)
+    out = claim_dir(out, (*FLIGHT_FILES, *extra), must_be_empty=False)
+    if not same:
+        write_world(scenario, out)
+        plan.save(out / "plan.npz")
+    elif not (out / "scenario.json").exists():
+        write_world(scenario, out)
+    _, metrics = fly_stage(scenario, plan, out, bars)
+    bars.close()
+    assert isinstance(plan, Plan)
+    return _finish(out, metrics)
+
+
+def _load_plan(path: Path, scenario):
+    from planner.api import Plan
+
+    from uavform.scenario import ScenarioError
+
+    try:
+        plan = Plan.load(path)
+    except FileNotFoundError:
+        raise ScenarioError("no such file", file=str(path), key="--plan") from None
+    except Exception as err:
+        raise ScenarioError(f"not a plan.npz ({err})", file=str(path), key="--plan") from None
+    if tuple(plan.names) != scenario.names:
+        raise ScenarioError(
+            f"the plan's UAVs {list(plan.names)} are not the scenario's {list(scenario.names)}",
+            file=str(path),
+            key="--plan",
+        )
+    return plan
+
+
+def _cmd_render(args, bars) -> int:
+    from .run import load_run, outputs_stage
+
+    try:
+        result = load_run(args.dir)
+    except FileNotFoundError as err:
+        raise _InputError(
+            f"{args.dir}: not a finished run (missing {Path(err.filename).name})"
+        ) from None
+    outputs_stage(
+        result.scenario,
+        result.plan,
+        result.flight,
+        result.metrics,
+        result.out,
+        video=not args.no_video,
+        progress=bars,
+    )
+    bars.close()
+    print(f"wrote figures and report in {result.out}")
+    return EXIT_OK
+
+
+def _cmd_campaign(args, bars) -> int:
+    from .campaign import run_campaign
+    from .run import as_scenario
+
+    scenario = as_scenario(args.scenario)
+    if args.runs < 1:
+        raise _InputError("--runs: must be at least 1")
+    summary = run_campaign(
+        scenario,
+        runs=args.runs,
+        backend=args.backend,
+        out=args.out,
+        workers=args.workers,
+        address=args.address,
+        resume=args.resume,
+        progress=bars,
+    )
+    bars.close()
+    print(
+        f"campaign: {summary['runs']} runs, {summary['ok']} ok, success rate {summary['success_rate']:.2f}"
+    )
+    print(f"wrote {summary['out']}")
+    return EXIT_OK
+
+
+def _cmd_bench(args, bars) -> int:
+    import json
+
+    from .bench import run_bench
+
+    report = run_bench(quick=args.quick)
+    text = json.dumps(report, indent=2)
+    if args.out:
+        from uavform._io import save_text
+
+        save_text(args.out, text + "\n")
+    print(text)
+    return EXIT_OK
+
+
+def _finish(out: Path, metrics: dict) -> int:
+    print(f"{'bound':<30} {'value':>12} {'limit':>10}  result")
+    for row in metrics["bounds"]:
+        value = row["value"]
+        shown = f"{value:.3f}" if isinstance(value, float) else str(value)
+        print(
+            f"{row['name']:<30} {shown:>12} {row['limit']!s:>10}  {'pass' if row['pass'] else 'FAIL'}"
+        )
+    print(f"wrote {out}")
+    return EXIT_OK if all(r["pass"] for r in metrics["bounds"]) else EXIT_BOUND_FAILED
+
+
+class _InputError(Exception):
+    """Bad command-line input found by the CLI itself."""
+
+
+_COMMANDS = {
+    "run": _cmd_run,
+    "plan": _cmd_plan,
+    "fly": _cmd_fly,
+    "render": _cmd_render,
+    "campaign": _cmd_campaign,
+    "bench": _cmd_bench,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if not args.quiet else logging.WARNING,
+        format="uavform: %(message)s",
+        stream=sys.stderr,
+    )
+    bars = _Bars(enabled=not args.quiet and sys.stderr.isatty())
+    try:
+        return _COMMANDS[args.command](args, bars)
+    except KeyboardInterrupt:
+        bars.close()
+        print(
+            "uavform: interrupted (finished files are kept; no partial file was left)",
+            file=sys.stderr,
+        )
+        return 130
+    except Exception as err:  # every failure becomes one line and exit 2
+        bars.close()
+        if args.debug:
+            traceback.print_exc()
+        message = str(err).splitlines()[0] if str(err) else type(err).__name__
+        known = _known_errors()
+        prefix = "" if isinstance(err, known) else f"{type(err).__name__}: "
+        print(f"uavform: error: {prefix}{message}", file=sys.stderr)
+        return EXIT_ERROR
+
+
+def _known_errors() -> tuple[type[BaseException], ...]:
+    from uavform.scenario import ScenarioError
+
+    from .rundir import RunDirError
+
+    known: list[type[BaseException]] = [ScenarioError, RunDirError, _InputError]
+    try:
+        from planner.api import PlanningError
+
+        known.append(PlanningError)
+    except ImportError:
+        pass
+    return tuple(known)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,50 @@
+"""Assertion helpers for users' pytest checks on a run (see harness.pytest_plugin)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+def _metrics(result_or_metrics: Any) -> dict:
+    return getattr(result_or_metrics, "metrics", result_or_metrics)
+
+
+def assert_bounds(result_or_metrics: Any, *, only: tuple[str, ...] | None = None) -> None:
+    """Fail, listing every failed bound with its value and limit, unless all bounds held.
+
+    only: check just these bound names (e.g. ``("tracking_error_max",)``).
+    """
+    rows = _metrics(result_or_metrics)["bounds"]
+    if only is not None:
+        missing = set(only) - {r["name"] for r in rows}
+        if missing:
+            raise AssertionError(f"no such bound: {sorted(missing)}")
+        rows = [r for r in rows if r["name"] in only]
+    failed = [r for r in rows if not r["pass"]]
+    if failed:
+        text = "; ".join(f"{r['name']} = {r['value']} (limit {r['limit']})" for r in failed)
+        raise AssertionError(f"{len(failed)} bound(s) failed: {text}")
+
+
+def assert_metric(
+    result_or_metrics: Any,
+    name: str,
+    *,
+    below: float | None = None,
+    above: float | None = None,
+    uav: str | None = None,
+) -> float:
+    """Check one metric (optionally one UAV's) against a limit; return its value."""
+    m = _metrics(result_or_metrics)
+    source = m["per_uav"][uav] if uav is not None else m
+    if name not in source:
+        raise AssertionError(
+            f"no metric {name!r}{f' for {uav}' if uav else ''}; have {sorted(source)}"
+        )
+    value = source[name]
+    where = f"{name}{f'[{uav}]' if uav else ''}"
+    if below is not None and not value < below:
+        raise AssertionError(f"{where} = {value} is not below {below}")
+    if above is not None and not value > above:
+        raise AssertionError(f"{where} = {value} is not above {above}")
+    return value

@@ -1,0 +1,206 @@
+"""``report.md``: what was run, the bounds table, the paper's claims beside our numbers, figures."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from uavform._io import save_text
+
+from .metrics import default_bounds
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, bool) or value is None:
+        return str(value)
+    if isinstance(value, float):
+        return f"{value:.3f}"
+    return str(value)
+
+
+def _paper_rows(scenario, m: dict[str, Any]) -> list[tuple[str, str, str]]:
+    """(result, the paper's claim, measured here) for each result the paper reports."""
+    obstacles = bool(scenario.zones) or scenario.terrain.kind != "flat"
+    lim = scenario.limits
+    rows = []
+    if not obstacles:
+        rows.append(
+            (
+                "leader's path",
+                "a straight line (Fig. 12)",
+                f"largest lateral deviation from the start-target segment {m['leader_lateral_deviation_max']:.3f} m",
+            )
+        )
+        rows.append(
+            (
+                "formation error once formed",
+                "below 2 m (Fig. 13)",
+                f"{m['formation_error_max']:.3f} m",
+            )
+        )
+        rows.append(
+            ("path-following error", "below 2 m (Fig. 14)", f"{m['tracking_error_max']:.3f} m")
+        )
+    else:
+        rows.append(
+            (
+                "leader reaches the target, no dead zone",
+                "yes (Fig. 16)",
+                f"{'yes' if m['leader_reached'] else 'NO'}; arrival error {m['planned_arrival_error']:.3f} m planned, "
+                f"{m['leader_arrival_error']:.3f} m flown",
+            )
+        )
+        rows.append(
+            (
+                "formation error outside the obstacles' influence",
+                "below 8 m (Fig. 18)",
+                f"{m['formation_error_max']:.3f} m",
+            )
+        )
+        rows.append(
+            (
+                "path-following error",
+                "below 1 m in stable flight, strong oscillation in repulsion zones (Fig. 20)",
+                f"{m['tracking_error_max']:.3f} m over the whole flight (rms {m['tracking_error_rms']:.3f} m)",
+            )
+        )
+        rows.append(
+            (
+                "no-fly zones and terrain",
+                "avoided",
+                f"deepest zone penetration {m['zone_penetration_max']:.3f} m, least clearance {m['min_clearance']:.1f} m (flown)",
+            )
+        )
+    rows.append(
+        (
+            "speeds within limits",
+            f"{lim.v_horizontal:g} m/s horizontal, {lim.v_vertical:g} m/s vertical",
+            f"{m['planned_v_horizontal_max']:.3f} m/s, {m['planned_v_vertical_max']:.3f} m/s (planned)",
+        )
+    )
+    rows.append(
+        (
+            "accelerations within limits",
+            f"{lim.a_horizontal:g} m/s² horizontal, {lim.a_vertical:g} m/s² vertical",
+            f"{m['planned_a_horizontal_max']:.3f} m/s², {m['planned_a_vertical_max']:.3f} m/s² (planned)",
+        )
+    )
+    if m.get("min_separation") is not None:
+        rows.append(
+            (
+                "collision avoidance between UAVs",
+                f"safe radius {lim.separation:g} m (Sec. 3.3)",
+                f"least separation once apart {m['min_separation']:.2f} m flown, {m['planned_min_separation']:.2f} m planned",
+            )
+        )
+    return rows
+
+
+def _excluded(m: dict[str, Any]) -> list[str]:
+    lines = []
+    for name, row in m["per_uav"].items():
+        ex = row.get("formation_excluded")
+        if ex is None:
+            continue
+        spans = ex["influence"]
+        total = sum(b - a for a, b in spans)
+        formed = ex["not_formed_before"]
+        formed_txt = (
+            f"before it formed at {formed:.1f} s"
+            if formed is not None
+            else "never formed: scored from the start"
+        )
+        shown = ", ".join(f"{a:.0f}-{b:.0f} s" for a, b in spans[:6]) + (
+            " ..." if len(spans) > 6 else ""
+        )
+        infl = (
+            f"{len(spans)} interval(s) in repulsion range, {total:.1f} s in all ({shown})"
+            if spans
+            else "no interval in repulsion range"
+        )
+        lines.append(f"- **{name}**: {formed_txt}; {infl}.")
+    return lines
+
+
+def write_report(
+    scenario, metrics: dict[str, Any], out: Path, *, figures: Iterable[Path], video: bool
+) -> Path:
+    """Write ``out/report.md`` and return its path."""
+    m = metrics
+    defaults = default_bounds(scenario)
+    lines = [
+        f"# uavform run: {scenario.name}",
+        "",
+        f"Scenario `{scenario.source}` (seed {scenario.seed}), {len(scenario.uav)} UAVs "
+        f"({', '.join(scenario.names)}), terrain `{scenario.terrain.kind}`, {len(scenario.zones)} no-fly zone(s), "
+        f"planner dt {scenario.planner.dt:g} s, physics dt {scenario.flight.physics_dt:g} s, "
+        f"controller `{scenario.flight.controller}` at {1 / scenario.flight.control_dt:g} Hz, "
+        f"quadrotor `{Path(scenario.flight.quadrotor).name}`. Mission time {m['mission_time']:.1f} s.",
+        "",
+        "## Bounds",
+        "",
+        "| bound | value | limit | result |",
+        "| --- | ---: | ---: | --- |",
+    ]
+    for row in m["bounds"]:
+        lines.append(
+            f"| {row['name']} ({row['kind']}) | {_fmt(row['value'])} | {_fmt(row['limit'])} | "
+            f"{'pass' if row['pass'] else '**FAIL**'} |"
+        )
+    lines += [
+        "",
+        f"Bounds the scenario leaves out take the paper's claims: {defaults}.",
+        "",
+        "## The paper's results beside ours",
+        "",
+        "| result | Chen et al. 2014 | measured here |",
+        "| --- | --- | --- |",
+    ]
+    lines += [f"| {a} | {b} | {c} |" for a, b, c in _paper_rows(scenario, m)]
+    lines += [
+        "",
+        "## How the formation error was judged",
+        "",
+        "Formation error is |p_i - T*_i| of the plan (the paper's Fig. 13/18 quantity), scored once "
+        "each wingman has formed and outside every obstacle's and UAV's repulsion range (PAPER.md "
+        "Remark 1: there a wingman gives up its slot by design). Left out:",
+        "",
+        *(_excluded(m) or ["- (no wingmen)"]),
+        "",
+        f"The same error on the flown positions: {m['formation_error_flown_max']:.3f} m.",
+        "",
+        "## Per UAV",
+        "",
+        "| UAV | tracking max (m) | tracking rms (m) | formation max (m) | formed at (s) | path (m) | crash |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | --- |",
+    ]
+    for name, row in m["per_uav"].items():
+        crash = (
+            "none"
+            if row["crash_time"] is None
+            else f"{row['crash_reason']} at {row['crash_time']:.1f} s"
+        )
+        lines.append(
+            f"| {name} | {row['tracking_error_max']:.3f} | {row['tracking_error_rms']:.3f} | "
+            f"{_fmt(row.get('formation_error_max', '-'))} | {_fmt(row.get('formed_time', '-'))} | "
+            f"{row['path_length']:.0f} | {crash} |"
+        )
+    lines += ["", "## Figures", ""]
+    for fig in figures:
+        rel = (
+            Path(fig).relative_to(out)
+            if Path(fig).is_absolute() and Path(fig).is_relative_to(out)
+            else Path(fig)
+        )
+        lines += [f"### {rel.stem.replace('_', ' ')}", "", f"![{rel.stem}]({rel.as_posix()})", ""]
+    if video:
+        lines += [
+            "## Video",
+            "",
+            "[flight.mp4](flight.mp4): the flight rendered offscreen through EGL.",
+            "",
+        ]
+    path = out / "report.md"
+    save_text(path, "\n".join(lines) + "\n")
+    return path

@@ -1,0 +1,172 @@
+"""The main job: plan, fly in MuJoCo, score, draw, render and report, into one run directory.
+
+``run`` is what ``uavform run`` does and what users' scripts and pytest checks call. Stages
+report progress through ``progress(stage, fraction)``; the library itself never prints.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from uavform._io import save_json, save_npz
+from uavform.scenario import Scenario, load_scenario, scenario_to_dict
+
+from .metrics import all_pass, compute_metrics
+from .rundir import claim_dir, fresh_run_dir
+
+log = logging.getLogger("uavform")
+
+Progress = Callable[[str, float], None]
+
+WORLD_FILES = ("scenario.json", "terrain.npz")
+PLAN_FILES = ("plan.npz",)
+FLIGHT_FILES = ("flight.npz", "metrics.json")
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """What a run produced. ``metrics`` is the content of ``metrics.json``."""
+
+    out: Path  # the run directory
+    scenario: Scenario
+    plan: Any  # planner.api.Plan
+    flight: Any  # harness.flight.Flight
+    metrics: dict[str, Any]
+    timings: dict[str, float] = field(default_factory=dict)  # s of wall time per stage
+
+    @property
+    def passed(self) -> bool:
+        """Every bound held (the exit code 0 case)."""
+        return all_pass(self.metrics)
+
+    def failed_bounds(self) -> list[dict[str, Any]]:
+        return [row for row in self.metrics["bounds"] if not row["pass"]]
+
+
+def as_scenario(scenario: Scenario | str | Path) -> Scenario:
+    return scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+
+
+def _stage(progress: Progress | None, name: str) -> Callable[[float], None] | None:
+    if progress is None:
+        return None
+    return lambda fraction: progress(name, fraction)
+
+
+def write_world(scenario: Scenario, out: Path) -> None:
+    """``scenario.json`` (every default filled in) and ``terrain.npz`` (the surface grid)."""
+    save_json(out / "scenario.json", scenario_to_dict(scenario))
+    surface = scenario.world_model.surface
+    save_npz(out / "terrain.npz", x=surface.x, y=surface.y, z=surface.z)
+
+
+def plan_stage(scenario: Scenario, out: Path, progress: Progress | None = None):
+    from planner.api import plan as make_plan
+
+    result = make_plan(scenario, progress=_stage(progress, "plan"))
+    result.save(out / "plan.npz")
+    return result
+
+
+def fly_stage(scenario: Scenario, plan, out: Path, progress: Progress | None = None):
+    from .flight import fly
+
+    flight = fly(scenario, plan, progress=_stage(progress, "fly"))
+    flight.save(out / "flight.npz")
+    metrics = compute_metrics(scenario, plan, flight)
+    save_json(out / "metrics.json", metrics)
+    return flight, metrics
+
+
+def outputs_stage(
+    scenario: Scenario,
+    plan,
+    flight,
+    metrics: dict,
+    out: Path,
+    *,
+    video: bool = True,
+    progress: Progress | None = None,
+) -> dict[str, float]:
+    """Figures, renders, video and the report; returns the wall time of each part."""
+    from .figures import draw_figures
+    from .report import write_report
+
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    figures = list(draw_figures(scenario, plan, flight, metrics, out / "figures"))
+    timings["figures"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    try:
+        from .render import render_views
+
+        figures += list(render_views(scenario, plan, flight, out / "figures"))
+    except Exception as err:  # a missing OpenGL is reported, not fatal to the scores
+        log.warning("3-D views not rendered: %s", err)
+    timings["views"] = time.perf_counter() - t0
+    if video:
+        from .video import render_video
+
+        t0 = time.perf_counter()
+        render_video(scenario, plan, flight, out / "flight.mp4", progress=_stage(progress, "video"))
+        timings["video"] = time.perf_counter() - t0
+    write_report(scenario, metrics, out, figures=figures, video=video)
+    return timings
+
+
+def run(
+    scenario: Scenario | str | Path,
+    out: str | Path | None = None,
+    *,
+    video: bool = True,
+    progress: Progress | None = None,
+    runs_root: str | Path = "runs",
+) -> RunResult:
+    """Plan, fly, score, draw, render and report ``scenario`` into ``out``.
+
+    out: a folder that does not exist or is empty; None picks ``runs_root/<name>-<UTC time>``.
+    Raises ``ScenarioError`` (bad input), ``RunDirError`` (would overwrite), ``PlanningError``.
+    A failed bound is not an exception: see ``RunResult.passed``.
+    """
+    scenario = as_scenario(scenario)
+    files = (*WORLD_FILES, *PLAN_FILES, *FLIGHT_FILES)
+    out = (
+        fresh_run_dir(scenario.name, runs_root)
+        if out is None
+        else claim_dir(out, files, must_be_empty=True)
+    )
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    write_world(scenario, out)
+    plan = plan_stage(scenario, out, progress)
+    timings["plan"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    flight, metrics = fly_stage(scenario, plan, out, progress)
+    timings["fly"] = time.perf_counter() - t0
+    timings.update(
+        outputs_stage(scenario, plan, flight, metrics, out, video=video, progress=progress)
+    )
+    return RunResult(
+        out=out, scenario=scenario, plan=plan, flight=flight, metrics=metrics, timings=timings
+    )
+
+
+def load_run(out: str | Path) -> RunResult:
+    """A finished run read back from its directory (for ``uavform render`` and analysis)."""
+    import json
+
+    from planner.api import Plan
+
+    from .flight import Flight
+
+    out = Path(out)
+    scenario = load_scenario(out / "scenario.json")
+    plan = Plan.load(out / "plan.npz")
+    flight = Flight.load(out / "flight.npz")
+    metrics = json.loads((out / "metrics.json").read_text())
+    return RunResult(out=out, scenario=scenario, plan=plan, flight=flight, metrics=metrics)

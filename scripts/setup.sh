@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Set up uavform on a bare Debian/Ubuntu machine: the Mesa EGL libraries MuJoCo renders through
+# (when missing), python3-venv (when missing), and a virtual environment .venv with the project.
+#   bash scripts/setup.sh          # the project
+#   bash scripts/setup.sh --test   # the project with its test and Ray extras
+set -euo pipefail
+cd "$(dirname "$0")/.."
+extras=""
+if [ "${1:-}" = "--test" ]; then extras="[test,ray]"; fi
+
+need=()
+if command -v dpkg >/dev/null 2>&1; then
+  for pkg in libegl1 libegl-mesa0 libgl1-mesa-dri libgles2; do
+    dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
+  done
+  python3 -c "import ensurepip, venv" >/dev/null 2>&1 || need+=("python3-venv")
+fi
+if [ "${#need[@]}" -gt 0 ]; then
+  sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  echo "setup: installing Debian packages: ${need[*]}"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${need[@]}"
+fi
+
+if [ ! -x .venv/bin/python ]; then
+  python3 -m venv .venv
+fi
+.venv/bin/python -m pip install -q --upgrade pip >/dev/null 2>&1 || true
+.venv/bin/python -m pip install -q -e ".${extras}"
+echo "setup: ready (.venv/bin/uavform)"
