@@ -5,7 +5,7 @@ Pure data, validated once by the scenario loader (``uavform.scenario``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Literal
 
 
@@ -18,6 +18,8 @@ class FlightParams:
     control_dt: float = field(default=0.01, metadata={"gt": 0.0})  # s, controller period (100 Hz)
     log_dt: float = field(default=0.1, metadata={"gt": 0.0})  # s, period of the flight.npz samples
     controller: Literal["default", "paper"] = "default"  # see harness.control
+    yaw: Literal["zero", "velocity"] = "zero"  # yaw reference: 0, or along the horizontal velocity
+    integral: bool = False  # default controller only: add a position integral (anti-windup)
 
 
 @dataclass(frozen=True)
@@ -48,21 +50,50 @@ class Disturbances:
     start_jitter: float = field(default=0.0, metadata={"ge": 0.0})  # m, std of start offsets
 
 
+# The ranges of [campaign], by the Disturbances field each one draws (see CampaignParams).
+_Range = tuple[float, float] | None
+
+
 @dataclass(frozen=True)
 class CampaignParams:
     """``[campaign]``: how each run of a campaign draws its ``Disturbances`` from its seed.
 
-    Each run i gets seed ``seed + i``; every value is drawn uniformly in its [low, high] range
-    (a range of equal ends is a fixed value); the wind direction is uniform in the horizontal.
+    Run i of a campaign has seed ``seed + i`` (the scenario's ``seed``: i = 0 is the scenario's
+    own seed). Its ``Disturbances`` are the scenario's ``[disturbances]`` with each field named
+    here drawn uniformly in its [low, high] range (equal ends: a fixed value); a range left out
+    (None) keeps the ``[disturbances]`` value. The steady wind is horizontal: its speed is drawn
+    in ``wind_speed``, its direction in ``wind_direction`` (the vertical component is kept).
+    Each value is drawn from its own stream of the run's seed (``harness.campaign``), so naming
+    one more range does not change the values drawn for the others.
     """
 
-    wind_speed: tuple[float, float] = (0.0, 0.0)  # m/s, steady horizontal wind speed
-    gust_sigma: tuple[float, float] = (0.0, 0.0)  # m/s
-    mass_error: tuple[float, float] = (0.0, 0.0)  # fraction
-    inertia_error: tuple[float, float] = (0.0, 0.0)  # fraction
-    thrust_error: tuple[float, float] = (0.0, 0.0)  # fraction
-    noise_position: tuple[float, float] = (0.0, 0.0)  # m
-    noise_velocity: tuple[float, float] = (0.0, 0.0)  # m/s
-    noise_attitude: tuple[float, float] = (0.0, 0.0)  # rad
-    start_jitter: tuple[float, float] = (0.0, 0.0)  # m
-    timeout: float = field(default=1800.0, metadata={"gt": 0.0})  # s wall time per run
+    wind_speed: _Range = field(default=None, metadata={"ge": 0.0, "range": True})  # m/s
+    # deg, the direction the wind blows towards, counter-clockwise from east (ENU)
+    wind_direction: tuple[float, float] = field(default=(0.0, 360.0), metadata={"range": True})
+    gust_sigma: _Range = field(default=None, metadata={"ge": 0.0, "range": True})  # m/s
+    mass_error: _Range = field(default=None, metadata={"gt": -1.0, "range": True})  # fraction
+    inertia_error: _Range = field(default=None, metadata={"gt": -1.0, "range": True})  # fraction
+    thrust_error: _Range = field(default=None, metadata={"gt": -1.0, "range": True})  # fraction
+    noise_position: _Range = field(default=None, metadata={"ge": 0.0, "range": True})  # m
+    noise_velocity: _Range = field(default=None, metadata={"ge": 0.0, "range": True})  # m/s
+    noise_attitude: _Range = field(default=None, metadata={"ge": 0.0, "range": True})  # rad
+    start_jitter: _Range = field(default=None, metadata={"ge": 0.0, "range": True})  # m
+    timeout: float = field(default=1800.0, metadata={"gt": 0.0})  # s of wall time per run
+
+    def __post_init__(self) -> None:
+        from uavform._convert import ScenarioError
+
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.metadata.get("range") and value is not None and not value[0] <= value[1]:
+                raise ScenarioError(
+                    f"must be a range [low, high] with low <= high (got {list(value)})",
+                    key=f"[campaign] {f.name}",
+                )
+
+    def ranges(self) -> dict[str, tuple[float, float]]:
+        """The ranges given, by name (``wind_direction`` only with ``wind_speed``)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.metadata.get("range")}
+        if self.wind_speed is None:
+            del out["wind_direction"]
+        return {name: value for name, value in out.items() if value is not None}

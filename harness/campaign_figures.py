@@ -1,0 +1,106 @@
+"""The figures of a campaign, drawn with matplotlib's Agg canvas (no pyplot, no display).
+
+``error_distribution.png``: histograms of the worst tracking error and of the worst formation
+error of each run, and box plots of the four error metrics side by side. ``error_vs_wind.png``:
+each run's worst and rms tracking error against its steady wind speed, coloured by status.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavform._io import atomic_path
+
+STATUS_COLOURS = {
+    "ok": "tab:green",
+    "bound_failed": "tab:orange",
+    "crashed": "tab:red",
+    "error": "tab:gray",
+    "timeout": "tab:purple",
+}
+ERRORS = (  # (column, label)
+    ("tracking_error_max", "tracking, max"),
+    ("tracking_error_rms", "tracking, rms"),
+    ("formation_error_max", "formation, planned max"),
+    ("formation_error_flown_max", "formation, flown max"),
+)
+
+
+def _finite(columns: dict[str, Any], name: str) -> np.ndarray:
+    values = np.asarray(columns.get(name, ()), dtype=float)
+    return values[np.isfinite(values)]
+
+
+def _save(fig, path: Path) -> Path:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=120)
+    return path
+
+
+def _hist(ax, values: np.ndarray, label: str) -> None:
+    if values.size:
+        ax.hist(values, bins=max(5, min(30, values.size)), color="tab:blue", alpha=0.8)
+    else:
+        ax.text(0.5, 0.5, "no finished run", ha="center", va="center", transform=ax.transAxes)
+    ax.set_xlabel(f"{label} (m)")
+    ax.set_ylabel("runs")
+
+
+def error_distribution(columns: dict[str, Any], path: Path) -> Path:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(14, 4.2), layout="constrained")
+    ax_t, ax_f, ax_b = fig.subplots(1, 3)
+    _hist(ax_t, _finite(columns, "tracking_error_max"), "worst tracking error")
+    _hist(ax_f, _finite(columns, "formation_error_flown_max"), "worst flown formation error")
+    data = [(label, _finite(columns, name)) for name, label in ERRORS]
+    data = [(label, v) for label, v in data if v.size]
+    if data:
+        ax_b.boxplot([v for _, v in data], tick_labels=[label for label, _ in data])
+        ax_b.tick_params(axis="x", labelrotation=20)
+    ax_b.set_ylabel("error (m)")
+    ax_b.grid(True, axis="y", alpha=0.3)
+    fig.suptitle(f"Campaign errors over {len(columns.get('status', ()))} runs")
+    return _save(fig, path)
+
+
+def error_vs_wind(columns: dict[str, Any], path: Path) -> Path:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7, 4.5), layout="constrained")
+    ax = fig.subplots()
+    wind = np.asarray(columns.get("wind_speed", ()), dtype=float)
+    status = np.asarray(columns.get("status", ()), dtype=object)
+    for name, marker, label in (
+        ("tracking_error_max", "o", "max"),
+        ("tracking_error_rms", "x", "rms"),
+    ):
+        err = np.asarray(columns.get(name, np.full(wind.shape, np.nan)), dtype=float)
+        for st, colour in STATUS_COLOURS.items():
+            pick = (status == st) & np.isfinite(err)
+            if pick.any():
+                ax.scatter(
+                    wind[pick], err[pick], marker=marker, color=colour, label=f"{label}, {st}"
+                )
+    ax.set_xlabel("steady wind speed (m/s)")
+    ax.set_ylabel("tracking error (m)")
+    ax.grid(True, alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize="small")
+    ax.set_title("Tracking error against wind")
+    return _save(fig, path)
+
+
+def draw_campaign_figures(columns: dict[str, Any], folder: Path) -> list[Path]:
+    """Both figures into ``folder``; ``columns`` as ``harness.campaign_table.numeric`` gives."""
+    folder = Path(folder)
+    return [
+        error_distribution(columns, folder / "error_distribution.png"),
+        error_vs_wind(columns, folder / "error_vs_wind.png"),
+    ]
