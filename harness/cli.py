@@ -16,14 +16,25 @@ EXIT_OK, EXIT_BOUND_FAILED, EXIT_ERROR = 0, 1, 2
 
 
 class _Bars:
-    """One tqdm bar per stage, on stderr, fed by the library's ``progress(stage, fraction)``."""
+    """Progress of the library's ``progress(stage, fraction)`` calls, on stderr.
 
-    def __init__(self, enabled: bool):
+    A terminal gets one tqdm bar per stage; a log file or CI gets a line every 10 %.
+    """
+
+    def __init__(self, enabled: bool, tty: bool):
         self.enabled = enabled
+        self.tty = tty
         self.bars: dict = {}
+        self.logged: dict[str, int] = {}
 
     def __call__(self, stage: str, fraction: float) -> None:
         if not self.enabled:
+            return
+        if not self.tty:
+            decile = int(fraction * 10 + 1e-9)
+            if decile > self.logged.get(stage, -1):
+                self.logged[stage] = decile
+                print(f"uavform: {stage}: {10 * decile:3d} %", file=sys.stderr, flush=True)
             return
         from tqdm import tqdm
 
@@ -32,7 +43,6 @@ class _Bars:
             bar = self.bars[stage] = tqdm(
                 total=1000,
                 desc=f"{stage:>6}",
-                unit="‰",
                 file=sys.stderr,
                 leave=True,
                 bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
@@ -156,7 +166,6 @@ def _cmd_fly(args, bars) -> int:
 
 def _load_plan(path: Path, scenario):
     from planner.api import Plan
-
     from uavform.scenario import ScenarioError
 
     try:
@@ -270,7 +279,7 @@ def main(argv: list[str] | None = None) -> int:
         format="uavform: %(message)s",
         stream=sys.stderr,
     )
-    bars = _Bars(enabled=not args.quiet and sys.stderr.isatty())
+    bars = _Bars(enabled=not args.quiet, tty=sys.stderr.isatty())
     try:
         return _COMMANDS[args.command](args, bars)
     except KeyboardInterrupt:

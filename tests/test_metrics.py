@@ -1,0 +1,153 @@
+"""Scoring against synthetic runs whose errors are known in closed form."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from harness.metrics import (
+    compute_metrics,
+    formation_errors,
+    intervals,
+    leader_lateral_deviation,
+    separations,
+    tracking_errors,
+)
+from harness.pytest_helpers import assert_bounds, assert_metric
+from uavform.scenario import scenario_from_dict
+
+SCEN = {
+    "name": "m",
+    "world": {"x": [0.0, 1000.0], "y": [-500.0, 500.0], "z": [0.0, 500.0]},
+    "zones": [{"kind": "weather", "center": [500.0, 300.0], "radius": 50.0, "z": [0.0, 500.0]}],
+    "uav": [
+        {"name": "lead", "start": [0.0, 0.0, 100.0]},
+        {"name": "w1", "start": [0.0, 50.0, 100.0]},
+    ],
+    "target": {"position": [1000.0, 0.0, 100.0]},
+    "bounds": {"tracking_error_max": 0.5, "formation_error_max": 1.0},
+}
+
+
+def synthetic(n: int = 101, track_err: float = 0.3, form_err: float = 0.4):
+    """Two UAVs flying east at 10 m/s, the wingman 50 m to the north of the leader."""
+    t = np.linspace(0.0, 100.0, n)
+    lead = np.stack([10.0 * t, 0 * t, 100.0 + 0 * t], -1)
+    wing_target = lead + [0.0, 50.0, 0.0]
+    wing = wing_target + [0.0, 0.0, form_err]
+    p = np.stack([lead, wing])
+    v = np.zeros_like(p)
+    v[..., 0] = 10.0
+    influence = np.zeros((2, n), bool)
+    influence[1, 40:50] = True  # excluded: the wingman is far off its slot there
+    p[1, 40:50, 1] += 30.0
+    plan = SimpleNamespace(
+        t=t,
+        names=("lead", "w1"),
+        p=p,
+        v=v,
+        a=np.zeros_like(p),
+        target=np.stack([np.broadcast_to([1000.0, 0.0, 100.0], lead.shape), wing_target]),
+        influence=influence,
+        formed_time=np.array([0.0, 10.0]),
+        reached=True,
+    )
+    ref = p.copy()
+    flown = ref.copy()
+    flown[..., 2] += track_err * np.sin(np.linspace(0, np.pi, n))  # peaks mid-flight
+    flight = SimpleNamespace(
+        t=t,
+        names=plan.names,
+        p=flown,
+        v=v,
+        rpy=np.zeros_like(p),
+        rotor_speed=np.zeros((2, n, 4)),
+        ref_p=ref,
+        ref_v=v,
+        crash_time=np.array([np.nan, np.nan]),
+        crash_reason=("", ""),
+    )
+    return plan, flight
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return scenario_from_dict(SCEN)
+
+
+def test_known_errors_are_measured(scenario):
+    plan, flight = synthetic(track_err=0.3, form_err=0.4)
+    m = compute_metrics(scenario, plan, flight)
+    assert m["tracking_error_max"] == pytest.approx(0.3, rel=1e-9)
+    # rms of 0.3 sin(s) over the wingman and the leader, both the same: 0.3 / sqrt(2) for a
+    # uniform sampling of [0, pi] (trapezoid-free mean, so compare with the sampled mean).
+    s = 0.3 * np.sin(np.linspace(0, np.pi, 101))
+    assert m["tracking_error_rms"] == pytest.approx(np.sqrt(np.mean(s**2)), rel=1e-12)
+    # The 30 m excursion under influence is left out; before formed_time = 10 s too.
+    assert m["formation_error_max"] == pytest.approx(0.4, rel=1e-9)
+    assert m["per_uav"]["w1"]["formation_excluded"]["influence"] == [[40.0, 49.0]]
+    assert m["min_separation"] == pytest.approx(50.0, abs=1.0)
+    assert m["min_clearance"] == pytest.approx(100.0, abs=1e-6)
+    assert m["zone_penetration_max"] == 0.0
+    assert m["path_length"]["lead"] == pytest.approx(1000.0, rel=1e-9)
+    assert m["mission_time"] == 100.0
+    assert m["leader_arrival_error"] == pytest.approx(0.0, abs=1e-9)
+    assert m["leader_lateral_deviation_max"] == pytest.approx(0.0, abs=1e-9)
+    assert_bounds(m)
+
+
+def test_failed_bound_is_reported(scenario):
+    plan, flight = synthetic(track_err=0.8)
+    m = compute_metrics(scenario, plan, flight)
+    failed = [r["name"] for r in m["bounds"] if not r["pass"]]
+    assert failed == ["tracking_error_max"]
+    with pytest.raises(AssertionError, match=r"tracking_error_max = 0\.8.* \(limit 0\.5\)"):
+        assert_bounds(m)
+    assert_bounds(m, only=("formation_error_max",))
+    with pytest.raises(AssertionError, match="not below"):
+        assert_metric(m, "tracking_error_max", below=0.5)
+    assert assert_metric(m, "tracking_error_max", below=1.0, uav="w1") == pytest.approx(0.8)
+
+
+def test_zone_penetration_and_crash(scenario):
+    plan, flight = synthetic()
+    flight.p[1, 50] = [500.0, 300.0, 100.0]  # the weather cell's axis: 50 m inside its wall
+    flight.crash_time = np.array([np.nan, 60.0])
+    m = compute_metrics(scenario, plan, flight)
+    assert m["zone_penetration_max"] == pytest.approx(50.0, abs=1e-6)
+    assert m["crashes"] == 1
+    assert m["per_uav"]["w1"]["crash_time"] == 60.0
+    assert not next(r for r in m["bounds"] if r["name"] == "crashes")["pass"]
+    # After a crash the tracking error is not scored.
+    err = tracking_errors(flight)
+    assert np.isnan(err[1, flight.t > 60.0]).all() and not np.isnan(err[0]).any()
+
+
+def test_formation_mask_and_intervals():
+    plan, _ = synthetic()
+    _, scored = formation_errors(plan)
+    assert not scored[0].any()
+    assert not scored[1, plan.t < 10.0].any() and not scored[1, 40:50].any()
+    assert scored[1, 50:].all()
+    assert intervals(np.array([0, 1, 1, 0, 1], bool), np.arange(5.0)) == [[1.0, 2.0], [4.0, 4.0]]
+    assert intervals(np.zeros(3, bool), np.arange(3.0)) == []
+
+
+def test_separation_counts_only_after_first_apart():
+    t = np.linspace(0, 1, 11)
+    a = np.zeros((11, 3))
+    b = np.stack([30 * t, 0 * t, 0 * t], -1)  # coincident at t = 0, then apart
+    b[-1, 0] = 25.0  # comes back to 25 m
+    sep = separations(np.stack([a, b]), radius=20.0)
+    assert sep[0, 1] == pytest.approx(24.0)  # min over samples from the first at >= 20 m
+    never = separations(np.stack([a, a]), radius=20.0)
+    assert np.isinf(never[0, 1])
+
+
+def test_lateral_deviation_closed_form():
+    p = np.zeros((1, 3, 3))
+    p[0, 1] = [50.0, 3.0, 0.0]
+    p[0, 2] = [100.0, 0.0, 0.0]
+    assert leader_lateral_deviation(SimpleNamespace(p=p), [100.0, 0.0, 0.0]) == pytest.approx(3.0)
