@@ -1,0 +1,621 @@
+"""Offscreen MuJoCo renders of a run: camera placement, trails, render-only UAV markers.
+
+EGL: ``MUJOCO_GL`` must name the OpenGL platform before ``import mujoco``; this module sets
+``MUJOCO_GL=egl`` (unless the environment already says otherwise) before importing it, which
+works with a GPU's EGL and with Mesa's llvmpipe on a CPU. If mujoco was imported earlier with
+``MUJOCO_GL`` unset (it then picks GLFW, which needs a display) and there is no display,
+``SceneRenderer`` switches mujoco's offscreen context class to EGL before making its renderer.
+
+Scale: the scene is kilometres wide and a quadrotor half a metre, so each UAV also gets a
+render-only marker (a sphere of ``RenderStyle.marker_px`` pixels, a heading arrow, its name) in
+its colour (``harness.figures.uav_color``), and paths are drawn as pixel-wide lines
+(``mjGEOM_LINE``: a capsule per segment costs ~0.15 ms on llvmpipe, a line almost nothing).
+The near and far planes are set per frame from the camera distance (MUJOCO_NOTES: the model's
+``vis.map.znear/zfar`` are multiples of ``stat.extent``). Shadows are off by default: on
+llvmpipe the shadow pass more than doubles the cost of a frame, and over kilometres its map is
+too coarse to show anything. The renderer writes ``model.vis`` (offscreen size, clip planes).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import platform
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # after MUJOCO_GL, on purpose
+import numpy as np
+
+from uavform._io import atomic_path
+
+from .figures import _get, formation_error_series, surface_height, uav_color
+
+__all__ = [
+    "CameraPose",
+    "RenderStyle",
+    "SceneRenderer",
+    "camera_track",
+    "formation_pose",
+    "overview_pose",
+    "quat_from_rpy",
+    "render_views",
+    "uav_qpos_addresses",
+]
+
+_LINE = mujoco.mjtGeom.mjGEOM_LINE
+_SPHERE = mujoco.mjtGeom.mjGEOM_SPHERE
+_ARROW = mujoco.mjtGeom.mjGEOM_ARROW
+_LABEL = mujoco.mjtGeom.mjGEOM_LABEL
+_EYE = np.eye(3).ravel()
+_ZERO = np.zeros(3)
+
+
+@dataclass(frozen=True)
+class RenderStyle:
+    """How runs are drawn. Sizes in pixels stay constant on screen whatever the distance."""
+
+    marker_px: float = 7.0  # px, radius of a UAV's marker sphere
+    arrow_px: float = 26.0  # px, length of its heading arrow
+    trail_points: int = 120  # at most this many points per UAV per trail (decimated)
+    flown_px: float = 2.5  # px, width of a flown trail
+    planned_px: float = 1.5  # px, width of a planned path
+    planned_alpha: float = 0.45  # opacity of a planned path
+    labels: bool = True  # UAV names beside the markers
+    shadows: bool = False  # see the module docstring
+    samples: int = 0  # MSAA of the offscreen buffer; MuJoCo's default 4 doubles a llvmpipe frame
+    terrain_clearance: float = 60.0  # m, the follow camera stays this far above the surface
+
+
+@dataclass(frozen=True)
+class CameraPose:
+    """A free camera: it looks at ``lookat`` from ``distance`` along azimuth / elevation."""
+
+    lookat: tuple[float, float, float]  # m, world ENU
+    distance: float  # m
+    azimuth: float  # deg, direction of view in the x-y plane, from +x toward +y
+    elevation: float  # deg, negative looks down
+
+    @property
+    def position(self) -> np.ndarray:
+        """(3,) m, where the camera is."""
+        az, el = math.radians(self.azimuth), math.radians(self.elevation)
+        forward = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+        return np.asarray(self.lookat, float) - self.distance * forward
+
+
+def quat_from_rpy(rpy: np.ndarray) -> np.ndarray:
+    """(..., 4) unit quaternions (w, x, y, z) of ZYX Euler angles (..., 3) roll, pitch, yaw (rad).
+
+    R = Rz(yaw) Ry(pitch) Rx(roll): body to world, the convention of ``flight.rpy``.
+    """
+    half = 0.5 * np.asarray(rpy, float)
+    cr, cp, cy = np.cos(half[..., 0]), np.cos(half[..., 1]), np.cos(half[..., 2])
+    sr, sp, sy = np.sin(half[..., 0]), np.sin(half[..., 1]), np.sin(half[..., 2])
+    return np.stack(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ],
+        axis=-1,
+    )
+
+
+def uav_qpos_addresses(model: mujoco.MjModel, names: Sequence[str]) -> np.ndarray:
+    """(U,) int: the qpos address of each UAV's free joint, found by body name prefix.
+
+    ``mjcf.scene`` attaches one copy of the quadrotor per UAV with the prefix ``f"{name}_"``
+    (body ``lead_base``); ``name/``, ``name-``, ``name.`` and ``uav<i>_`` are accepted too. A
+    name that is a prefix of another's (``lead``, ``lead_2``) does not take the other's body.
+    If some UAV matches no single free body and the model has exactly U free joints, they are
+    taken in model order (the attach order is the scenario's).
+    """
+    free = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+    body = {
+        j: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.jnt_bodyid[j]) or ""
+        for j in free
+    }
+
+    def owns(name: str, i: int, b: str) -> bool:
+        return b == name or b.startswith((*(name + s for s in "/_-.:"), f"uav{i}_", f"uav{i}/"))
+
+    out = []
+    for i, name in enumerate(names):
+        longer = [(k, n) for k, n in enumerate(names) if n != name and n.startswith(name)]
+        hits = [
+            j
+            for j in free
+            if owns(name, i, body[j]) and not any(owns(n, k, body[j]) for k, n in longer)
+        ]
+        if len(hits) != 1:
+            break
+        out.append(int(model.jnt_qposadr[hits[0]]))
+    else:
+        return np.asarray(out, int)
+    if len(free) == len(names):
+        return np.asarray([model.jnt_qposadr[j] for j in free], int)
+    raise ValueError(
+        f"cannot find one free joint per UAV {tuple(names)} among the free bodies "
+        f"{sorted(body.values())}: adapt harness.render.uav_qpos_addresses to mjcf.scene's names"
+    )
+
+
+def _view_fit(radius: float, fovy: float, aspect: float, margin: float) -> float:
+    half = math.radians(fovy) / 2
+    half = min(half, math.atan(math.tan(half) * aspect))
+    return margin * radius / math.sin(half)
+
+
+def overview_pose(scenario: Any, *, fovy: float = 45.0, aspect: float = 16 / 9) -> CameraPose:
+    """The whole world box, seen from behind the starts toward the target, 40 deg down."""
+    w = scenario.world
+    lo, hi = np.array(w.lo, float), np.array(w.hi, float)
+    surface = _get(_get(scenario, "world_model"), "surface")
+    ground = float(np.mean(surface.z)) if surface is not None else lo[2]
+    top = float(np.max(surface.z)) if surface is not None else lo[2]
+    centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (ground + top) / 2])
+    radius = 0.5 * math.hypot(hi[0] - lo[0], hi[1] - lo[1])
+    starts = np.array([u.start for u in scenario.uav], float)
+    heading = np.asarray(scenario.target.position, float)[:2] - starts[:, :2].mean(axis=0)
+    azimuth = math.degrees(math.atan2(heading[1], heading[0])) if np.any(heading) else 45.0
+    return CameraPose(tuple(centre), _view_fit(radius, fovy, aspect, 0.95), azimuth, -40.0)
+
+
+def formation_pose(
+    p: np.ndarray,
+    heading: float,
+    *,
+    fovy: float = 45.0,
+    aspect: float = 16 / 9,
+    min_distance: float = 80.0,
+    elevation: float = -50.0,
+    side: float = 20.0,
+) -> CameraPose:
+    """A view of all UAVs at positions p (U, 3), from behind their heading (deg) and one side."""
+    p = np.asarray(p, float)
+    centre = 0.5 * (p.min(0) + p.max(0))
+    radius = float(np.linalg.norm(p - centre, axis=1).max()) + 15.0
+    d = max(min_distance, _view_fit(radius, fovy, aspect, 1.1))
+    return CameraPose(tuple(centre), d, heading + side, elevation)
+
+
+class _Track:
+    """Positions over time of a flight (or a plan): states at any time, decimated trails."""
+
+    def __init__(self, source: Any, trail_points: int):
+        self.source = source  # held so that id(source) stays valid while cached
+        self.t = np.asarray(_get(source, "t"), float)
+        self.p = np.asarray(_get(source, "p"), float)
+        rpy = _get(source, "rpy")
+        self.rpy = None if rpy is None else np.asarray(rpy, float)
+        v = _get(source, "v")
+        self.v = np.gradient(self.p, self.t, axis=1) if v is None else np.asarray(v, float)
+        self.stride = max(1, math.ceil(self.p.shape[1] / trail_points))
+
+    def index(self, when: float | int) -> tuple[int, float]:
+        """(k, f): the state at ``when`` is sample k blended with k+1 by f."""
+        if isinstance(when, int | np.integer):
+            return int(np.clip(when, 0, len(self.t) - 1)), 0.0
+        k = int(np.clip(np.searchsorted(self.t, when, side="right") - 1, 0, len(self.t) - 1))
+        if k + 1 >= len(self.t):
+            return k, 0.0
+        return k, float(np.clip((when - self.t[k]) / (self.t[k + 1] - self.t[k]), 0.0, 1.0))
+
+    def state(self, when: float | int) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """p (U, 3), quat (U, 4), v (U, 3) at ``when``, and the last sample index before it."""
+        k, f = self.index(when)
+        k1 = min(k + 1, len(self.t) - 1)
+        p = (1 - f) * self.p[:, k] + f * self.p[:, k1]
+        v = (1 - f) * self.v[:, k] + f * self.v[:, k1]
+        rpy = np.zeros_like(p) if self.rpy is None else self.rpy[:, k1 if f > 0.5 else k]
+        return p, quat_from_rpy(rpy), v, k
+
+    def heading(self, when: float | int, fallback: np.ndarray) -> float:
+        """deg: the leader's horizontal velocity direction (else toward ``fallback`` (2,))."""
+        p, _, v, _ = self.state(when)
+        d = v[0, :2] if np.hypot(*v[0, :2]) > 0.5 else fallback - p[0, :2]
+        return math.degrees(math.atan2(d[1], d[0]))
+
+
+class SceneRenderer:
+    """A ``mujoco.Renderer`` over the run's scene, with the UAVs placed from a flight.
+
+    model: None builds ``mjcf.scene.build_model(scenario)``. A context manager; ``close()``
+    frees the OpenGL context. One renderer per thread.
+    """
+
+    def __init__(
+        self,
+        scenario: Any,
+        model: mujoco.MjModel | None = None,
+        *,
+        width: int = 1280,
+        height: int = 720,
+        style: RenderStyle | None = None,
+        show_terrain: bool = True,
+    ):
+        if width < 16 or height < 16:
+            raise ValueError(f"width and height must be at least 16 px, got {width} x {height}")
+        _ensure_gl()
+        if model is None:
+            from mjcf.scene import build_model
+
+            model = build_model(scenario)
+        self.scenario, self.model = scenario, model
+        self.style = style or RenderStyle()
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+        model.vis.quality.offsamples = self.style.samples
+        self._renderer = mujoco.Renderer(model, height, width)
+        self._data = mujoco.MjData(model)
+        self._qadr = uav_qpos_addresses(model, scenario.names)
+        self._colors = [
+            np.array([*uav_color(i), 1.0], np.float32) for i in range(len(scenario.names))
+        ]
+        self._camera = mujoco.MjvCamera()
+        self._camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        self._option = mujoco.MjvOption()
+        self._tracks: dict[int, _Track] = {}
+        self._planned: dict[int, tuple[Any, list[np.ndarray]]] = {}
+        self._hidden = (
+            [g for g in range(model.ngeom) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_HFIELD]
+            if not show_terrain
+            else []
+        )
+        self._hidden_alpha = model.geom_rgba[self._hidden, 3].copy()
+        model.geom_rgba[self._hidden, 3] = 0.0  # mjv_updateScene skips geoms of alpha 0
+        target = np.asarray(scenario.target.position, float)
+        self._fallback_heading = target[:2]
+        self.pose: CameraPose | None = None  # the camera of the last frame
+
+    @property
+    def width(self) -> int:
+        return self._renderer.width
+
+    @property
+    def height(self) -> int:
+        return self._renderer.height
+
+    def close(self) -> None:
+        if self._hidden:
+            self.model.geom_rgba[self._hidden, 3] = self._hidden_alpha
+            self._hidden = []
+        self._renderer.close()
+
+    def __enter__(self) -> SceneRenderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def track(self, source: Any) -> _Track:
+        key = id(source)
+        if key not in self._tracks or self._tracks[key].source is not source:
+            self._tracks[key] = _Track(source, self.style.trail_points)
+        return self._tracks[key]
+
+    def pose_for(self, camera: str | CameraPose, tr: _Track, when: float | int) -> CameraPose:
+        """The camera pose of a named view ("overview", "follow") of a track at ``when``."""
+        if isinstance(camera, CameraPose):
+            return camera
+        aspect = self.width / self.height
+        fovy = float(self.model.vis.global_.fovy)
+        if camera == "overview":
+            return overview_pose(self.scenario, fovy=fovy, aspect=aspect)
+        if camera == "follow":
+            return formation_pose(
+                tr.state(when)[0],
+                tr.heading(when, self._fallback_heading),
+                fovy=fovy,
+                aspect=aspect,
+            )
+        raise ValueError(f"camera must be 'overview', 'follow' or a CameraPose, got {camera!r}")
+
+    def frame(
+        self,
+        flight_or_states: Any,
+        index_or_time: float | int,
+        *,
+        camera: str | CameraPose = "follow",
+        planned: np.ndarray | None = None,
+        flown: bool = True,
+        targets: np.ndarray | None = None,
+        labels: bool | None = None,
+        out: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """(H, W, 3) uint8: the scene with every UAV at ``index_or_time`` of the source.
+
+        flight_or_states: a flight (``t``, ``p``, ``rpy``, ``v``), a plan (level attitude) or
+        an array (U, 3) of positions. index_or_time: an int is a sample index, a float a time
+        in s (positions interpolated). planned: (U, N, 3) paths drawn faint (all of them);
+        flown: draw each UAV's path so far; targets: (U, 3) points drawn as small rings
+        (the virtual targets T*_i; NaN rows skipped); labels: the UAV names (None: the style's).
+        """
+        source = flight_or_states
+        if isinstance(source, np.ndarray | list | tuple):
+            p = np.asarray(source, float).reshape(-1, 1, 3)
+            tr = _Track({"t": np.zeros(1), "p": p, "v": np.zeros_like(p)}, 2)
+            flown, index_or_time = False, 0
+        else:
+            tr = self.track(source)
+        if tr.p.shape[0] != len(self._qadr):
+            raise ValueError(f"the source has {tr.p.shape[0]} UAVs, the scene {len(self._qadr)}")
+        p, quat, v, k = tr.state(index_or_time)
+        self._place(p, quat)
+        pose = self.pose = self.pose_for(camera, tr, index_or_time)
+        self._apply_camera(pose)
+        scene = self._renderer.scene
+        self._renderer.update_scene(self._data, self._camera, self._option)
+        scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.style.shadows
+        pix = 2.0 * math.tan(math.radians(self.model.vis.global_.fovy) / 2) / self.height
+        cam = pose.position
+        self._markers(p, v, cam, pix, self.style.labels if labels is None else labels)
+        if targets is not None:
+            self._targets(np.asarray(targets, float), cam, pix)
+        if flown:
+            for i in range(len(p)):
+                pts = np.concatenate([tr.p[i, : k + 1 : tr.stride], p[i][None]])
+                self._polyline(pts, self._colors[i], self.style.flown_px)
+        if planned is not None:
+            for i, pts in enumerate(self._decimated(planned)):
+                rgba = self._colors[i].copy()
+                rgba[3] = self.style.planned_alpha
+                self._polyline(pts, rgba, self.style.planned_px)
+        return self._renderer.render(out=out)
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """(K, 2) pixel (column, row) of world points (K, 3) in the last frame; NaN behind."""
+        cam = self._renderer.scene.camera[0]
+        pos, fwd, up = (np.asarray(a, float) for a in (cam.pos, cam.forward, cam.up))
+        right = np.cross(fwd, up)
+        rel = np.atleast_2d(np.asarray(points, float)) - pos
+        z = rel @ fwd
+        xn, yn = (rel @ right) * cam.frustum_near / z, (rel @ up) * cam.frustum_near / z
+        half_h = 0.5 * (cam.frustum_top - cam.frustum_bottom)
+        ndc_x = (xn - cam.frustum_center) / (half_h * self.width / self.height)
+        ndc_y = (yn - 0.5 * (cam.frustum_top + cam.frustum_bottom)) / half_h
+        px = np.stack([(ndc_x + 1) / 2 * self.width, (1 - ndc_y) / 2 * self.height], -1)
+        px[z <= 0] = np.nan
+        return px
+
+    # -- internals -------------------------------------------------------------------------
+
+    def _place(self, p: np.ndarray, quat: np.ndarray) -> None:
+        qpos = self._data.qpos
+        for i, adr in enumerate(self._qadr):
+            if np.all(np.isfinite(p[i])) and np.all(np.isfinite(quat[i])):
+                qpos[adr : adr + 3] = p[i]
+                qpos[adr + 3 : adr + 7] = quat[i]
+        mujoco.mj_kinematics(self.model, self._data)
+        mujoco.mj_camlight(self.model, self._data)
+
+    def _apply_camera(self, pose: CameraPose) -> None:
+        c = self._camera
+        c.lookat[:] = pose.lookat
+        c.distance, c.azimuth, c.elevation = pose.distance, pose.azimuth, pose.elevation
+        extent = float(self.model.stat.extent) or 1.0
+        w = self.scenario.world
+        span = math.dist(w.lo, w.hi)
+        self.model.vis.map.znear = max(0.05, 0.01 * pose.distance) / extent
+        self.model.vis.map.zfar = (pose.distance + 2.0 * span) / extent
+
+    def _new_geom(self):
+        scene = self._renderer.scene
+        if scene.ngeom >= scene.maxgeom:
+            return None
+        g = scene.geoms[scene.ngeom]
+        scene.ngeom += 1
+        return g
+
+    def _markers(
+        self, p: np.ndarray, v: np.ndarray, cam: np.ndarray, pix: float, labels: bool
+    ) -> None:
+        s = self.style
+        sc = self._renderer.scene.camera[0]
+        offset = np.asarray(sc.up, float) + 0.7 * np.cross(np.asarray(sc.forward, float), sc.up)
+        for i, name in enumerate(self.scenario.names):
+            if not np.all(np.isfinite(p[i])):
+                continue
+            scale = pix * max(float(np.linalg.norm(p[i] - cam)), 1.0)
+            r = s.marker_px * scale
+            if (g := self._new_geom()) is None:
+                return
+            mujoco.mjv_initGeom(g, _SPHERE, np.array([r, r, r]), p[i], _EYE, self._colors[i])
+            self._flat(g)
+            speed = float(np.linalg.norm(v[i]))
+            if speed > 0.5 and (g := self._new_geom()) is not None:
+                mujoco.mjv_initGeom(g, _ARROW, _ZERO, _ZERO, _EYE, self._colors[i])
+                tip = p[i] + v[i] / speed * s.arrow_px * scale
+                mujoco.mjv_connector(g, _ARROW, 0.35 * r, p[i], tip)
+                self._flat(g)
+            if labels and (g := self._new_geom()) is not None:  # beside the marker, not over it
+                mujoco.mjv_initGeom(
+                    g, _LABEL, _ZERO, p[i] + 1.3 * r * offset, _EYE, self._colors[i]
+                )
+                g.label = str(name)
+
+    @staticmethod
+    def _flat(g) -> None:
+        """Lit mostly by emission, no highlight: the marker shows its UAV's colour."""
+        g.emission, g.specular, g.shininess = 0.25, 0.0, 0.0
+
+    def _targets(self, targets: np.ndarray, cam: np.ndarray, pix: float) -> None:
+        for i, q in enumerate(targets[: len(self._colors)]):
+            if i == 0 or not np.all(np.isfinite(q)) or (g := self._new_geom()) is None:
+                continue
+            r = 0.5 * self.style.marker_px * pix * max(float(np.linalg.norm(q - cam)), 1.0)
+            rgba = self._colors[i].copy()
+            rgba[3] = 0.45
+            mujoco.mjv_initGeom(g, _SPHERE, np.array([r, r, r]), q, _EYE, rgba)
+
+    def _polyline(self, pts: np.ndarray, rgba: np.ndarray, width: float) -> None:
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        for a, b in itertools.pairwise(pts):
+            g = self._new_geom()
+            if g is None:
+                return
+            mujoco.mjv_initGeom(g, _LINE, _ZERO, _ZERO, _EYE, rgba)
+            mujoco.mjv_connector(g, _LINE, width, a, b)
+
+    def _decimated(self, planned: np.ndarray) -> list[np.ndarray]:
+        key = id(planned)
+        if key not in self._planned or self._planned[key][0] is not planned:
+            arr = np.asarray(planned, float)
+            stride = max(1, math.ceil(arr.shape[1] / self.style.trail_points))
+            self._planned[key] = (planned, [np.concatenate([a[::stride], a[-1:]]) for a in arr])
+        return self._planned[key][1]
+
+
+def _ensure_gl() -> None:
+    """Use EGL if mujoco picked GLFW (MUJOCO_GL unset at its import) and there is no display."""
+    from mujoco.rendering.classic import gl_context
+
+    chosen = getattr(gl_context, "_MUJOCO_GL", "egl")
+    headless = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if (
+        platform.system() == "Linux"
+        and chosen in ("", "glfw", "enable", "enabled", "on", "true", "1")
+        and headless
+    ):
+        from mujoco.egl import GLContext
+
+        gl_context.GLContext = GLContext
+
+
+def camera_track(
+    source: Any,
+    times: np.ndarray,
+    scenario: Any,
+    *,
+    smooth_s: float = 10.0,
+    fovy: float = 45.0,
+    aspect: float = 16 / 9,
+    style: RenderStyle | None = None,
+) -> list[CameraPose]:
+    """Follow-camera poses at ``times`` (s), smoothed with a Gaussian of ``smooth_s`` s.
+
+    Every UAV not yet crashed is kept in view. Look-at point, log distance and azimuth
+    (unwrapped) are smoothed separately; the elevation is then raised where the camera would be
+    under the terrain plus ``style.terrain_clearance``.
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    style = style or RenderStyle()
+    tr = _Track(source, 2)
+    fallback = np.asarray(scenario.target.position, float)[:2]
+    crash = _get(source, "crash_time")
+    crash = (
+        np.full(tr.p.shape[0], np.inf)
+        if crash is None
+        else np.nan_to_num(np.asarray(crash, float), nan=np.inf)
+    )
+    raw = []
+    for t in times:
+        p = tr.state(float(t))[0]
+        alive = crash > t  # a crashed UAV stays drawn, but the camera keeps to the others
+        raw.append(
+            formation_pose(
+                p[alive] if alive.any() else p,
+                tr.heading(float(t), fallback),
+                fovy=fovy,
+                aspect=aspect,
+            )
+        )
+    look = np.array([r.lookat for r in raw])
+    logd = np.log([r.distance for r in raw])
+    az = np.unwrap(np.radians([r.azimuth for r in raw]))
+    el = np.array([r.elevation for r in raw])
+    if len(times) > 1 and smooth_s > 0:
+        sigma = smooth_s / max(float(np.median(np.diff(times))), 1e-9)
+        look, logd, az = (
+            gaussian_filter1d(a, sigma, axis=0, mode="nearest") for a in (look, logd, az)
+        )
+    d = np.exp(logd)
+    surface = _get(_get(scenario, "world_model"), "surface")
+    if surface is not None:
+        cam_xy = look[:, :2] - (d * np.cos(np.radians(el)))[:, None] * np.stack(
+            [np.cos(az), np.sin(az)], -1
+        )
+        need = (
+            surface_height(surface, cam_xy[:, 0], cam_xy[:, 1])
+            + style.terrain_clearance
+            - look[:, 2]
+        )
+        el = np.minimum(el, -np.degrees(np.arcsin(np.clip(need / d, -1.0, 0.97))))
+    return [
+        CameraPose(tuple(look[i]), float(d[i]), float(np.degrees(az[i])), float(el[i]))
+        for i in range(len(times))
+    ]
+
+
+def steady_time(plan: Any) -> float:
+    """s: the middle of the longest stretch where every wingman is formed and scored."""
+    s = formation_error_series(plan)
+    t = s.t
+    if not len(s.names):
+        return float(t[len(t) // 2])
+    ok = np.concatenate([[False], s.scored.all(axis=0), [False]])
+    edges = np.flatnonzero(np.diff(ok.astype(int)))
+    if not len(edges):
+        return float(t[len(t) // 2])
+    starts, ends = edges[::2], edges[1::2]
+    j = int(np.argmax(ends - starts))
+    return float(t[(starts[j] + ends[j] - 1) // 2])
+
+
+def render_views(
+    scenario: Any,
+    plan: Any,
+    flight: Any,
+    out_dir: str | Path,
+    *,
+    model: mujoco.MjModel | None = None,
+    width: int = 1280,
+    height: int = 720,
+) -> list[Path]:
+    """``overview.png`` (the whole terrain, zones, every planned path, the UAVs mid-flight) and
+    ``formation_close.png`` (the formation in steady flight, flown trails, virtual targets),
+    written into ``out_dir`` (a run's ``figures/``). flight None renders the plan itself.
+    """
+    from .video import blend, legend_overlay, text_overlay
+
+    out = Path(out_dir)
+    source = plan if flight is None else flight
+    when = steady_time(plan)
+    planned = np.asarray(_get(plan, "p"), float)
+    k = int(np.clip(np.searchsorted(np.asarray(_get(plan, "t")), when), 0, planned.shape[1] - 1))
+    targets = np.asarray(_get(plan, "target"), float)[:, k]
+    paths = []
+    with SceneRenderer(
+        scenario, model, width=width, height=height, style=RenderStyle(samples=4)
+    ) as r:
+        legend = legend_overlay(list(scenario.names), size=max(10, height // 45))
+        views = (("overview.png", "overview", False), ("formation_close.png", "follow", True))
+        for name, camera, close in views:
+            img = r.frame(
+                source,
+                when,
+                camera=camera,
+                planned=planned,
+                flown=close,
+                targets=targets if close else None,
+                labels=close,
+            )
+            blend(img, text_overlay(f"t = {when:.1f} s", max(10, height // 32)), 10, 10)
+            paths.append(_write_png(out / name, blend(img, legend, -10, 10)))
+    return paths
+
+
+def _write_png(path: Path, img: np.ndarray) -> Path:
+    import imageio.v3 as iio
+
+    with atomic_path(path) as tmp:
+        iio.imwrite(tmp, img, extension=".png")
+    return path

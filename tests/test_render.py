@@ -1,0 +1,201 @@
+"""harness.render: the drones are where the flight says, the cameras look at them, the terrain
+shows. Rendering tests (marked ``render``) need EGL: MUJOCO_GL=egl, Mesa's llvmpipe is enough."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco
+import numpy as np
+import pytest
+from test_render_synthetic import make_flight, make_model, make_plan, make_scenario
+
+from harness.figures import uav_color
+from harness.render import (
+    CameraPose,
+    SceneRenderer,
+    camera_track,
+    quat_from_rpy,
+    render_views,
+    steady_time,
+    uav_qpos_addresses,
+)
+
+W, H = 320, 240
+
+
+@pytest.fixture(scope="module")
+def run():
+    scenario = make_scenario()
+    plan = make_plan(scenario)
+    return scenario, plan, make_flight(plan)
+
+
+@pytest.fixture(scope="module")
+def renderer(run):
+    scenario = run[0]
+    with SceneRenderer(scenario, make_model(scenario, sep="_"), width=W, height=H) as r:
+        yield r
+
+
+def _background(img: np.ndarray) -> np.ndarray:
+    return img.max(axis=2) < 15  # the test scene has no skybox: black
+
+
+def test_quaternion_is_zyx_euler():
+    rng = np.random.default_rng(0)
+    rpy = rng.uniform(-1.5, 1.5, (20, 3))
+    q = quat_from_rpy(rpy)
+    np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, rtol=1e-12)
+    for (r, p, y), qi in zip(rpy, q, strict=True):
+        rx = np.array([[1, 0, 0], [0, np.cos(r), -np.sin(r)], [0, np.sin(r), np.cos(r)]])
+        ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
+        rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
+        mat = np.zeros(9)
+        mujoco.mju_quat2Mat(mat, qi)
+        np.testing.assert_allclose(mat.reshape(3, 3), rz @ ry @ rx, atol=1e-12)
+
+
+@pytest.mark.parametrize("sep", ["_", "/"])
+def test_free_joints_found_by_name_prefix(run, sep):
+    scenario = run[0]
+    model = make_model(scenario, sep=sep)
+    adr = uav_qpos_addresses(model, scenario.names)
+    np.testing.assert_array_equal(adr, 7 * np.arange(5))
+    # names matched, not order: reversed names give reversed addresses
+    np.testing.assert_array_equal(
+        uav_qpos_addresses(model, scenario.names[::-1]), 7 * np.arange(5)[::-1]
+    )
+    with pytest.raises(ValueError, match="one free joint per UAV"):
+        uav_qpos_addresses(model, ("lead", "ghost"))
+
+
+def test_a_name_that_prefixes_another_does_not_take_its_body():
+    spec = mujoco.MjSpec()
+    for name in ("lead_2", "lead", "w1", "w10"):  # bodies lead_2_base, lead_base, ...
+        b = spec.worldbody.add_body(name=f"{name}_base")
+        b.add_freejoint()
+        b.add_geom(size=[0.1, 0, 0])
+    model = spec.compile()
+    np.testing.assert_array_equal(
+        uav_qpos_addresses(model, ("lead", "lead_2", "w10", "w1")), [7, 0, 21, 14]
+    )
+
+
+def test_camera_track_keeps_everyone_in_view_and_above_ground(run):
+    scenario, _plan, flight = run
+    times = np.linspace(0.0, 300.0, 121)
+    poses = camera_track(flight, times, scenario, smooth_s=5.0)
+    az = np.array([p.azimuth for p in poses])
+    assert np.abs(np.diff(az)).max() < 10.0  # smooth: no swings between frames
+    surf = scenario.world_model.surface
+    for t, pose in zip(times, poses, strict=True):
+        cam = pose.position
+        k = np.searchsorted(flight.t, t)
+        spread = np.linalg.norm(flight.p[:, k] - np.asarray(pose.lookat), axis=1).max()
+        assert pose.distance > spread  # the camera is outside the group, looking at it
+        ix, iy = np.abs(surf.x - cam[0]).argmin(), np.abs(surf.y - cam[1]).argmin()
+        assert cam[2] > surf.z[iy, ix]
+
+
+def test_steady_time_is_inside_the_formed_stretch(run):
+    _, plan, _ = run
+    t = steady_time(plan)
+    assert plan.formed_time[1:].max() < t and not (150.0 <= t < 170.0)
+
+
+@pytest.mark.render
+def test_overview_shows_the_terrain_below_an_empty_sky(renderer, run):
+    _scenario, plan, flight = run
+    img = renderer.frame(
+        flight, 150.0, camera="overview", planned=plan.p, flown=False, labels=False
+    )
+    assert img.shape == (H, W, 3) and img.dtype == np.uint8
+    assert img.std() > 20
+    ground = ~_background(img)
+    assert ground[: H // 8].mean() < 0.02  # top rows: sky
+    assert ground[H // 2 :].mean() > 0.3  # the terrain fills the lower part ...
+    rows = np.nonzero(ground)[0]
+    assert rows.mean() > 0.5 * H  # ... and sits in the lower half
+    green = (img[..., 1] > img[..., 0] + 10) & (img[..., 1] > img[..., 2] + 10)
+    assert green[H // 2 :].mean() > 0.2  # the heightfield's own colour, not only lines
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("camera", ["follow", "overview"])
+def test_each_drone_marker_is_at_its_projected_pixel(renderer, run, camera):
+    scenario, plan, flight = run
+    img = renderer.frame(flight, 200.0, camera=camera, planned=plan.p, labels=False)
+    p = renderer.track(flight).state(200.0)[0]
+    px = renderer.project(p)
+    assert np.all(np.isfinite(px)) and np.all((px >= 0) & (px < [W, H]))
+    for i in range(len(p)):
+        c, r = np.round(px[i]).astype(int)
+        win = img[max(r - 2, 0) : r + 3, max(c - 2, 0) : c + 3].reshape(-1, 3).astype(float)
+        dist = np.linalg.norm(win - 255 * np.array(uav_color(i)), axis=1)
+        assert dist.min() < 60, f"{scenario.names[i]}: no pixel of its colour at {c, r}"
+    # the check discriminates: far from every marker, no pixel has the leader's colour
+    far = img[H - 12 :, :12].reshape(-1, 3).astype(float)
+    assert np.linalg.norm(far - 255 * np.array(uav_color(0)), axis=1).min() > 60
+
+
+@pytest.mark.render
+def test_a_camera_pointed_away_sees_no_drone(renderer, run):
+    _scenario, _, flight = run
+    p = renderer.track(flight).state(200.0)[0]
+    ahead = p.mean(0) + [2000.0, 0.0, 0.0]
+    away = CameraPose(tuple(ahead), 1000.0, 0.0, 0.0)  # 1 km east of the group, looking east
+    assert np.all(p[:, 0] < away.position[0])
+    img = renderer.frame(flight, 200.0, camera=away, flown=False, labels=False)
+    dist = np.linalg.norm(img.reshape(-1, 3) - 255 * np.array(uav_color(1)), axis=1)
+    assert dist.min() > 60
+
+
+@pytest.mark.render
+def test_positions_array_as_source(renderer, run):
+    scenario = run[0]
+    img = renderer.frame(np.array([u.start for u in scenario.uav]), 0, camera="follow")
+    assert img.shape == (H, W, 3) and img.std() > 10
+
+
+@pytest.mark.render
+def test_render_views_writes_both_pngs(run, tmp_path):
+    import imageio.v3 as iio
+
+    scenario, plan, flight = run
+    paths = render_views(
+        scenario, plan, flight, tmp_path, model=make_model(scenario), width=W, height=H
+    )
+    assert [p.name for p in paths] == ["overview.png", "formation_close.png"]
+    for p in paths:
+        img = iio.imread(p)
+        assert img.shape == (H, W, 3) and img.std() > 20
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["formation_close.png", "overview.png"]
+
+
+@pytest.mark.render
+def test_renders_when_mujoco_was_imported_before_without_mujoco_gl(tmp_path):
+    """`uavform run` imports mujoco for the flight before the renderer: GLFW, no display."""
+    code = (
+        f"import mujoco, sys; sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+        "from test_render_synthetic import make_scenario, make_model\n"
+        "from harness.render import SceneRenderer\n"
+        "sc = make_scenario()\n"
+        "with SceneRenderer(sc, make_model(sc), width=64, height=48) as r:\n"
+        "    img = r.frame([u.start for u in sc.uav], 0, camera='overview')\n"
+        "assert img.std() > 5, img.std()\n"
+    )
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY")
+    }
+    proc = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
