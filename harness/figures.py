@@ -28,7 +28,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
@@ -61,6 +63,8 @@ PALETTE = (
 DPI = 100
 BOUND_STYLE = {"color": "crimson", "linestyle": "--", "linewidth": 1.3}
 LIMIT_STYLE = {"color": "black", "linestyle": "--", "linewidth": 1.0}
+# matplotlib's "terrain" without its blue (sea) end: the lowest ground is green, not water
+TERRAIN_CMAP = ListedColormap(colormaps["terrain"](np.linspace(0.25, 1.0, 256)), name="land")
 
 
 def uav_color(i: int) -> tuple[float, float, float]:
@@ -225,6 +229,7 @@ def draw_formation_error(plan: Any, bound: float | None, path: Path) -> Path:
         if scored.any():
             ins = ax.inset_axes((0.52, 0.3, 0.46, 0.62))
             first = s.t[np.argmax(scored)]
+            _shade(ins, s.t, s.influence[w] & ~s.before_formed[w], color="orange", alpha=0.35)
             ins.plot(s.t, np.where(scored, e, np.nan), color=uav_color(w + 1), lw=1.0)
             top = float(np.nanmax(np.where(scored, e, np.nan)))
             ins.set_ylim(0, 1.25 * max(top, bound or 0.0, 1e-3))
@@ -317,27 +322,30 @@ def _zone_geometry(zone: Any) -> tuple[str, float, float, float]:
 
 
 def surface_height(surface: Any, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Bilinear height (m) of a surface grid (``.x (nx,) .y (ny,) .z (ny, nx)``) at x, y."""
+    """Bilinear height (m) of a surface grid (``.x (nx,) .y (ny,) .z (ny, nx)``) at x, y,
+    clamped to the grid outside it."""
     from scipy.interpolate import RegularGridInterpolator
 
     interp = RegularGridInterpolator(
         (np.asarray(surface.y, float), np.asarray(surface.x, float)),
         np.asarray(surface.z, float),
-        bounds_error=False,
-        fill_value=None,
     )
     x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
-    return interp(np.stack([y.ravel(), x.ravel()], -1)).reshape(x.shape)
+    gx, gy = np.asarray(surface.x, float), np.asarray(surface.y, float)
+    pts = np.stack([np.clip(y.ravel(), gy[0], gy[-1]), np.clip(x.ravel(), gx[0], gx[-1])], -1)
+    return interp(pts).reshape(x.shape)  # outside the grid: the nearest edge (as terrain/)
 
 
 def draw_paths_topdown(
     scenario: Any, plan: Any, flight: Any, names: tuple[str, ...], path: Path
 ) -> Path:
-    fig = _new_figure(9, 9.5)
+    world = _get(scenario, "world")
+    ratio = 1.0 if world is None else (world.y[1] - world.y[0]) / (world.x[1] - world.x[0])
+    fig = _new_figure(9.5, float(np.clip(7.5 * ratio + 1.0, 5.0, 12.0)))
     ax = fig.subplots()
     surface = _surface(scenario)
     if surface is not None:
-        cs = ax.contourf(surface.x, surface.y, surface.z, levels=16, cmap="terrain", alpha=0.8)
+        cs = ax.contourf(surface.x, surface.y, surface.z, levels=16, cmap=TERRAIN_CMAP, alpha=0.85)
         ax.contour(
             surface.x, surface.y, surface.z, levels=cs.levels, colors="k", linewidths=0.3, alpha=0.5
         )
@@ -353,7 +361,6 @@ def draw_paths_topdown(
                 Circle((cx, cy), r, facecolor="none", edgecolor="navy", hatch="//", lw=1.2)
             )
         ax.text(cx, cy, kind, ha="center", va="center", fontsize=8)
-    world = _get(scenario, "world")
     if world is not None:
         (x0, x1), (y0, y1) = world.x, world.y
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="0.3", lw=0.8))
@@ -399,7 +406,7 @@ def draw_paths_3d(
             X,
             Y,
             np.asarray(surface.z)[::sy, ::sx],
-            cmap="terrain",
+            cmap=TERRAIN_CMAP,
             alpha=0.55,
             linewidth=0,
             antialiased=False,

@@ -177,10 +177,15 @@ def formation_pose(
     min_distance: float = 80.0,
     elevation: float = -50.0,
     side: float = 20.0,
+    centre: np.ndarray | None = None,
 ) -> CameraPose:
-    """A view of all UAVs at positions p (U, 3), from behind their heading (deg) and one side."""
+    """A view of all UAVs at positions p (U, 3), from behind their heading (deg) and one side,
+    at the centre of their bounding box (or at ``centre``), far enough to hold them all."""
     p = np.asarray(p, float)
-    centre = 0.5 * (p.min(0) + p.max(0))
+    p = p[np.all(np.isfinite(p), axis=1)]
+    if not len(p):
+        raise ValueError("formation_pose needs at least one finite position")
+    centre = 0.5 * (p.min(0) + p.max(0)) if centre is None else np.asarray(centre, float)
     radius = float(np.linalg.norm(p - centre, axis=1).max()) + 15.0
     d = max(min_distance, _view_fit(radius, fovy, aspect, 1.1))
     return CameraPose(tuple(centre), d, heading + side, elevation)
@@ -221,7 +226,7 @@ class _Track:
         """deg: the leader's horizontal velocity direction (else toward ``fallback`` (2,))."""
         p, _, v, _ = self.state(when)
         d = v[0, :2] if np.hypot(*v[0, :2]) > 0.5 else fallback - p[0, :2]
-        return math.degrees(math.atan2(d[1], d[0]))
+        return math.degrees(math.atan2(d[1], d[0])) if np.all(np.isfinite(d)) else 0.0
 
 
 class SceneRenderer:
@@ -501,58 +506,75 @@ def camera_track(
 ) -> list[CameraPose]:
     """Follow-camera poses at ``times`` (s), smoothed with a Gaussian of ``smooth_s`` s.
 
-    Every UAV not yet crashed is kept in view. Look-at point, log distance and azimuth
-    (unwrapped) are smoothed separately; the elevation is then raised where the camera would be
-    under the terrain plus ``style.terrain_clearance``.
+    Every UAV not yet crashed is kept in view. The look-at point and the azimuth (unwrapped)
+    are smoothed; the distance is the one that fits the group around the smoothed look-at
+    point, widened ahead of need (a running max over +-2 sigma) before smoothing and never
+    below need after it. The elevation is then raised where the camera would be under the
+    terrain plus ``style.terrain_clearance``.
     """
-    from scipy.ndimage import gaussian_filter1d
-
     style = style or RenderStyle()
     tr = _Track(source, 2)
     fallback = np.asarray(scenario.target.position, float)[:2]
     crash = _get(source, "crash_time")
-    crash = (
-        np.full(tr.p.shape[0], np.inf)
-        if crash is None
-        else np.nan_to_num(np.asarray(crash, float), nan=np.inf)
-    )
-    raw = []
+    crash = np.inf if crash is None else np.nan_to_num(np.asarray(crash, float), nan=np.inf)
+    groups, raw = [], []
     for t in times:
         p = tr.state(float(t))[0]
-        alive = crash > t  # a crashed UAV stays drawn, but the camera keeps to the others
+        keep = (crash > t) & np.all(np.isfinite(p), axis=1)  # a crashed UAV is drawn, not followed
+        groups.append(p[keep] if np.any(keep) else (groups[-1] if groups else np.zeros((1, 3))))
         raw.append(
-            formation_pose(
-                p[alive] if alive.any() else p,
-                tr.heading(float(t), fallback),
-                fovy=fovy,
-                aspect=aspect,
-            )
+            formation_pose(groups[-1], tr.heading(float(t), fallback), fovy=fovy, aspect=aspect)
         )
     look = np.array([r.lookat for r in raw])
-    logd = np.log([r.distance for r in raw])
     az = np.unwrap(np.radians([r.azimuth for r in raw]))
     el = np.array([r.elevation for r in raw])
-    if len(times) > 1 and smooth_s > 0:
-        sigma = smooth_s / max(float(np.median(np.diff(times))), 1e-9)
-        look, logd, az = (
-            gaussian_filter1d(a, sigma, axis=0, mode="nearest") for a in (look, logd, az)
-        )
-    d = np.exp(logd)
+    sigma = smooth_s / max(float(np.median(np.diff(times))), 1e-9) if len(times) > 1 else 0.0
+    if sigma > 0:
+        look, az = _smooth(look, sigma), _smooth(az, sigma)
+    need = np.array(
+        [
+            formation_pose(g, 0.0, fovy=fovy, aspect=aspect, centre=c).distance
+            for g, c in zip(groups, look, strict=True)
+        ]
+    )
+    d = np.exp(_smooth_above(np.log(need), sigma))
     surface = _get(_get(scenario, "world_model"), "surface")
     if surface is not None:
-        cam_xy = look[:, :2] - (d * np.cos(np.radians(el)))[:, None] * np.stack(
-            [np.cos(az), np.sin(az)], -1
-        )
-        need = (
+        back = (d * np.cos(np.radians(el)))[:, None] * np.stack([np.cos(az), np.sin(az)], -1)
+        cam_xy = look[:, :2] - back
+        rise = (
             surface_height(surface, cam_xy[:, 0], cam_xy[:, 1])
             + style.terrain_clearance
             - look[:, 2]
         )
-        el = np.minimum(el, -np.degrees(np.arcsin(np.clip(need / d, -1.0, 0.97))))
+        depression = np.maximum(-el, np.degrees(np.arcsin(np.clip(rise / d, -1.0, 0.97))))
+        el = -_smooth_above(depression, sigma)
     return [
         CameraPose(tuple(look[i]), float(d[i]), float(np.degrees(az[i])), float(el[i]))
         for i in range(len(times))
     ]
+
+
+def _smooth_above(x: np.ndarray, sigma: float) -> np.ndarray:
+    """A smooth curve never below ``x`` (N,): a running max over +-2 sigma, smoothed, then
+    the max with x (which only shows where x rises faster than the smoothing)."""
+    from scipy.ndimage import maximum_filter1d
+
+    if sigma <= 0 or len(x) < 2:
+        return x
+    return np.maximum(
+        _smooth(maximum_filter1d(x, 2 * math.ceil(2 * sigma) + 1, mode="nearest"), sigma), x
+    )
+
+
+def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian smoothing along axis 0 that keeps straight lines straight up to the ends (pads
+    by point reflection about the end values, where "nearest" would bend a steady motion)."""
+    from scipy.ndimage import gaussian_filter1d
+
+    n = min(len(a) - 1, math.ceil(4 * sigma))
+    padded = np.concatenate([2 * a[:1] - a[n:0:-1], a, 2 * a[-1:] - a[-2 : -n - 2 : -1]])
+    return gaussian_filter1d(padded, sigma, axis=0, mode="nearest")[n : n + len(a)]
 
 
 def steady_time(plan: Any) -> float:

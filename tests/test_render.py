@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -101,6 +102,23 @@ def test_camera_track_keeps_everyone_in_view_and_above_ground(run):
         assert pose.distance > spread  # the camera is outside the group, looking at it
         ix, iy = np.abs(surf.x - cam[0]).argmin(), np.abs(surf.y - cam[1]).argmin()
         assert cam[2] > surf.z[iy, ix]
+
+
+def test_camera_track_lets_a_crashed_uav_go(run):
+    scenario, _, flight = run
+    p = flight.p.copy()
+    down = flight.t > 100.0
+    p[4, down] = p[4, np.argmax(down)] * [1, 1, 0]  # wingman4 lies where it fell ...
+    p[3, down] = np.nan  # ... and wingman3's log stops (NaN)
+    crashed = SimpleNamespace(
+        **{**vars(flight), "p": p, "crash_time": np.array([np.nan] * 3 + [100.0] * 2)}
+    )
+    times = np.linspace(0.0, 300.0, 61)
+    poses = camera_track(crashed, times, scenario, smooth_s=5.0)
+    assert all(np.all(np.isfinite(pose.lookat)) and np.isfinite(pose.distance) for pose in poses)
+    late = times > 150.0
+    stuck = np.linalg.norm(p[4, -1] - np.array([pose.lookat for pose in poses])[late], axis=1)
+    assert np.all(np.array([pose.distance for pose in poses])[late] < stuck)  # not zoomed out to it
 
 
 def test_steady_time_is_inside_the_formed_stretch(run):
