@@ -38,7 +38,63 @@ class Limits:
 
 @dataclass(frozen=True)
 class PlannerParams:
-    """``[planner]``: time step and the field and cost coefficients (PAPER.md section 1)."""
+    """``[planner]``: time step and the field and cost coefficients (PAPER.md section 1).
+
+    Groups: the point-mass model (Eq. 1), the potential fields (Sec. 2.1), the cost and the
+    Riccati horizon (Eqs. 3, 9-26), the mission logic (cruise, waiting for the wingmen, the
+    virtual velocity frame of Eqs. 5-8) and the global guide path (our dead-zone remedy, see
+    ``planner.guide``). Every default is tuned on the paper's two scenarios.
+    """
 
     dt: float = field(default=0.1, metadata={"gt": 0.0})  # s, planner time step
     t_max: float = field(default=4000.0, metadata={"gt": 0.0})  # s, give up (failure) after this
+
+    # Point-mass model, Eq. 1: a = q + u - kz v.
+    kz: float = field(default=0.02, metadata={"ge": 0.0})  # 1/s, drag coefficient
+
+    # Repulsion of terrain and zones (Sec. 2.1): F = 2 k_rep l_rep d exp(-l_rep d^2) along the
+    # outward normal, d the gap to the obstacle (to terrain + clearance for the terrain), acting
+    # for d < d_safe. Peak at A = 1/sqrt(2 l_rep) = 20 m, of 0.607 k_rep / A = 8 m/s^2.
+    k_rep: float = field(default=264.0, metadata={"gt": 0.0})  # m^2/s^2, k_phi
+    l_rep: float = field(default=1.25e-3, metadata={"gt": 0.0})  # 1/m^2, l_phi
+    d_safe: float = field(default=80.0, metadata={"gt": 0.0})  # m, range of the repulsion
+
+    # Inter-UAV repulsion (Sec. 3.3), on wingmen only, same form in the gap d = |p_i - p_j| -
+    # separation, acting for d < d_safe_uav. Peak at A = 10 m, of 8 m/s^2.
+    k_rep_uav: float = field(default=132.0, metadata={"gt": 0.0})  # m^2/s^2
+    l_rep_uav: float = field(default=5.0e-3, metadata={"gt": 0.0})  # 1/m^2
+    d_safe_uav: float = field(default=40.0, metadata={"gt": 0.0})  # m, beyond the separation
+
+    # Attraction: F = 2 k_att (T - p) within d_att of the target, constant magnitude
+    # 2 k_att d_att (conic) outside it (our choice; PAPER.md section 1).
+    k_att: float = field(default=2.0e-3, metadata={"gt": 0.0})  # 1/s^2, k_y
+    d_att: float = field(default=80.0, metadata={"gt": 0.0})  # m, quadratic-to-conic radius
+
+    # Cost of Eq. 3 and its Riccati solution (Eqs. 9-26): receding horizon of `horizon` seconds
+    # with the terminal condition p(n) = target (hard, as a terminal weight), G frozen.
+    alpha: float = field(default=1.0, metadata={"gt": 0.0})  # 1/m^2 (cost scale), path weight
+    beta: float = field(default=0.05, metadata={"gt": 0.0})  # s^4/m^2 (cost scale), energy weight
+    horizon: float = field(default=10.0, metadata={"gt": 0.0})  # s, Riccati horizon n dt
+    u_max: float = field(default=2.5, metadata={"gt": 0.0})  # m/s^2, per-axis bound (Eq. 24)
+
+    # Mission logic: the leader's reference runs along the guide path at a fraction of the
+    # limits, slows while it lags or while a wingman is behind its slot, and stops at T.
+    cruise_fraction: float = field(default=0.5, metadata={"gt": 0.0, "le": 1.0})  # of the limits
+    ref_accel: float = field(default=0.1, metadata={"gt": 0.0})  # m/s^2, the reference's dv/dt
+    leash: float = field(default=15.0, metadata={"gt": 0.0})  # m, leader lag that halts its ref
+    wait_lag: float = field(default=150.0, metadata={"gt": 0.0})  # m, wingman lag that halts it
+    frame_speed_min: float = field(default=1.0, metadata={"gt": 0.0})  # m/s, at-rest blend speed
+    frame_accel: float = field(default=2.0e-4, metadata={"gt": 0.0})  # rad/s^2, frame ang. accel
+    target_margin: float = field(default=100.0, metadata={"ge": 0.0})  # m, T*_i kept this far out
+    box_margin: float = field(default=10.0, metadata={"ge": 0.0})  # m, targets inside the box
+
+    # Global guide path (planner.guide): Dijkstra on a 3-D grid, then string pulling.
+    grid_xy: float = field(default=50.0, metadata={"gt": 0.0})  # m, horizontal cell
+    grid_z: float = field(default=25.0, metadata={"gt": 0.0})  # m, vertical cell
+    guide_margin: float = field(default=80.0, metadata={"ge": 0.0})  # m, extra clearance of it
+
+    # Ends of the mission.
+    settle_speed: float = field(default=0.05, metadata={"gt": 0.0})  # m/s, "at rest"
+    arrive_tol: float = field(default=1.0, metadata={"gt": 0.0})  # m, leader at the target
+    formed_tol: float = field(default=0.5, metadata={"gt": 0.0})  # m, wingman in its slot
+    formed_hold: float = field(default=20.0, metadata={"ge": 0.0})  # s, ... staying there

@@ -1,0 +1,137 @@
+"""The planner's public API: ``plan(scenario) -> Plan``, ``Plan.save``/``Plan.load``.
+
+``plan`` runs the paper's planner (PAPER.md sections 1-2): every UAV a point mass (Eq. 1)
+under the potential fields and the Riccati additional force, the wingmen steered to their
+virtual targets on the leader's virtual velocity rigid body (Eqs. 5-8), the leader along a
+global guide path (the dead-zone remedy of ``planner.guide``). See ``planner.core`` for one
+step of the loop.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from uavform._io import save_npz
+
+from . import core
+
+_KEYS = ("t", "names", "p", "v", "a", "target", "influence", "formed_time", "reached")
+
+
+class PlanningError(RuntimeError):
+    """The planner failed: a UAV left the box, went non-finite, or the leader never reached the
+    target within ``[planner] t_max``. The message names the UAV, the time and the place."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Planned trajectories of U UAVs, sampled uniformly at ``dt``. World ENU, SI units.
+
+    ``target`` holds the point each UAV was steered to at each step: for wingman i its
+    virtual target T*_i(k) (moved out of obstacles and into the box where it fell outside,
+    PAPER.md Remark 1); for the leader its reference point on the guide path, which ends at the
+    mission target T (the leader is steered along the guide path, not straight at T).
+    """
+
+    t: np.ndarray  # (N,) s, uniform at dt, from 0
+    names: tuple[str, ...]  # (U,) leader first
+    p: np.ndarray  # (U, N, 3) m
+    v: np.ndarray  # (U, N, 3) m/s
+    a: np.ndarray  # (U, N, 3) m/s^2, applied from step k to k + 1 (Eq. 1)
+    target: np.ndarray  # (U, N, 3) m, the point each UAV was steered to
+    influence: np.ndarray  # (U, N) bool, inside an obstacle's or another UAV's repulsion range,
+    # or (wingmen) its virtual target moved out of an obstacle (Remark 1)
+    formed_time: np.ndarray  # (U,) s, wingman first in its slot to stay (0 leader; NaN never)
+    reached: bool  # the leader reached the mission target
+
+    def save(self, path: str | Path) -> None:
+        """Write ``plan.npz`` (atomic) with exactly the keys of the fields."""
+        save_npz(
+            path, t=self.t, names=np.array(self.names, dtype=str), p=self.p, v=self.v, a=self.a,
+            target=self.target, influence=self.influence, formed_time=self.formed_time,
+            reached=np.array(self.reached),
+        )
+
+    @classmethod
+    def load(cls, path: str | Path) -> Plan:
+        """Read a ``plan.npz`` written by ``save``."""
+        with np.load(path, allow_pickle=False) as data:
+            missing = [k for k in _KEYS if k not in data.files]
+            if missing:
+                raise ValueError(f"{path}: not a plan file, missing {', '.join(missing)}")
+            return cls(
+                t=data["t"], names=tuple(str(n) for n in data["names"]), p=data["p"],
+                v=data["v"], a=data["a"], target=data["target"],
+                influence=data["influence"].astype(bool), formed_time=data["formed_time"],
+                reached=bool(data["reached"]),
+            )
+
+    @property
+    def dt(self) -> float:
+        return float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0
+
+
+def plan(scenario, *, progress=None, world=None) -> Plan:
+    """Plan the scenario's mission. Returns the ``Plan``; raises ``PlanningError``.
+
+    progress: optional callable(fraction in [0, 1]), called at most about 200 times.
+    world: the ``terrain.world.World`` to plan on (default ``scenario.world_model``).
+    """
+    world = scenario.world_model if world is None else world
+    names = scenario.names
+    try:
+        trace = core.run(scenario, world, progress=progress)
+    except core.LoopError as err:
+        raise PlanningError(_where(names[err.uav], err.time, err.where, str(err))) from None
+    except core.NoPathError as err:
+        raise PlanningError(f"{names[0]}: no collision-free path to the target ({err})") from None
+    if not trace.reached:
+        raise PlanningError(
+            _where(names[0], trace.t[-1], trace.p[0, -1],
+                   f"did not reach the target {tuple(scenario.target.position)} within "
+                   f"t_max = {scenario.planner.t_max:g} s")
+        )
+    lo, hi = np.array(scenario.world.lo), np.array(scenario.world.hi)
+    outside = np.any((trace.p < lo - 1e-9) | (trace.p > hi + 1e-9), axis=-1)
+    if outside.any():
+        i, k = np.argwhere(outside)[0]
+        raise PlanningError(_where(names[i], trace.t[k], trace.p[i, k], "left the world box"))
+    return Plan(
+        t=trace.t, names=tuple(names), p=trace.p, v=trace.v, a=trace.a, target=trace.target,
+        influence=trace.influence,
+        formed_time=formed_times(trace.t, trace.p, trace.target, scenario.planner.formed_tol,
+                                 scenario.planner.formed_hold),
+        reached=trace.reached,
+    )
+
+
+def formed_times(t: np.ndarray, p: np.ndarray, target: np.ndarray, tol: float, hold: float
+                 ) -> np.ndarray:
+    """(U,) s: the first time from which wingman i stays within ``tol`` of its target for
+    ``hold`` seconds (or to the end); 0 for the leader; NaN if never.
+
+    t (N,), p and target (U, N, 3).
+    """
+    err = np.linalg.norm(p - target, axis=-1)
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    span = max(1, math.ceil(hold / dt))
+    out = np.full(p.shape[0], np.nan)
+    out[0] = 0.0
+    for i in range(1, p.shape[0]):
+        bad = np.concatenate([(err[i] > tol).astype(np.int64), [1]])
+        # steps until the next bad step, from each k
+        nxt = np.minimum.accumulate(np.where(bad == 1, np.arange(len(bad)), len(bad))[::-1])[::-1]
+        run = nxt[:-1] - np.arange(len(t))
+        ok = (run >= span) | (nxt[:-1] == len(t))
+        ok &= err[i] <= tol
+        if ok.any():
+            out[i] = float(t[int(np.argmax(ok))])
+    return out
+
+
+def _where(name: str, time: float, p: np.ndarray, what: str) -> str:
+    return f"{name} at t = {time:.1f} s, ({p[0]:.1f}, {p[1]:.1f}, {p[2]:.1f}): {what}"

@@ -1,0 +1,272 @@
+"""The global guide path: our remedy for the APF's dead zone (local minima).
+
+**Remedy, in short (quoted by the README).** The leader is not attracted straight to the mission
+target T. It is attracted to a reference point that moves along a *guide path*, computed once
+before the flight: Dijkstra's shortest path on a 3-D grid of the box whose free cells keep the
+terrain clearance and the zones at a margin, then shortened by line-of-sight string pulling
+(exact geometry) and rounded with circular arcs. The potential fields and the optimal control
+force still do all the local flying (the leader, and the wingmen around it), but no concave
+obstacle can hold the leader in a local minimum: the attraction always points to a nearby point
+of a collision-free path that reaches T. Why this remedy rather than a tangential or escape
+force: those are heuristics that only postpone the trap (they can circle inside a U-shaped
+obstacle) and make the path longer, whereas a global path removes the local minima by
+construction, and because it is a near-shortest path the leader's path stays close to the
+shortest collision-free one (PAPER.md section 4's dead-zone claim, measured here).
+
+Frame: world ENU, metres. Pure numpy/scipy; the world is a ``terrain.world.World``.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+GUIDE_RADIUS = 300.0  # m, radius of the arcs that round the guide path's corners
+SAMPLE = 2.0  # m, spacing of the resampled guide path
+
+
+class NoPathError(RuntimeError):
+    """No collision-free path from start to target on the grid."""
+
+
+def constraint_gap(world, points: np.ndarray, clearance: float) -> np.ndarray:
+    """(P,) m, the least gap of points (P, 3) to the obstacles: each zone's signed distance and
+    the height above terrain + clearance. Negative where a constraint is violated."""
+    gap = world.height_above_surface(points) - clearance
+    zd = np.asarray(world.zone_signed_distance(points))
+    if zd.size:
+        gap = np.minimum(gap, zd.min(axis=0))
+    return gap
+
+
+@dataclass(frozen=True)
+class GuidePath:
+    """A polyline from start to target sampled every ``SAMPLE`` m, with its speed cap.
+
+    points (M, 3) m, s (M,) m arc length, tangent (M, 3) unit, cap (M,) m/s: the most the
+    reference may move at along the path (cruise limits, and braking to rest at the end).
+    """
+
+    points: np.ndarray
+    s: np.ndarray
+    tangent: np.ndarray
+    cap: np.ndarray
+
+    @property
+    def length(self) -> float:
+        return float(self.s[-1])
+
+    def at(self, s: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """(point (3,), tangent (3,), cap m/s) at arc length s (clamped to the path)."""
+        s = min(max(s, 0.0), self.length)
+        i = min(int(np.searchsorted(self.s, s, side="right")) - 1, len(self.s) - 2)
+        i = max(i, 0)
+        f = (s - self.s[i]) / max(self.s[i + 1] - self.s[i], 1e-12)
+        point = self.points[i] + f * (self.points[i + 1] - self.points[i])
+        cap = self.cap[i] + f * (self.cap[i + 1] - self.cap[i])
+        return point, self.tangent[i], float(cap)
+
+
+def grid_path(world, box, clearance, start, target, *, h_xy, h_z, margin) -> np.ndarray:
+    """Dijkstra on the 26-connected grid of cells whose gap is at least ``margin``.
+
+    Returns the polyline (M, 3): start, the cell centres, target. Raises NoPathError.
+    """
+    lo, hi = np.array(box.lo, float), np.array(box.hi, float)
+    axes = [_axis(lo[i], hi[i], h) for i, h in enumerate((h_xy, h_xy, h_z))]
+    shape = tuple(len(a) for a in axes)
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    free = constraint_gap(world, pts, clearance) >= margin
+    idx = np.full(pts.shape[0], -1, dtype=np.int64)
+    idx[free] = np.arange(int(free.sum()))
+    idx = idx.reshape(shape)
+    fpts = pts[free]
+    if fpts.shape[0] == 0:
+        raise NoPathError(f"no free cell at a margin of {margin:g} m")
+    rows, cols, weights = [], [], []
+    for off in _HALF_OFFSETS:
+        a = idx[_slices(off, shape, +1)]
+        b = idx[_slices(off, shape, -1)]
+        ok = (a >= 0) & (b >= 0)
+        rows.append(a[ok])
+        cols.append(b[ok])
+        weights.append(np.full(int(ok.sum()), float(np.linalg.norm(off * [h_xy, h_xy, h_z]))))
+    rows, cols, weights = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+    n = fpts.shape[0]
+    graph = coo_matrix((weights, (rows, cols)), shape=(n, n)).tocsr()
+    src = _entry_cell(world, clearance, fpts, np.asarray(start, float))
+    dst = _entry_cell(world, clearance, fpts, np.asarray(target, float))
+    dist, pred = dijkstra(graph, directed=False, indices=src, return_predecessors=True)
+    if not np.isfinite(dist[dst]):
+        raise NoPathError(f"target unreachable at a margin of {margin:g} m")
+    chain = [dst]
+    while chain[-1] != src:
+        chain.append(int(pred[chain[-1]]))
+    chain.reverse()
+    return np.vstack([start, fpts[chain], target])
+
+
+def string_pull(world, clearance, poly: np.ndarray, margin: float, step: float) -> np.ndarray:
+    """Greedy line-of-sight shortening of a polyline (M, 3).
+
+    From each kept vertex, jump to the farthest later vertex whose straight segment keeps a gap
+    of at least min(margin, the gaps at both ends) (sampled every ``step`` m, exact geometry).
+    """
+    gaps = np.minimum(constraint_gap(world, poly, clearance), margin)
+    keep = [0]
+    i, m = 0, len(poly)
+    while i < m - 1:
+        cand = np.arange(m - 1, i, -1)
+        ok = _segments_clear(world, clearance, poly[i], poly[cand],
+                             np.minimum(gaps[i], gaps[cand]) - 1e-6, step)
+        j = int(cand[np.argmax(ok)]) if ok.any() else i + 1
+        keep.append(j)
+        i = j
+    return poly[keep]
+
+
+def round_corners(world, clearance, poly: np.ndarray, radius: float, margin: float) -> np.ndarray:
+    """Replace each interior corner of ``poly`` (M, 3) by a circular arc (sampled every
+    ``SAMPLE`` m) of the largest radius <= ``radius`` that fits the neighbouring segments and
+    keeps a gap of min(margin, the corner's own gap). Returns the dense polyline (K, 3)."""
+    if len(poly) < 3:
+        return _densify(poly)
+    gaps = np.minimum(constraint_gap(world, poly, clearance), margin)
+    out = [poly[:1]]
+    for k in range(1, len(poly) - 1):
+        a, b, c = poly[k - 1], poly[k], poly[k + 1]
+        u, w = b - a, c - b
+        lu, lw = np.linalg.norm(u), np.linalg.norm(w)
+        u, w = u / lu, w / lw
+        phi = float(np.arccos(np.clip(u @ w, -1.0, 1.0)))
+        arc = None
+        if phi > 1e-3:
+            r = radius
+            for _ in range(8):
+                t = r * np.tan(phi / 2.0)
+                t = min(t, 0.5 * lu, 0.5 * lw)
+                r_fit = t / np.tan(phi / 2.0)
+                cand = _arc(b, u, w, r_fit, phi)
+                if constraint_gap(world, cand, clearance).min() >= gaps[k] - 1e-6:
+                    arc = cand
+                    break
+                r *= 0.5
+        out.append(_densify(np.vstack([out[-1][-1:], arc[0] if arc is not None else b]))[1:])
+        out.append(arc if arc is not None else b[None])
+    out.append(_densify(np.vstack([out[-1][-1:], poly[-1]]))[1:])
+    dense = np.vstack(out)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(dense, axis=0), axis=1) > 1e-9])
+    return dense[keep]
+
+
+def build_guide(world, box, clearance, start, target, *, h_xy, h_z, margin, cruise_h, cruise_v,
+                accel) -> GuidePath:
+    """The guide path from start to target with its speed cap (see the module docstring).
+
+    The grid margin is halved until a path exists (narrow passages), down to 0.
+    cruise_h, cruise_v m/s: the reference's horizontal and vertical cruise limits; accel
+    m/s^2: its acceleration, used to brake to rest at the target.
+    """
+    start, target = np.asarray(start, float), np.asarray(target, float)
+    m = margin
+    while True:
+        try:
+            poly = grid_path(world, box, clearance, start, target, h_xy=h_xy, h_z=h_z, margin=m)
+            break
+        except NoPathError:
+            if m <= 0.0:
+                raise
+            m = 0.0 if m < 1.0 else m / 2.0
+    check = 0.75 * m
+    step = 0.5 * min(h_xy, h_z)
+    poly = string_pull(world, clearance, poly, check, step)
+    dense = round_corners(world, clearance, poly, GUIDE_RADIUS, check)
+    return _with_profile(dense, cruise_h, cruise_v, accel)
+
+
+def _with_profile(dense: np.ndarray, cruise_h: float, cruise_v: float, accel: float) -> GuidePath:
+    seg = np.diff(dense, axis=0)
+    length = np.linalg.norm(seg, axis=1)
+    s = np.concatenate([[0.0], np.cumsum(length)])
+    if s[-1] <= 0.0:
+        tangent = np.tile([1.0, 0.0, 0.0], (len(dense), 1))
+        return GuidePath(dense, s, tangent, np.zeros(len(dense)))
+    tan = seg / np.maximum(length, 1e-12)[:, None]
+    tangent = np.vstack([tan, tan[-1:]])
+    th = np.linalg.norm(tangent[:, :2], axis=1)
+    tv = np.abs(tangent[:, 2])
+    cap = np.minimum(cruise_h / np.maximum(th, 1e-9), cruise_v / np.maximum(tv, 1e-9))
+    cap = np.minimum(cap, np.sqrt(2.0 * accel * (s[-1] - s)))
+    for i in range(len(cap) - 2, -1, -1):  # brake early enough for every later cap
+        cap[i] = min(cap[i], np.sqrt(cap[i + 1] ** 2 + 2.0 * accel * (s[i + 1] - s[i])))
+    return GuidePath(dense, s, tangent, cap)
+
+
+def _axis(lo: float, hi: float, h: float) -> np.ndarray:
+    n = max(int(np.floor((hi - lo) / h)), 1)
+    return lo + (np.arange(n) + 0.5) * (hi - lo) / n
+
+
+_HALF_OFFSETS = [  # 13 of the 26 neighbour offsets: one of each +-pair (the graph is undirected)
+    np.array(off) for off in (tuple(v - 1 for v in o) for o in np.ndindex(3, 3, 3))
+    if off > (0, 0, 0)
+]
+
+
+def _slices(off, shape, sign):
+    out = []
+    for o, n in zip(off, shape, strict=True):
+        if o == 0:
+            out.append(slice(0, n))
+        elif (o > 0) == (sign > 0):
+            out.append(slice(0, n - abs(o)))
+        else:
+            out.append(slice(abs(o), n))
+    return tuple(out)
+
+
+def _entry_cell(world, clearance, fpts: np.ndarray, p: np.ndarray) -> int:
+    """The nearest free cell to p whose segment to p is clear (of the 32 nearest)."""
+    d = np.linalg.norm(fpts - p, axis=1)
+    order = np.argsort(d)[:32]
+    ok = _segments_clear(world, clearance, p, fpts[order], np.full(len(order), -1e-6), 5.0)
+    return int(order[np.argmax(ok)]) if ok.any() else int(order[0])
+
+
+def _segments_clear(world, clearance, a, bs, thresholds, step) -> np.ndarray:
+    """(J,) bool: each segment a -> bs[j] keeps the gap >= thresholds[j] at all its samples."""
+    lengths = np.linalg.norm(bs - a, axis=1)
+    counts = np.maximum(2, np.ceil(lengths / step).astype(int) + 1)
+    seg = np.repeat(np.arange(len(bs)), counts)
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    f = (np.arange(counts.sum()) - np.repeat(start, counts)) / np.repeat(counts - 1, counts)
+    pts = a + f[:, None] * (bs[seg] - a)
+    gap = constraint_gap(world, pts, clearance)
+    bad = gap < thresholds[seg]
+    return ~np.bincount(seg, weights=bad, minlength=len(bs)).astype(bool)
+
+
+def _arc(b, u, w, r, phi) -> np.ndarray:
+    """Samples of the arc of radius r tangent to the lines into and out of corner b."""
+    t = r * np.tan(phi / 2.0)
+    p0, p1 = b - t * u, b + t * w
+    inward = w - u
+    inward /= np.linalg.norm(inward)
+    centre = b + inward * r / np.cos(phi / 2.0)
+    n = max(2, int(np.ceil(r * phi / SAMPLE)) + 1)
+    x0, x1 = p0 - centre, p1 - centre
+    ang = np.linspace(0.0, 1.0, n)[:, None] * phi
+    # slerp between the two radius vectors (same length r, angle phi apart)
+    return centre + (np.sin(phi - ang) * x0 + np.sin(ang) * x1) / np.sin(phi)
+
+
+def _densify(poly: np.ndarray) -> np.ndarray:
+    out = [poly[:1]]
+    for a, b in itertools.pairwise(poly):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / SAMPLE)))
+        out.append(a + np.linspace(0.0, 1.0, n + 1)[1:, None] * (b - a))
+    return np.vstack(out)

@@ -1,0 +1,151 @@
+"""The formation geometry (planner.formation, PAPER.md section 2, Eqs. 5-8)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner import formation
+from planner.params import FormationSpec
+
+
+def test_herringbone_slots_alternate_arms_at_the_spacing():
+    s = formation.slots(FormationSpec(spacing=200.0, angle_deg=120.0), 4)
+    # wingman 1 right-front, 2 left-front, 3 right-rear, 4 left-rear (y is left)
+    assert s[0, 1] < 0 < s[1, 1] and s[2, 1] < 0 < s[3, 1]
+    assert np.all(s[:, 0] < 0)  # all behind the leader
+    assert np.allclose(np.linalg.norm(s, axis=1), [200, 200, 400, 400])
+    assert np.linalg.norm(s[2] - s[0]) == pytest.approx(200.0)  # neighbours on an arm
+    half = np.degrees(np.arctan2(np.abs(s[:, 1]), -s[:, 0]))
+    assert np.allclose(half, 60.0)  # the arms are the apex angle apart
+    assert np.allclose(s[:, 2], 0.0)
+
+
+def test_custom_slots_are_used_verbatim():
+    spec = FormationSpec(shape="custom", slots=((-10.0, 5.0, 1.0), (-20.0, -5.0, 0.0)))
+    assert np.array_equal(formation.slots(spec, 2), np.array(spec.slots))
+    with pytest.raises(ValueError, match="needs 3 slots"):
+        formation.slots(spec, 3)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(-math.pi, math.pi), st.floats(-1.2, 1.2))
+def test_rotation_is_the_velocity_frame(psi, theta):
+    r = formation.rotation(psi, theta)
+    assert np.allclose(r.T @ r, np.eye(3), atol=1e-12)
+    assert np.linalg.det(r) == pytest.approx(1.0)
+    v = np.array([math.cos(theta) * math.cos(psi), math.cos(theta) * math.sin(psi), math.sin(theta)])
+    assert np.allclose(r[:, 0], v)  # x along the velocity
+    assert r[2, 1] == pytest.approx(0.0, abs=1e-12)  # y horizontal: no roll
+    assert r[2, 2] >= 0.0  # z up
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(-math.pi, math.pi), st.floats(-0.5, 0.5),
+       st.lists(st.floats(-1000, 1000), min_size=3, max_size=3))
+def test_virtual_targets_are_rigid_in_the_leader_frame(psi, theta, lead):
+    s = formation.slots(FormationSpec(), 4)
+    p = np.array(lead)
+    t = formation.virtual_targets(p, formation.FrameState(psi, theta), s)
+    # Eq. 8 read back: expressed in the leader's velocity frame they are the slots
+    body = (t - p) @ formation.rotation(psi, theta)
+    assert np.allclose(body, s, atol=1e-9)
+    d_body = np.linalg.norm(s[:, None] - s[None], axis=-1)
+    d_world = np.linalg.norm(t[:, None] - t[None], axis=-1)
+    assert np.allclose(d_world, d_body, atol=1e-9)
+
+
+def test_frame_is_defined_at_rest_and_holds_its_heading():
+    tangent = np.array([0.6, 0.8, 0.0])
+    d = formation.frame_direction(np.zeros(3), tangent, 1.0)
+    psi, theta = formation.angles_of(d, 0.4)
+    assert psi == pytest.approx(math.atan2(0.8, 0.6)) and theta == pytest.approx(0.0)
+    # a slowly moving leader blends its velocity with the tangent; a fast one uses its velocity
+    fast = formation.frame_direction(np.array([0.0, -5.0, 0.0]), tangent, 1.0)
+    assert formation.angles_of(fast, 0.4)[0] == pytest.approx(-math.pi / 2)
+    f = formation.FrameState(psi, theta)
+    for _ in range(1000):
+        f = f.follow(psi, theta, dt=0.1, rate_max=0.01, accel_max=1e-3)
+    assert f.psi == pytest.approx(psi) and f.psi_rate == pytest.approx(0.0)
+
+
+def test_frame_turns_with_bounded_rate_and_angular_acceleration():
+    f = formation.FrameState(0.0, 0.0)
+    rates = []
+    for _ in range(4000):
+        f = f.follow(2.0, 0.2, dt=0.1, rate_max=0.01, accel_max=2e-4)
+        rates.append((f.psi_rate, f.theta_rate))
+    rates = np.array(rates)
+    assert np.abs(rates).max() <= 0.01 + 1e-12
+    assert np.abs(np.diff(rates, axis=0)).max() <= 2e-4 * 0.1 + 1e-12
+    assert f.psi == pytest.approx(2.0, abs=1e-3) and f.theta == pytest.approx(0.2, abs=1e-3)
+    # the wrap-around takes the short way
+    g = formation.FrameState(3.1, 0.0)
+    for _ in range(2000):
+        g = g.follow(-3.1, 0.0, dt=0.1, rate_max=0.01, accel_max=2e-4)
+    assert abs((g.psi + 3.1 + math.pi) % (2 * math.pi) - math.pi) < 1e-3
+
+
+def test_soft_floor_is_c1_and_exact_outside_its_band():
+    x = np.linspace(-50.0, 50.0, 100001)
+    y = formation.soft_floor(x, 10.0, 20.0)
+    assert np.all(y >= np.maximum(x, 10.0) - 1e-12)
+    assert np.array_equal(y[x >= 30.0], x[x >= 30.0])
+    assert np.all(y[x <= -10.0] == 10.0)
+    slope = np.diff(y) / np.diff(x)
+    assert np.abs(np.diff(slope)).max() < 1e-3  # no kink
+
+
+class _Cylinder:
+    """A world with one weather cylinder at the origin, radius 100 m, z 0..1000."""
+
+    def zone_signed_distance(self, pts):
+        pts = np.asarray(pts, float)
+        return (np.linalg.norm(pts[..., :2], axis=-1) - 100.0)[None]
+
+
+def _cyl_bounds():
+    return formation.ZoneBounds(np.zeros((1, 2)), np.array([100.0]), np.array([[0.0, 1000.0]]),
+                                np.array([False]))
+
+
+def test_retraction_pulls_targets_back_along_the_slot_continuously():
+    lead = np.array([-300.0, 0.0, 500.0])
+    offsets = np.array([[x, 0.0, 0.0] for x in np.linspace(0.0, 600.0, 601)])[1:]
+    lam = formation.retraction(_Cylinder(), _cyl_bounds(), lead, offsets, 20.0)
+    reach = lam * offsets[:, 0]
+    # never closer than 20 m to the cylinder (x = -100 - 20 is the first contact)
+    assert np.all(lead[0] + reach <= -120.0 + 1e-6)
+    assert np.all(np.diff(reach) >= -1e-9)  # monotone in the slot: continuous, no flip
+    assert np.max(np.diff(reach)) <= 1.0 + 1e-9
+    far = formation.retraction(_Cylinder(), _cyl_bounds(), lead, np.array([[0.0, 400.0, 0.0]]), 20)
+    assert far[0] == 1.0  # a segment that misses the cylinder is untouched
+
+
+def test_space_on_arms_keeps_wingmen_apart():
+    slot = formation.slots(FormationSpec(), 4)
+    groups = formation.arms(slot)
+    assert sorted(map(tuple, groups)) == [(0, 2), (1, 3)]
+    reach = np.array([150.0, 200.0, 150.0, 400.0])
+    out = formation.space_on_arms(reach, groups, 60.0)
+    assert out[0] == pytest.approx(90.0) and out[2] == 150.0
+    assert out[1] == 200.0 and out[3] == 400.0
+
+
+def test_place_targets_lifts_clamps_and_pushes_out_of_domes():
+    bounds = formation.ZoneBounds(np.array([[0.0, 0.0]]), np.array([300.0]),
+                                  np.array([[0.0, 300.0]]), np.array([True]))
+    lead = np.array([0.0, -500.0, 200.0])
+    offset = np.array([[0.0, 400.0, 0.0], [0.0, 0.0, -190.0], [5000.0, 0.0, 0.0]])
+    out, moved = formation.place_targets(
+        lead, offset, np.ones(3), bounds=bounds, surface_height=lambda xy: np.zeros(xy.shape[:-1]),
+        clearance=30.0, margin=50.0, lo=np.array([-1000.0, -1000.0, 0.0]),
+        hi=np.array([1000.0, 1000.0, 1000.0]))
+    assert np.linalg.norm(out[0]) >= 300.0 + 30.0  # out of the dome (soft floor: >= margin - w)
+    assert out[1, 2] >= 30.0 + 30.0  # above terrain + clearance + (margin - soft width)
+    assert out[2, 0] <= 1000.0
+    assert moved.all()
