@@ -34,13 +34,12 @@ import numpy as np
 
 from uavform._io import atomic_path
 
-from .figures import _get, formation_error_series, surface_height, uav_color
+from .figures import _get, formation_error_series, uav_color
 
 __all__ = [
     "CameraPose",
     "RenderStyle",
     "SceneRenderer",
-    "camera_track",
     "formation_pose",
     "overview_pose",
     "quat_from_rpy",
@@ -340,8 +339,8 @@ class SceneRenderer:
         flight_or_states: a flight (``t``, ``p``, ``rpy``, ``v``), a plan (level attitude) or
         an array (U, 3) of positions. index_or_time: an int is a sample index, a float a time
         in s (positions interpolated). planned: (U, N, 3) paths drawn faint (all of them);
-        flown: draw each UAV's path so far; targets: (U, 3) points drawn as small rings
-        (the virtual targets T*_i; NaN rows skipped); labels: the UAV names (None: the style's).
+        flown: draw each UAV's path so far; targets: (U, 3) points drawn as small translucent
+        spheres (the virtual targets T*_i; NaN rows skipped); labels: the UAV names (None: the style's).
         """
         source = flight_or_states
         if isinstance(source, np.ndarray | list | tuple):
@@ -492,89 +491,6 @@ def _ensure_gl() -> None:
         from mujoco.egl import GLContext
 
         gl_context.GLContext = GLContext
-
-
-def camera_track(
-    source: Any,
-    times: np.ndarray,
-    scenario: Any,
-    *,
-    smooth_s: float = 10.0,
-    fovy: float = 45.0,
-    aspect: float = 16 / 9,
-    style: RenderStyle | None = None,
-) -> list[CameraPose]:
-    """Follow-camera poses at ``times`` (s), smoothed with a Gaussian of ``smooth_s`` s.
-
-    Every UAV not yet crashed is kept in view. The look-at point and the azimuth (unwrapped)
-    are smoothed; the distance is the one that fits the group around the smoothed look-at
-    point, widened ahead of need (a running max over +-2 sigma) before smoothing and never
-    below need after it. The elevation is then raised where the camera would be under the
-    terrain plus ``style.terrain_clearance``.
-    """
-    style = style or RenderStyle()
-    tr = _Track(source, 2)
-    fallback = np.asarray(scenario.target.position, float)[:2]
-    crash = _get(source, "crash_time")
-    crash = np.inf if crash is None else np.nan_to_num(np.asarray(crash, float), nan=np.inf)
-    groups, raw = [], []
-    for t in times:
-        p = tr.state(float(t))[0]
-        keep = (crash > t) & np.all(np.isfinite(p), axis=1)  # a crashed UAV is drawn, not followed
-        groups.append(p[keep] if np.any(keep) else (groups[-1] if groups else np.zeros((1, 3))))
-        raw.append(
-            formation_pose(groups[-1], tr.heading(float(t), fallback), fovy=fovy, aspect=aspect)
-        )
-    look = np.array([r.lookat for r in raw])
-    az = np.unwrap(np.radians([r.azimuth for r in raw]))
-    el = np.array([r.elevation for r in raw])
-    sigma = smooth_s / max(float(np.median(np.diff(times))), 1e-9) if len(times) > 1 else 0.0
-    if sigma > 0:
-        look, az = _smooth(look, sigma), _smooth(az, sigma)
-    need = np.array(
-        [
-            formation_pose(g, 0.0, fovy=fovy, aspect=aspect, centre=c).distance
-            for g, c in zip(groups, look, strict=True)
-        ]
-    )
-    d = np.exp(_smooth_above(np.log(need), sigma))
-    surface = _get(_get(scenario, "world_model"), "surface")
-    if surface is not None:
-        back = (d * np.cos(np.radians(el)))[:, None] * np.stack([np.cos(az), np.sin(az)], -1)
-        cam_xy = look[:, :2] - back
-        rise = (
-            surface_height(surface, cam_xy[:, 0], cam_xy[:, 1])
-            + style.terrain_clearance
-            - look[:, 2]
-        )
-        depression = np.maximum(-el, np.degrees(np.arcsin(np.clip(rise / d, -1.0, 0.97))))
-        el = -_smooth_above(depression, sigma)
-    return [
-        CameraPose(tuple(look[i]), float(d[i]), float(np.degrees(az[i])), float(el[i]))
-        for i in range(len(times))
-    ]
-
-
-def _smooth_above(x: np.ndarray, sigma: float) -> np.ndarray:
-    """A smooth curve never below ``x`` (N,): a running max over +-2 sigma, smoothed, then
-    the max with x (which only shows where x rises faster than the smoothing)."""
-    from scipy.ndimage import maximum_filter1d
-
-    if sigma <= 0 or len(x) < 2:
-        return x
-    return np.maximum(
-        _smooth(maximum_filter1d(x, 2 * math.ceil(2 * sigma) + 1, mode="nearest"), sigma), x
-    )
-
-
-def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
-    """Gaussian smoothing along axis 0 that keeps straight lines straight up to the ends (pads
-    by point reflection about the end values, where "nearest" would bend a steady motion)."""
-    from scipy.ndimage import gaussian_filter1d
-
-    n = min(len(a) - 1, math.ceil(4 * sigma))
-    padded = np.concatenate([2 * a[:1] - a[n:0:-1], a, 2 * a[-1:] - a[-2 : -n - 2 : -1]])
-    return gaussian_filter1d(padded, sigma, axis=0, mode="nearest")[n : n + len(a)]
 
 
 def steady_time(plan: Any) -> float:

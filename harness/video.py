@@ -2,7 +2,7 @@
 
 The mission is resampled to ``seconds * fps`` frames at evenly spaced mission times, so it
 lasts about ``seconds`` whatever its length (a 1,000 s mission at the defaults plays ~17x).
-Only those frames are rendered. The camera follows the formation (``render.camera_track``:
+Only those frames are rendered. The camera follows the formation (``camera_track``:
 every UAV in view, smoothed over about one second of video, kept above the terrain); the
 planned paths are drawn faint, the flown paths so far solid, the virtual targets T*_i as small
 spheres. The mission time, the speed-up and a legend of the UAV colours are burned into each
@@ -18,6 +18,7 @@ llvmpipe (see DEFAULT_* below). Pass width=1280, height=720 for the scene's full
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -26,14 +27,15 @@ import numpy as np
 
 from uavform._io import atomic_path
 
-from .figures import _get, uav_color
-from .render import RenderStyle, SceneRenderer, camera_track
+from .figures import _get, surface_height, uav_color
+from .render import CameraPose, RenderStyle, SceneRenderer, _Track, formation_pose
 
 __all__ = [
     "DEFAULT_FPS",
     "DEFAULT_HEIGHT",
     "DEFAULT_WIDTH",
     "blend",
+    "camera_track",
     "legend_overlay",
     "render_video",
     "text_overlay",
@@ -111,6 +113,89 @@ def _targets_at(plan: Any, t: float) -> np.ndarray | None:
         return None
     k = int(np.clip(np.searchsorted(np.asarray(_get(plan, "t")), t), 0, np.shape(target)[1] - 1))
     return np.asarray(target[:, k], float)
+
+
+def camera_track(
+    source: Any,
+    times: np.ndarray,
+    scenario: Any,
+    *,
+    smooth_s: float = 10.0,
+    fovy: float = 45.0,
+    aspect: float = 16 / 9,
+    style: RenderStyle | None = None,
+) -> list[CameraPose]:
+    """Follow-camera poses at ``times`` (s), smoothed with a Gaussian of ``smooth_s`` s.
+
+    Every UAV not yet crashed is kept in view. The look-at point and the azimuth (unwrapped)
+    are smoothed; the distance is the one that fits the group around the smoothed look-at
+    point, widened ahead of need (a running max over +-2 sigma) before smoothing and never
+    below need after it. The elevation is then raised where the camera would be under the
+    terrain plus ``style.terrain_clearance``.
+    """
+    style = style or RenderStyle()
+    tr = _Track(source, 2)
+    fallback = np.asarray(scenario.target.position, float)[:2]
+    crash = _get(source, "crash_time")
+    crash = np.inf if crash is None else np.nan_to_num(np.asarray(crash, float), nan=np.inf)
+    groups, raw = [], []
+    for t in times:
+        p = tr.state(float(t))[0]
+        keep = (crash > t) & np.all(np.isfinite(p), axis=1)  # a crashed UAV is drawn, not followed
+        groups.append(p[keep] if np.any(keep) else (groups[-1] if groups else np.zeros((1, 3))))
+        raw.append(
+            formation_pose(groups[-1], tr.heading(float(t), fallback), fovy=fovy, aspect=aspect)
+        )
+    look = np.array([r.lookat for r in raw])
+    az = np.unwrap(np.radians([r.azimuth for r in raw]))
+    el = np.array([r.elevation for r in raw])
+    sigma = smooth_s / max(float(np.median(np.diff(times))), 1e-9) if len(times) > 1 else 0.0
+    if sigma > 0:
+        look, az = _smooth(look, sigma), _smooth(az, sigma)
+    need = np.array(
+        [
+            formation_pose(g, 0.0, fovy=fovy, aspect=aspect, centre=c).distance
+            for g, c in zip(groups, look, strict=True)
+        ]
+    )
+    d = np.exp(_smooth_above(np.log(need), sigma))
+    surface = _get(_get(scenario, "world_model"), "surface")
+    if surface is not None:
+        back = (d * np.cos(np.radians(el)))[:, None] * np.stack([np.cos(az), np.sin(az)], -1)
+        cam_xy = look[:, :2] - back
+        rise = (
+            surface_height(surface, cam_xy[:, 0], cam_xy[:, 1])
+            + style.terrain_clearance
+            - look[:, 2]
+        )
+        depression = np.maximum(-el, np.degrees(np.arcsin(np.clip(rise / d, -1.0, 0.97))))
+        el = -_smooth_above(depression, sigma)
+    return [
+        CameraPose(tuple(look[i]), float(d[i]), float(np.degrees(az[i])), float(el[i]))
+        for i in range(len(times))
+    ]
+
+
+def _smooth_above(x: np.ndarray, sigma: float) -> np.ndarray:
+    """A smooth curve never below ``x`` (N,): a running max over +-2 sigma, smoothed, then
+    the max with x (which only shows where x rises faster than the smoothing)."""
+    from scipy.ndimage import maximum_filter1d
+
+    if sigma <= 0 or len(x) < 2:
+        return x
+    return np.maximum(
+        _smooth(maximum_filter1d(x, 2 * math.ceil(2 * sigma) + 1, mode="nearest"), sigma), x
+    )
+
+
+def _smooth(a: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian smoothing along axis 0 that keeps straight lines straight up to the ends (pads
+    by point reflection about the end values, where "nearest" would bend a steady motion)."""
+    from scipy.ndimage import gaussian_filter1d
+
+    n = min(len(a) - 1, math.ceil(4 * sigma))
+    padded = np.concatenate([2 * a[:1] - a[n:0:-1], a, 2 * a[-1:] - a[-2 : -n - 2 : -1]])
+    return gaussian_filter1d(padded, sigma, axis=0, mode="nearest")[n : n + len(a)]
 
 
 def render_video(

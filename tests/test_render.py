@@ -20,12 +20,12 @@ from harness.figures import uav_color
 from harness.render import (
     CameraPose,
     SceneRenderer,
-    camera_track,
     quat_from_rpy,
     render_views,
     steady_time,
     uav_qpos_addresses,
 )
+from harness.video import camera_track
 
 W, H = 320, 240
 
