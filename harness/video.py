@@ -231,7 +231,7 @@ def render_video(
     n = max(2, round(seconds * fps))
     times = np.linspace(t[0], t[-1], n)
     speed = (t[-1] - t[0]) / (n / fps)
-    planned = np.asarray(_get(plan, "p"), float)
+    planned = None if plan is None else np.asarray(_get(plan, "p"), float)
     legend = legend_overlay(list(scenario.names), size=max(10, height // 45))
     clock_size = max(10, height // 32)
     with SceneRenderer(scenario, model, width=width, height=height, style=style) as r:

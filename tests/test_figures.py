@@ -137,3 +137,11 @@ def test_draw_figures_of_a_plan_alone(run, tmp_path):
     scenario, plan, _ = run
     paths = draw_figures(scenario, plan, None, {}, tmp_path)
     assert "tracking_error.png" not in [p.name for p in paths] and len(paths) == 4
+
+
+def test_a_lone_leader_draws_every_figure(tmp_path):
+    scenario = make_scenario(n_uav=1)
+    plan = make_plan(scenario)
+    paths = draw_figures(scenario, plan, make_flight(plan), {}, tmp_path)
+    assert len(paths) == 5 and all(p.stat().st_size > 10_000 for p in paths)
+    assert formation_error_series(plan).error.shape == (0, len(plan.t))

@@ -99,3 +99,13 @@ def test_bad_sizes_are_refused_before_any_work(run, tmp_path):
     with pytest.raises(ValueError, match="seconds and fps must be positive"):
         render_video(scenario, plan, flight, tmp_path / "v.mp4", seconds=0.0, model=model)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.render
+def test_a_flight_without_its_plan_and_a_plan_without_a_flight(run, tmp_path):
+    scenario, plan, flight, model = run
+    for name, p, f in (("flown.mp4", None, flight), ("planned.mp4", plan, None)):
+        path = render_video(
+            scenario, p, f, tmp_path / name, seconds=0.5, fps=4, width=64, height=48, model=model
+        )
+        assert iio.imread(path, plugin="FFMPEG", index=None).shape == (2, 48, 64, 3)
