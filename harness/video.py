@@ -41,10 +41,10 @@ __all__ = [
     "text_overlay",
 ]
 
-# Measured end to end (render and encoder sharing 2 cores, llvmpipe, MSAA off): 1280x720 costs
-# ~100-135 ms a frame, 960x540 ~65-80 ms. 960x540 at 24 fps: 1,440 frames for a 60 s video,
-# ~1.5-2 min whatever the mission's length; markers and text are sized in pixels, so they
-# stay readable at this size.
+# Measured end to end by scripts/bench_render.py (render and encoder sharing 2 cores, llvmpipe,
+# MSAA off, the complex scene): 1280x720 costs 82-135 ms a frame, 960x540 38-80 ms (the range
+# is the machine's load). 960x540 at 24 fps: 1,440 frames for a 60 s video, ~1-2 min whatever
+# the mission's length; markers and text are sized in pixels, so they stay readable.
 DEFAULT_WIDTH = 960  # px
 DEFAULT_HEIGHT = 540  # px
 DEFAULT_FPS = 24  # frames per second of video

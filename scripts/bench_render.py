@@ -114,8 +114,15 @@ def _video_cost(
     return walls[0] - frames[0] * per_frame, 1e3 * per_frame
 
 
-def measure(quick: bool = False) -> dict[str, Any]:
-    """ms per frame with and without terrain, writer ms per frame, and the video estimate."""
+def measure(
+    quick: bool = False,
+    *,
+    width: int | None = None,
+    height: int | None = None,
+    fps: int | None = None,
+) -> dict[str, Any]:
+    """ms per frame with and without terrain, writer ms per frame, and the video estimate, at
+    the video's default size and rate (or the ones given)."""
     from harness.render import RenderStyle
     from harness.video import DEFAULT_FPS, DEFAULT_HEIGHT, DEFAULT_WIDTH
     from mjcf.scene import build_model
@@ -124,13 +131,9 @@ def measure(quick: bool = False) -> dict[str, Any]:
     scenario = load_scenario(SCENARIO)
     flight = straight_formation(scenario)
     n = 6 if quick else 30
-    size = {"width": DEFAULT_WIDTH, "height": DEFAULT_HEIGHT}
-    out: dict[str, Any] = {
-        "width": DEFAULT_WIDTH,
-        "height": DEFAULT_HEIGHT,
-        "fps": DEFAULT_FPS,
-        "frames": n,
-    }
+    size = {"width": width or DEFAULT_WIDTH, "height": height or DEFAULT_HEIGHT}
+    fps = fps or DEFAULT_FPS
+    out: dict[str, Any] = {**size, "fps": fps, "frames": n}
     model = build_model(scenario)
     out["hfield"] = (
         [int(model.hfield_nrow[0]), int(model.hfield_ncol[0])] if model.nhfield else None
@@ -145,12 +148,12 @@ def measure(quick: bool = False) -> dict[str, Any]:
         out["frame_ms_terrain_msaa4"] = _frame_ms(
             scenario, model, flight, style=RenderStyle(samples=4), show_terrain=True, n=n, **size
         )
-    out["writer_ms"] = _writer_ms(scenario, model, flight, fps=DEFAULT_FPS, n=4 * n, **size)
+    out["writer_ms"] = _writer_ms(scenario, model, flight, fps=fps, n=4 * n, **size)
     setup, per_frame = _video_cost(
-        scenario, model, flight, seconds=(0.5, 2.0) if quick else (1.0, 5.0)
+        scenario, model, flight, seconds=(0.5, 2.0) if quick else (1.0, 5.0), fps=fps, **size
     )
     out["video_setup_s"], out["video_ms_per_frame"] = setup, per_frame
-    out["video_s_1000s_mission"] = setup + per_frame * 60.0 * DEFAULT_FPS / 1e3
+    out["video_s_1000s_mission"] = setup + per_frame * 60.0 * fps / 1e3
     out["cpu_count"] = os.cpu_count()
     out["load_average"] = os.getloadavg()[0]
     return {k: round(v, 2) if isinstance(v, float) else v for k, v in out.items()}
@@ -159,8 +162,13 @@ def measure(quick: bool = False) -> dict[str, Any]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer frames, no MSAA comparison")
+    ap.add_argument(
+        "--size", default=None, help="WxH instead of the video's default, e.g. 1280x720"
+    )
+    ap.add_argument("--fps", type=int, default=None, help="instead of the video's default")
     args = ap.parse_args(argv)
-    json.dump(measure(quick=args.quick), sys.stdout, indent=2)
+    w, h = (int(v) for v in args.size.split("x")) if args.size else (None, None)
+    json.dump(measure(quick=args.quick, width=w, height=h, fps=args.fps), sys.stdout, indent=2)
     sys.stdout.write("\n")
     return 0
 
