@@ -1,0 +1,209 @@
+"""One quadrotor: its MJCF (a built-in parameter set or the user's file) and what the
+controller needs to know about it, read from the compiled model.
+
+A quadrotor model, built-in or the user's, is an MJCF with one body under a free joint and four
+actuators on sites of that body (``motor`` on a site: a wrench ``gear`` in the site frame per unit
+of ctrl). Everything the flight needs is derived from the compiled model, never assumed:
+
+- the 4 x 4 allocation ``A``: ``[uc1, tau_x, tau_y, tau_z] = A @ ctrl`` (Eq. 28 in general
+  form: thrust along body z, torques about the centre of mass in the body frame);
+- mass, principal inertia, linear drag (the free joint's translational damping, Eq. 27's Kx,
+  Ky, Kz), control ranges (the rotor speed limits), and the thrust factor b from the optional
+  ``<numeric name="thrust_coefficient">`` (so that logged rotor speed is sqrt(thrust / b)).
+
+A model whose allocation is singular (it cannot produce an arbitrary thrust and three
+torques) is refused with ``ScenarioError(key="[flight] quadrotor")``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from uavform.scenario import ScenarioError
+
+__all__ = ["ASSETS", "BUILTINS", "Airframe", "airframe", "load_spec", "quadrotor_path"]
+
+ASSETS = Path(__file__).resolve().parent / "assets"
+BUILTINS = ("os4", "os4_x")
+KEY = "[flight] quadrotor"
+# Smallest acceptable reciprocal condition number of the column-scaled allocation: below it
+# the model cannot produce some combination of thrust and torques with bounded rotor thrusts.
+_RCOND_MIN = 1e-6
+
+
+@dataclass(frozen=True, eq=False)
+class Airframe:
+    """Nominal parameters of one quadrotor, as the controller sees them (body frame FLU).
+
+    allocation: (4, 4), rows [uc1 N, tau_x N m, tau_y N m, tau_z N m] per unit of each
+    actuator's ctrl (columns in actuator order); inverse: (4, 4) its inverse (the mixer).
+    """
+
+    name: str  # "os4", "os4_x" or the MJCF file's path
+    mass: float  # kg, of the free body and everything it carries
+    inertia: tuple[float, float, float]  # kg m^2, Ix Iy Iz about the body axes at the CoM
+    drag: tuple[float, float, float]  # N s/m, Kx Ky Kz (translational damping of the free joint)
+    allocation: np.ndarray  # (4, 4), see above
+    inverse: np.ndarray  # (4, 4)
+    ctrl_range: np.ndarray  # (4, 2), ctrl limits of each actuator (thrust in N for os4)
+    thrust_per_ctrl: np.ndarray  # (4,) N of rotor thrust along body z per unit ctrl
+    thrust_coefficient: float  # N s^2, b of Eq. 28 (NaN if the model does not give it)
+    gravity: float  # m/s^2, magnitude of the model's gravity
+    body: str  # name of the free body in the quadrotor's own MJCF
+    actuators: tuple[str, ...]  # (4,) actuator names in the quadrotor's own MJCF
+
+    @property
+    def hover_ctrl(self) -> np.ndarray:
+        """(4,) ctrl that holds the body still: thrust m g, zero torques."""
+        return self.inverse @ np.array([self.mass * self.gravity, 0.0, 0.0, 0.0])
+
+    def rotor_speed(self, ctrl: np.ndarray) -> np.ndarray:
+        """(..., 4) rad/s from (..., 4) ctrl: w = sqrt(thrust / b)."""
+        thrust = np.maximum(np.asarray(ctrl) * self.thrust_per_ctrl, 0.0)
+        return np.sqrt(thrust / self.thrust_coefficient)
+
+
+def quadrotor_path(name: str, *, resolve=None) -> Path:
+    """The MJCF file of a built-in parameter set, or a user path (``resolve`` maps it)."""
+    if name in BUILTINS:
+        return ASSETS / f"{name}.xml"
+    path = resolve(name) if resolve is not None else Path(name)
+    if not Path(path).is_file():
+        raise ScenarioError(
+            f"{name!r} is neither a built-in quadrotor ({', '.join(BUILTINS)}) nor an MJCF file "
+            f"({str(path)!r} does not exist)",
+            key=KEY,
+        )
+    return Path(path)
+
+
+def load_spec(name: str, *, resolve=None) -> mujoco.MjSpec:
+    """The quadrotor's MjSpec, checked to be one free body with four site actuators."""
+    path = quadrotor_path(name, resolve=resolve)
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+    except Exception as err:  # mujoco raises ValueError with the parser's message
+        raise ScenarioError(f"cannot read MJCF {str(path)!r}: {err}", key=KEY) from None
+    _free_body(spec, name)
+    return spec
+
+
+def _free_body(spec: mujoco.MjSpec, name: str) -> mujoco.MjsBody:
+    free = [
+        b for b in spec.bodies[1:] if any(j.type == mujoco.mjtJoint.mjJNT_FREE for j in b.joints)
+    ]
+    if len(free) != 1:
+        raise ScenarioError(
+            f"{name!r} must have exactly one body with a free joint; it has {len(free)}", key=KEY
+        )
+    if len(spec.actuators) != 4:
+        raise ScenarioError(
+            f"{name!r} must have four rotor actuators; it has {len(spec.actuators)}", key=KEY
+        )
+    return free[0]
+
+
+def airframe(name: str, *, resolve=None, model: mujoco.MjModel | None = None) -> Airframe:
+    """Read the nominal parameters and the allocation of a quadrotor from its compiled model.
+
+    model: the compiled model of the quadrotor alone (compiled from ``load_spec`` if None).
+    Raises ScenarioError if the actuators are not on sites of the free body or the allocation
+    is singular.
+    """
+    if model is None:
+        spec = load_spec(name, resolve=resolve)
+        try:
+            model = spec.compile()
+        except Exception as err:
+            raise ScenarioError(f"{name!r} does not compile: {err}", key=KEY) from None
+    return _airframe(model, name)
+
+
+def _airframe(m: mujoco.MjModel, name: str) -> Airframe:
+    free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+    body = int(m.jnt_bodyid[free[0]])
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)  # poses at qpos0; everything is expressed in the body frame
+    r_body = d.xmat[body].reshape(3, 3)
+    com = d.xipos[body]
+    alloc = np.zeros((6, m.nu))
+    for a in range(m.nu):
+        if m.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_SITE:
+            raise ScenarioError(
+                f"{name!r}: actuator {m.actuator(a).name!r} must act on a site", key=KEY
+            )
+        site = int(m.actuator_trnid[a, 0])
+        if not _carried_by(m, int(m.site_bodyid[site]), body):
+            raise ScenarioError(
+                f"{name!r}: site {m.site(site).name!r} of actuator {m.actuator(a).name!r} is not "
+                "on the free body",
+                key=KEY,
+            )
+        r_site = r_body.T @ d.site_xmat[site].reshape(3, 3)  # site axes in the body frame
+        arm = r_body.T @ (d.site_xpos[site] - com)
+        gear = m.actuator_gear[a]
+        force = r_site @ gear[:3]
+        alloc[:3, a] = force
+        alloc[3:, a] = r_site @ gear[3:] + np.cross(arm, force)
+    allocation = alloc[2:]  # [f_z, tau_x, tau_y, tau_z]
+    scale = np.abs(allocation).max(axis=1, keepdims=True)
+    if np.any(scale == 0.0) or 1.0 / np.linalg.cond(allocation / scale) < _RCOND_MIN:
+        raise ScenarioError(
+            f"{name!r}: the rotors cannot produce an arbitrary thrust and three torques "
+            f"(singular allocation [f_z; tau_x; tau_y; tau_z] per ctrl = "
+            f"{np.array2string(allocation, precision=4)})",
+            key=KEY,
+        )
+    inertia = _body_frame_inertia(m, d, body)
+    ranges = np.where(
+        m.actuator_ctrllimited[:, None].astype(bool), m.actuator_ctrlrange, [[0.0, np.inf]]
+    )
+    dof = int(m.jnt_dofadr[free[0]])
+    b = np.nan
+    for i in range(m.nnumeric):
+        if m.numeric(i).name.endswith("thrust_coefficient") and m.numeric_size[i] >= 1:
+            b = float(m.numeric_data[m.numeric_adr[i]])
+    return Airframe(
+        name=name,
+        mass=float(m.body_subtreemass[body]),
+        inertia=tuple(float(x) for x in np.diag(inertia)),
+        drag=tuple(float(x) for x in m.dof_damping[dof : dof + 3]),
+        allocation=allocation,
+        inverse=np.linalg.inv(allocation),
+        ctrl_range=np.array(ranges, dtype=float),
+        thrust_per_ctrl=allocation[0].copy(),
+        thrust_coefficient=b,
+        gravity=float(np.linalg.norm(m.opt.gravity)),
+        body=m.body(body).name,
+        actuators=tuple(m.actuator(a).name for a in range(m.nu)),
+    )
+
+
+def _carried_by(m: mujoco.MjModel, b: int, root: int) -> bool:
+    """Whether body b is root or welded (no joints) to it through its ancestors."""
+    while b != root:
+        if b == 0 or m.body_jntnum[b] != 0:
+            return False
+        b = int(m.body_parentid[b])
+    return True
+
+
+def _body_frame_inertia(m: mujoco.MjModel, d: mujoco.MjData, body: int) -> np.ndarray:
+    """(3, 3) kg m^2, inertia of the subtree rigidly carried by ``body`` about its CoM, in the
+    body frame (body_inertia is in the principal frame body_iquat, whose axes may be reordered).
+    """
+    r_body = d.xmat[body].reshape(3, 3)
+    com = d.subtree_com[body]
+    total = np.zeros((3, 3))
+    for b in range(m.nbody):
+        if not _carried_by(m, b, body):
+            continue
+        r = r_body.T @ d.ximat[b].reshape(3, 3)
+        c = r_body.T @ (d.xipos[b] - com)
+        total += r @ np.diag(m.body_inertia[b]) @ r.T
+        total += m.body_mass[b] * (c @ c * np.eye(3) - np.outer(c, c))
+    return total
