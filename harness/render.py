@@ -280,6 +280,11 @@ class SceneRenderer:
         self.pose: CameraPose | None = None  # the camera of the last frame
 
     @property
+    def data(self) -> mujoco.MjData:
+        """The MjData of the last frame: its UAV bodies where the frame put them."""
+        return self._data
+
+    @property
     def width(self) -> int:
         return self._renderer.width
 

@@ -162,6 +162,37 @@ def test_each_drone_marker_is_at_its_projected_pixel(renderer, run, camera):
     assert np.linalg.norm(far - 255 * np.array(uav_color(0)), axis=1).min() > 60
 
 
+def _uav_bodies(model, qpos_adr):
+    free = {int(model.jnt_qposadr[j]): int(model.jnt_bodyid[j]) for j in range(model.njnt)}
+    return [free[int(a)] for a in qpos_adr]
+
+
+@pytest.mark.render
+def test_each_uav_body_is_placed_from_the_flight(renderer, run):
+    scenario, _, flight = run
+    renderer.frame(flight, 123, camera="follow")  # an int: sample 123
+    bodies = _uav_bodies(renderer.model, uav_qpos_addresses(renderer.model, scenario.names))
+    np.testing.assert_allclose(renderer.data.xpos[bodies], flight.p[:, 123], atol=1e-9)
+    quat = np.array(renderer.data.xquat[bodies])
+    np.testing.assert_allclose(
+        np.abs((quat * quat_from_rpy(flight.rpy[:, 123])).sum(1)), 1.0, atol=1e-9
+    )
+
+
+@pytest.mark.render
+def test_the_real_scene_places_every_uav():
+    pytest.importorskip("terrain.world")  # the scenario loader needs the terrain package
+    from uavform.scenario import load_scenario
+
+    scenario = load_scenario(Path(__file__).parents[1] / "scenarios" / "complex.toml")
+    starts = np.array([u.start for u in scenario.uav]) + [0.0, 0.0, 50.0]
+    with SceneRenderer(scenario, width=W, height=H) as r:  # mjcf.scene.build_model
+        img = r.frame(starts, 0, camera="overview")
+        bodies = _uav_bodies(r.model, uav_qpos_addresses(r.model, scenario.names))
+        np.testing.assert_allclose(r.data.xpos[bodies], starts, atol=1e-9)
+        assert img.std() > 10
+
+
 @pytest.mark.render
 def test_a_camera_pointed_away_sees_no_drone(renderer, run):
     _scenario, _, flight = run
