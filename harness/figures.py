@@ -284,13 +284,13 @@ def draw_flying_state(
         + (" (solid: flown in MuJoCo, faint: planned)" if flown else " (planned)")
     )
     axes = fig.subplots(2, 2, sharex=True)
-    panels = (
-        ("vh", "horizontal speed |v_xy| (m/s)", _get(limits, "v_horizontal"), False),
-        ("vz", "vertical speed v_z (m/s)", _get(limits, "v_vertical"), True),
-        ("ah", "horizontal acceleration |a_xy| (m/s²)", _get(limits, "a_horizontal"), False),
-        ("az", "vertical acceleration a_z (m/s²)", _get(limits, "a_vertical"), True),
+    panels = (  # key, quantity, unit, limit, limit on |value| (signed quantity)
+        ("vh", "horizontal speed |v_xy|", "m/s", _get(limits, "v_horizontal"), False),
+        ("vz", "vertical speed v_z", "m/s", _get(limits, "v_vertical"), True),
+        ("ah", "horizontal acceleration |a_xy|", "m/s²", _get(limits, "a_horizontal"), False),
+        ("az", "vertical acceleration a_z", "m/s²", _get(limits, "a_vertical"), True),
     )
-    for ax, (key, label, limit, signed) in zip(axes.ravel(), panels, strict=True):
+    for ax, (key, quantity, unit, limit, signed) in zip(axes.ravel(), panels, strict=True):
         for i, name in enumerate(names):
             c = uav_color(i)
             if flown is not None:
@@ -299,9 +299,10 @@ def draw_flying_state(
             else:
                 ax.plot(planned["t"], planned[key][i], color=c, lw=0.9, label=name)
         if limit is not None:
-            ax.axhline(limit, label=f"limit {limit:g}", **LIMIT_STYLE)
+            ax.axhline(limit, label=f"limit {limit:g} {unit}", **LIMIT_STYLE)
             if signed:
                 ax.axhline(-limit, **LIMIT_STYLE)
+        label = f"{quantity} ({unit})"
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     for ax in axes[1]:
