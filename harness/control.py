@@ -77,7 +77,8 @@ class Gains:
     yaw_zeta: float = 0.9  # 1
     paper_omega: float = 2.0  # rad/s, position and altitude loops of the "paper" mode
     integral_omega: float = 1.0  # rad/s, the integral's real pole (with integral on)
-    integral_limit: float = 1.0  # m/s^2, bound of |Ki * integral| (anti-windup)
+    integral_limit: float = 3.0  # m/s^2, bound of |Ki * integral| (anti-windup)
+    yaw_share: float = 0.5  # 1, share of the rotors' yaw authority at hover the yaw P term may use
     tilt_max: float = math.radians(35.0)  # rad, default mode's tilt limit per axis
     thrust_tilt_max: float = math.radians(60.0)  # rad, bound of the 1/(c phi c theta) term
 
@@ -100,6 +101,7 @@ class ControlLaw:
     att_kp: np.ndarray  # (3,) N m/rad, I * attitude P gain, (roll, pitch, yaw)
     att_kd: np.ndarray  # (3,) N m s/rad, I * attitude D gain
     arg_max: float  # 1, bound of the arcsin arguments (1 in paper mode)
+    yaw_err_max: float  # rad, bound of the yaw error in the P term (keeps yaw from saturating rotors)
     cos_min: float  # 1, lower bound of cos phi cos theta in Eq. 32 (paper mode: 1e-3, finite)
     inverse: np.ndarray  # (4, 4) the mixer (inverse allocation)
     ctrl_lo: np.ndarray  # (4,) ctrl limits
@@ -138,6 +140,7 @@ def make_law(frame, *, mode: Mode = "default", integral: bool = False, gains: Ga
         ki=ki,
         kv=kd if paper else kd - drag,
         integral_max=np.divide(g.integral_limit, ki, out=np.zeros(3), where=ki > 0),
+        yaw_err_max=g.yaw_share * _yaw_authority(frame) / (inertia[2] * wa[2] ** 2),
         att_kp=inertia * wa**2,
         att_kd=inertia * 2 * za * wa,
         arg_max=1.0 if paper else math.sin(g.tilt_max),
@@ -146,6 +149,17 @@ def make_law(frame, *, mode: Mode = "default", integral: bool = False, gains: Ga
         ctrl_lo=np.asarray(frame.ctrl_range, float)[:, 0].copy(),
         ctrl_hi=np.asarray(frame.ctrl_range, float)[:, 1].copy(),
     )
+
+
+def _yaw_authority(frame) -> float:
+    """N m, the largest yaw torque the rotors give at hover thrust with no roll or pitch torque
+    (the hover ctrl moved along the pure-yaw direction until a rotor reaches a limit)."""
+    c0 = frame.hover_ctrl
+    dc = frame.inverse @ np.array([0.0, 0.0, 0.0, 1.0])  # ctrl per N m of yaw torque
+    lo, hi = frame.ctrl_range[:, 0], frame.ctrl_range[:, 1]
+    with np.errstate(divide="ignore"):
+        room = np.where(dc > 0, (hi - c0) / dc, np.where(dc < 0, (lo - c0) / dc, np.inf))
+    return float(np.min(room))
 
 
 def feedforward(law: ControlLaw, ref_p: np.ndarray, ref_v: np.ndarray, ref_a: np.ndarray):
@@ -239,7 +253,8 @@ def cascade(
     att = tilt_reference(law, force, rpy[:, 2])
     cos_tilt = np.cos(rpy[:, 0]) * np.cos(rpy[:, 1])
     thrust = law.mass * force[:, 2] / np.maximum(cos_tilt, law.cos_min)  # Eq. 32
-    err = np.column_stack([att - rpy[:, :2], _wrap(yaw_ref - rpy[:, 2])])
+    yaw_err = np.clip(_wrap(yaw_ref - rpy[:, 2]), -law.yaw_err_max, law.yaw_err_max)
+    err = np.column_stack([att - rpy[:, :2], yaw_err])
     torque = law.att_kp * err - law.att_kd * omega
     torque[:, 2] += law.att_kd[2] * np.asarray(yaw_rate_ref, float)
     wrench = np.column_stack([thrust, torque])
@@ -347,6 +362,7 @@ class FastCascade:
         self._paper = paper
         self._clamp = bool(clamp)
         self._yaw_rate_gain = law.att_kd[2] / law.att_kp[2]
+        self._yaw_max, self._neg_yaw_max = np.full(u, law.yaw_err_max), np.full(u, -law.yaw_err_max)
         # The position-error integral, m s (updated in place each tick of dt s).
         self.integral = np.zeros((u, 3)) if law.integral else None
         self.dt = float(dt)
@@ -404,6 +420,7 @@ class FastCascade:
         paper, rate_gain, track_yaw, clamp = (
             self._paper, self._yaw_rate_gain, self._track_yaw, self._clamp
         )
+        yaw_max, neg_yaw_max = self._yaw_max, self._neg_yaw_max
         integral, dt, law = self.integral, self.dt, self.law
         p = qpos[:, :3]
         swap = [1, 0, 2]
@@ -440,8 +457,11 @@ class FastCascade:
             if track_yaw:
                 multiply(spin, rot, yaw_c)
                 arctan2(yaw_im, yaw_re, yaw_err)  # yaw - yaw_r, wrapped
-                if yaw_rate is not None:
-                    subtract(yaw_err, rate_gain * yaw_rate, yaw_err)
+            # (without a yaw reference this clips the measured-yaw buffer: measure() refills it)
+            maximum(yaw_err, neg_yaw_max, out=yaw_err)
+            minimum(yaw_err, yaw_max, out=yaw_err)
+            if track_yaw and yaw_rate is not None:
+                subtract(yaw_err, rate_gain * yaw_rate, yaw_err)
             # Eq. 32, the attitude PD and the mixer, then the rotor limits.
             maximum(cos_tilt, cos_min, out=tmpu)
             divide(fz, tmpu, thrust)

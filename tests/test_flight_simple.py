@@ -1,0 +1,45 @@
+"""The paper's simple scenario flown end to end: five UAVs, 1000 s, default controller."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness.flight import fly
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _bench():
+    spec = importlib.util.spec_from_file_location("bench_flight", ROOT / "scripts" / "bench_flight.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_five_uavs_follow_a_synthetic_simple_plan_within_half_a_metre():
+    bench = _bench()
+    scenario = bench.simple_scenario()
+    plan = bench.synthetic_plan(scenario)  # 1000 s, 7.2 m/s horizontal at most, from rest
+    assert plan.t[-1] == 1000.0
+    flight = fly(scenario, plan)
+    assert flight.crash_reason == ("",) * 5
+    err = flight.tracking_error()
+    assert err.max() < 0.5, err.max(axis=1)
+    assert np.linalg.norm(flight.p[:, -1] - plan.p[:, -1], axis=1).max() < 0.05
+
+
+@pytest.mark.slow
+def test_five_uavs_follow_the_planners_simple_plan_within_half_a_metre():
+    pytest.importorskip("terrain.world")
+    api = pytest.importorskip("planner.api")
+    from uavform.scenario import load_scenario
+
+    scenario = load_scenario(ROOT / "scenarios" / "simple.toml")
+    plan = api.plan(scenario)
+    flight = fly(scenario, plan)
+    assert flight.crash_reason == ("",) * len(scenario.uav)
+    assert flight.tracking_error().max() < 0.5
