@@ -1,0 +1,159 @@
+"""Benchmark of the flight loop: ``harness.flight.fly`` against the bare ``mj_step`` loop.
+
+Both fly the same model (the simple scenario's scene: five OS4 over its terrain) for the same
+simulated time, in one process, one after the other (the bare loop is timed before and after
+the flight and averaged, so that a change of machine load shows as their spread):
+
+- bare: ``for _ in range(n): mujoco.mj_step(m, d)`` at physics_dt, rotors at hover;
+- flight: ``fly(scenario, plan)``, everything included (scene build, reference, controller at
+  100 Hz, logging at 10 Hz, crash checks).
+
+The plan is the planner's for the simple scenario when ``--planner`` is given and the planner
+is installed, else a synthetic one of the same kind: five UAVs climbing from the scenario's
+starts to herringbone slots at the target over 1000 s (7.2 m/s horizontal at most).
+
+    python scripts/bench_flight.py [--quick] [--planner] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+SIMPLE = ROOT / "scenarios" / "simple.toml"
+
+
+def simple_scenario():
+    """The simple scenario; over a flat ground of our own if ``terrain.world`` is missing."""
+    from uavform.scenario import load_scenario
+
+    try:
+        return load_scenario(SIMPLE)
+    except ImportError:
+        from mjcf.flat import with_flat_ground
+        from terrain.spec import TerrainSpec, WorldBox
+        from uavform.scenario import UAV, Scenario, Target
+
+        data = tomllib.loads(SIMPLE.read_text())
+        scenario = Scenario(
+            name=data["name"],
+            world=WorldBox(**{k: tuple(v) for k, v in data["world"].items()}),
+            uav=tuple(UAV(name=u["name"], start=tuple(u["start"])) for u in data["uav"]),
+            target=Target(position=tuple(data["target"]["position"])),
+            terrain=TerrainSpec(kind="flat", resolution=data["terrain"]["resolution"]),
+            seed=data.get("seed", 0),
+        )
+        return with_flat_ground(scenario)
+
+
+def synthetic_plan(scenario, duration: float = 1000.0):
+    """Straight climbs from the starts to herringbone slots behind the target."""
+    from harness.reference import straight_plan
+
+    starts = scenario.starts
+    target = np.array(scenario.target.position)
+    back = starts[0, :2] - target[:2]
+    back /= np.linalg.norm(back)
+    ends = np.repeat(target[None], len(starts), axis=0)
+    for i in range(1, len(starts)):
+        side = 1.0 if i % 2 else -1.0
+        k = (i + 1) // 2
+        c, s = np.cos(np.radians(60.0) * side), np.sin(np.radians(60.0) * side)
+        arm = np.array([c * back[0] - s * back[1], s * back[0] + c * back[1]])
+        ends[i, :2] += 200.0 * k * arm
+    return straight_plan(scenario.names, starts, ends, duration=duration, ramp=60.0)
+
+
+def bare_loop(scenario, plan, seconds: float) -> tuple[float, int]:
+    """Wall time of the bare mj_step loop over ``seconds`` of simulated time."""
+    import mujoco
+
+    from mjcf.scene import build_model
+
+    m = build_model(scenario)
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    n = round(seconds / m.opt.timestep)
+    step = mujoco.mj_step
+    t0 = time.perf_counter()
+    for _ in range(n):
+        step(m, d)
+    return time.perf_counter() - t0, n
+
+
+def measure(quick: bool = False, planner: bool = False) -> dict:
+    """The figures, as a dict (``uavform bench`` calls this)."""
+    from harness.flight import fly
+    from harness.reference import SimplePlan
+
+    scenario = simple_scenario()
+    plan, source = None, "synthetic (straight climbs to herringbone slots)"
+    if planner:
+        try:
+            from planner.api import plan as make_plan
+
+            plan, source = make_plan(scenario), "planner.api.plan"
+        except ImportError:
+            pass
+    if plan is None:
+        plan = synthetic_plan(scenario)
+    if quick:
+        n = int(np.searchsorted(plan.t, plan.t[0] + 100.0)) + 1
+        plan = SimplePlan(t=plan.t[:n], names=plan.names, p=plan.p[:, :n], v=plan.v[:, :n],
+                          a=plan.a[:, :n])
+    seconds = float(plan.t[-1] - plan.t[0])
+    bare_before, steps = bare_loop(scenario, plan, seconds)
+    t0 = time.perf_counter()
+    flight = fly(scenario, plan)
+    wall = time.perf_counter() - t0
+    bare_after, _ = bare_loop(scenario, plan, seconds)
+    bare = 0.5 * (bare_before + bare_after)
+    err = flight.tracking_error()
+    return {
+        "status": "ok",
+        "plan": source,
+        "uavs": len(flight.names),
+        "simulated_s": seconds,
+        "physics_steps": steps,
+        "control_hz": round(1.0 / scenario.flight.control_dt, 3),
+        "bare_mj_step_s": round(bare, 4),
+        "bare_spread_s": [round(bare_before, 4), round(bare_after, 4)],
+        "bare_us_per_step": round(1e6 * bare / steps, 3),
+        "flight_s": round(wall, 4),
+        "ratio_flight_to_bare": round(wall / bare, 4),
+        "real_time_factor": round(seconds / wall, 2),
+        "tracking_error_max_m": float(np.nanmax(err)),
+        "crashes": [r for r in flight.crash_reason if r],
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="100 s of the plan instead of all")
+    ap.add_argument("--planner", action="store_true", help="fly the planner's plan if available")
+    ap.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    args = ap.parse_args(argv)
+    result = measure(quick=args.quick, planner=args.planner)
+    print(f"plan: {result['plan']}, {result['uavs']} UAVs, {result['simulated_s']:.1f} s simulated, "
+          f"{result['physics_steps']} physics steps, control at {result['control_hz']:g} Hz")
+    print(f"bare mj_step loop: {result['bare_mj_step_s']:.3f} s "
+          f"({result['bare_us_per_step']:.2f} us/step; before/after {result['bare_spread_s']})")
+    print(f"fly():             {result['flight_s']:.3f} s")
+    print(f"ratio fly / bare:  {result['ratio_flight_to_bare']:.3f}")
+    print(f"real-time factor:  {result['real_time_factor']:.1f} x")
+    print(f"tracking error max {result['tracking_error_max_m']:.4f} m, crashes {result['crashes']}")
+    if args.json:
+        from uavform._io import save_json
+
+        save_json(args.json, result)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
