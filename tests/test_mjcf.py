@@ -161,7 +161,7 @@ def test_scene_compiles_without_warnings(capfd):
     # Prefixed copies, zones translucent and non-colliding, render settings for a wide scene.
     assert [m.body(i).name for i in range(m.nbody)] == ["world", "u0_base", "u1_base"]
     for kind in ("radar", "weather"):
-        g = [i for i in range(m.ngeom) if m.geom(i).name.endswith(kind)][0]
+        g = next(i for i in range(m.ngeom) if m.geom(i).name.endswith(kind))
         assert m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0 and m.geom_rgba[g, 3] < 1
     assert (m.vis.global_.offwidth, m.vis.global_.offheight) == (1280, 720)
     assert m.vis.map.znear * m.stat.extent == pytest.approx(0.05)
@@ -174,7 +174,7 @@ def test_terrain_heights_are_exact():
     box = WorldBox((0.0, 100.0), (0.0, 80.0), (-10.0, 60.0))
     surface = peaks_surface(box)
     m = build_model(scenario(surface=surface))
-    nrow, ncol, size, pos, data = hfield_arrays(surface)
+    _, _, size, _, data = hfield_arrays(surface)
     np.testing.assert_allclose(m.hfield_data, data, atol=1e-7)  # float32 storage
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
