@@ -60,14 +60,18 @@ def constrain_step(
     a = clip_acceleration(a, limits.a_horizontal, limits.a_vertical)
     brake = 0.5 * min(limits.a_horizontal, limits.a_vertical)
     v_new = v + dt * a
-    allowed = np.sqrt(2.0 * brake * np.maximum(gaps - floor, 0.0))  # (K, U) approach speed
-    for k in range(gaps.shape[0]):
-        n = normals[k]
-        short = -allowed[k] - np.einsum("ij,ij->i", v_new, n)
-        v_new = v_new + np.maximum(short, 0.0)[:, None] * n
-    up = np.sqrt(2.0 * brake * np.maximum(hi - p, 0.0))
-    down = np.sqrt(2.0 * brake * np.maximum(p - lo, 0.0))
-    v_new = np.clip(v_new, -down, up)
+    v_top = np.hypot(limits.v_horizontal, limits.v_vertical)  # m/s, the fastest a UAV flies
+    slack = v_top * v_top / (2.0 * brake) + 2.0 * v_top * dt  # m: envelopes farther are slack
+    for k, u in zip(*np.nonzero(gaps - floor < slack), strict=True):
+        allowed = np.sqrt(2.0 * brake * max(gaps[k, u] - floor, 0.0))
+        n = normals[k, u]
+        short = -allowed - v_new[u] @ n
+        if short > 0.0:
+            v_new[u] = v_new[u] + short * n
+    if np.any(p - lo < slack) or np.any(hi - p < slack):
+        up = np.sqrt(2.0 * brake * np.maximum(hi - p, 0.0))
+        down = np.sqrt(2.0 * brake * np.maximum(p - lo, 0.0))
+        v_new = np.clip(v_new, -down, up)
     v_new = clip_velocity(v_new, limits.v_horizontal, limits.v_vertical)
     return clip_acceleration((v_new - v) / dt, limits.a_horizontal, limits.a_vertical)
 

@@ -4,9 +4,10 @@ One step k, for positions p (U, 3) and velocities v (U, 3) (row 0 the leader):
 
 1. References r (U, 3): the leader's is a point running along the guide path (``planner.guide``,
    the dead-zone remedy); wingman i's is its virtual target T*_i(k) of Eq. 8, moved out of the
-   obstacles and into the box where needed (``formation.handle_targets``, Remark 1). Their
+   obstacles and into the box where needed (``planner.targets``, Remark 1). Their
    velocity and acceleration come from finite differences of r (the acceleration low-passed).
-2. One nearest-point query of the world for the UAVs and the raw virtual targets together.
+2. At most one nearest-point query of the world, for the UAVs near an obstacle, all at once
+   (``planner.proximity``).
 3. The force of Eq. 1: q = repulsion (terrain, zones; other UAVs on wingmen) + attraction
    toward r, plus the additional control u of the Riccati solution (``planner.riccati``,
    clipped per Eq. 24) with the reference's acceleration and drag as feed-forward, minus the
@@ -30,17 +31,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import fields, formation
+from . import fields, formation, targets
 from .constraints import constrain_step, enforce_positions
 from .guide import GuidePath, NoPathError, build_guide
+from .proximity import Proximity
 from .riccati import receding_gains
 
 __all__ = ["LoopError", "NoPathError", "Trace", "run"]
 
 FF_TAU = 1.0  # s, low-pass time constant of the references' finite-difference acceleration
-RETRACT_OMEGA = 0.5  # rad/s, bandwidth of a virtual target's retraction out of the zones
-RETRACT_ACCEL = 1.0  # m/s^2, its largest acceleration along the slot
-RETRACT_SPEED = 6.0  # m/s, its largest speed along the slot
+FOLD_OMEGA = 0.5  # rad/s, bandwidth of an arm's fold out of the weather cylinders
+FOLD_SPEED = 4.0  # m/s, the outermost slot's largest speed while folding
+FOLD_ACCEL = 0.5  # m/s^2, and its largest acceleration
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,7 @@ class Trace:
     settled: bool
     guide: GuidePath
     hard_events: int  # last-resort position projections (see planner.constraints)
+    queries: int  # world.nearest calls (planner.proximity)
 
 
 class LoopError(RuntimeError):
@@ -89,15 +92,15 @@ def run(scenario, world, *, progress=None) -> Trace:
     l_e, l_w = gains.l
     floor = 1.0 / math.sqrt(2.0 * prm.l_rep)  # A: the UAVs stay outside it (PAPER.md sec. 1)
 
-    bounds = formation.ZoneBounds.of(scenario.zones, world.surface_height)
-    slot_len = np.linalg.norm(slot, axis=1)
-    groups = formation.arms(slot)
-    spacing = lim.separation + prm.d_safe_uav
+    bounds = targets.ZoneBounds.of(scenario.zones, world.surface_height)
+    groups = targets.arms(slot)
+    arm_len = np.array([max(np.hypot(*slot[g[-1], :2]), 1.0) for g in groups])
 
     s_ref, sdot = 0.0, 0.0
     _, tan0, _ = guide.at(0.0)
     frame = formation.FrameState(*formation.angles_of(tan0, theta_max))
-    reach = reach_rate = None
+    fold = fold_rate = None
+    prox = Proximity(world, clearance, n_uav, 1 + len(scenario.zones), prm.d_safe)
     n_max = math.ceil(prm.t_max / dt) + 1
     out_p = np.empty((n_max, n_uav, 3))
     out_v, out_a = np.empty_like(out_p), np.empty_like(out_p)
@@ -113,36 +116,34 @@ def run(scenario, world, *, progress=None) -> Trace:
     k = 0
     for k in range(n_max):
         r_lead, _tan_lead, _ = guide.at(s_ref)
-        offset = slot @ formation.rotation(frame.psi, frame.theta).T  # R S_i (Eq. 8)
-        lam = formation.retraction(world, bounds, p[0], offset, prm.target_margin)
-        want = formation.space_on_arms(lam * slot_len, groups, spacing)
-        if reach is None:
-            reach, reach_rate = want, np.zeros_like(want)
-        # second-order follower: the retracted target moves with bounded speed and acceleration
-        acc = np.clip(RETRACT_OMEGA**2 * (want - reach) - 2.0 * RETRACT_OMEGA * reach_rate,
-                      -RETRACT_ACCEL, RETRACT_ACCEL)
-        reach_rate = np.clip(reach_rate + dt * acc, -RETRACT_SPEED, RETRACT_SPEED)
-        reach = np.clip(reach + dt * reach_rate, 0.0, slot_len)
-        lam = reach / np.maximum(slot_len, 1e-9)
-        ref, moved = formation.place_targets(
-            p[0], offset, lam, bounds=bounds, surface_height=world.surface_height, clearance=clearance,
-            margin=prm.target_margin, lo=t_lo, hi=t_hi)
-        raw = p[0] + offset
+        rot = formation.rotation(frame.psi, frame.theta)
+        if fold is None:
+            fold = targets.arm_angles(slot, groups)
+            fold_rate = np.zeros_like(fold)
+        want = targets.fold_arms(world, bounds, p[0], rot, slot, groups, prm.target_margin, fold)
+        # second-order follower: the arm folds with bounded speed and acceleration of its tip
+        acc = np.clip(FOLD_OMEGA**2 * (want - fold) - 2.0 * FOLD_OMEGA * fold_rate,
+                      -FOLD_ACCEL / arm_len, FOLD_ACCEL / arm_len)
+        fold_rate = np.clip(fold_rate + dt * acc, -FOLD_SPEED / arm_len, FOLD_SPEED / arm_len)
+        fold = fold + dt * fold_rate
+        raw = p[0] + slot @ rot.T  # T*_i of Eq. 8
+        ref, moved = targets.place_targets(
+            p[0], targets.folded_slots(slot, groups, fold) @ rot.T, raw, bounds=bounds,
+            surface_height=world.surface_height, clearance=clearance, margin=prm.target_margin,
+            lo=t_lo, hi=t_hi)
         ref = np.vstack([r_lead, ref])
-        near = world.nearest(p)  # the one nearest-point query of the step, all UAVs at once
+        gaps, normals, fresh = prox.update(p)  # at most one nearest query, all UAVs at once
         if hist1 is None:
             hist1 = hist2 = ref
         acc_fd = (ref - 2.0 * hist1 + hist2) / (dt * dt)
         acc_ff = acc_ff + blend * (acc_fd - acc_ff)
         v_ref = (ref - hist1) / dt + 0.5 * dt * acc_ff
 
-        gaps = near.distance.copy()
-        gaps[0] -= clearance
-        normals = near.normal
         e = p - ref
         e_s = fields.saturate(e, prm.d_att)
         w = v - v_ref
-        q = fields.obstacle_repulsion(gaps, normals, prm.k_rep, prm.l_rep, prm.d_safe)
+        q = fields.obstacle_repulsion(gaps, normals, prm.k_rep, prm.l_rep, prm.d_safe) \
+            if fresh.any() else 0.0
         f_uav, nearest_uav = fields.uav_repulsion(
             p, separation=lim.separation, k=prm.k_rep_uav, l=prm.l_rep_uav, d_safe=prm.d_safe_uav,
             fallback=ref - p)
@@ -170,7 +171,9 @@ def run(scenario, world, *, progress=None) -> Trace:
 
         p_new = p + dt * v + 0.5 * dt * dt * a
         v_new = v + dt * a
-        predicted = gaps + np.einsum("kui,ui->ku", normals, p_new - p)
+        step = p_new - p
+        predicted = np.where(fresh, gaps + np.einsum("kui,ui->ku", normals, step),
+                             gaps - np.sqrt(np.sum(step * step, axis=1)))
         p_new, v_new, n_ev = enforce_positions(p_new, v_new, world, predicted, clearance=clearance,
                                                floor=floor, lo=lo, hi=hi)
         events += n_ev
@@ -204,7 +207,7 @@ def run(scenario, world, *, progress=None) -> Trace:
         t=np.arange(n) * dt, p=_uav_first(out_p[:n]), v=_uav_first(out_v[:n]),
         a=_uav_first(out_a[:n]), target=_uav_first(out_r[:n]),
         raw_target=_uav_first(out_raw[:n]), influence=out_inf[:n].T.copy(),
-        reached=reached, settled=settled, guide=guide, hard_events=events)
+        reached=reached, settled=settled, guide=guide, hard_events=events, queries=prox.queries)
 
 
 def _ramp(x: float, x0: float) -> float:

@@ -1,0 +1,243 @@
+"""Where the wingmen are steered when their virtual targets fall in an obstacle (Remark 1).
+
+PAPER.md Remark 1: a virtual target T*_i = p_lead + R S_i can fall inside a zone or under the
+terrain; the paper lets repulsion fight attraction there. We move the target instead, always
+continuously (so its finite-difference velocity and acceleration, the wingman's feed-forward,
+stay bounded), and flag the wingman as under influence while its target is moved:
+
+- weather cylinders (tall walls): the arm of the V that would cut into one is *folded back*
+  toward the leader's wake, about the leader's vertical axis (``fold_arms``), like a goose
+  closing a wing: the wingmen keep their distances to the leader along the arm and pass the
+  cylinder in a narrower V; the fold angle follows with bounded rate and acceleration.
+- radar domes: the target is pushed radially out of the dome (``ZoneBounds.push_out_of_domes``)
+  which, over a dome, mostly lifts it (folding would not help against a dome the leader flies
+  over).
+- terrain: the target is lifted to terrain + clearance + margin.
+- the box: each coordinate is brought inside the box less its margin.
+
+The last three use ``soft_floor`` (a C1 max). Frame: world ENU, metres.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ZoneBounds:
+    """Vertical cylinders that contain the zones, for a cheap first test (Z zones)."""
+
+    center: np.ndarray  # (Z, 2) m
+    radius: np.ndarray  # (Z,) m
+    z: np.ndarray  # (Z, 2) m, bottom and top (a dome: its base and its top)
+    dome: np.ndarray  # (Z,) bool, radar dome (else weather cylinder)
+
+    @classmethod
+    def of(cls, zones, surface_height) -> ZoneBounds:
+        """From the scenario's zones; a dome stands on the terrain height at its centre."""
+        if not zones:
+            return cls(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0, bool))
+        center = np.array([z.center for z in zones], float)
+        radius = np.array([z.radius for z in zones], float)
+        base = np.asarray(surface_height(center), float)
+        z = np.array([
+            (b, b + zn.radius) if zn.kind == "radar" else zn.z for zn, b in zip(zones, base,
+                                                                               strict=True)
+        ], float)
+        return cls(center, radius, z, np.array([zn.kind == "radar" for zn in zones]))
+
+    def may_cross(self, a: np.ndarray, b: np.ndarray, margin: float) -> np.ndarray:
+        """(W,) bool: segment a (3,) -> b[i] (W, 3) may pass within ``margin`` of a cylinder."""
+        if not np.any(~self.dome):
+            return np.zeros(len(b), bool)
+        d = b[:, None, :2] - a[:2]  # (W, 1, 2)
+        c = self.center[None] - a[:2]  # (1, Z, 2)
+        f = np.clip(np.sum(c * d, -1) / np.maximum(np.sum(d * d, -1), 1e-12), 0.0, 1.0)
+        horiz = np.linalg.norm(c - f[..., None] * d, axis=-1) < self.radius + margin
+        zlo = np.minimum(a[2], b[:, 2])[:, None]
+        zhi = np.maximum(a[2], b[:, 2])[:, None]
+        vert = (zhi > self.z[:, 0] - margin) & (zlo < self.z[:, 1] + margin)
+        return np.any(horiz & vert & ~self.dome, axis=1)
+
+    def push_out_of_domes(self, pts: np.ndarray, margin: float) -> np.ndarray:
+        """Targets pts (W, 3) pushed radially out of each dome to a gap of ``margin``.
+
+        The dome is a half ball on the terrain at its centre (``terrain.zones.Dome``); above
+        its base its outward normal is radial from the centre, so the push is continuous
+        (``soft_floor`` on the gap). Used for targets only; the UAVs' safety is the repulsion's
+        and the hard constraints'.
+        """
+        domes = np.flatnonzero(self.dome)
+        if not domes.size:
+            return pts
+        c = np.concatenate([self.center[domes], self.z[domes, :1]], axis=1)  # (D, 3)
+        d = pts[:, None, :] - c[None]  # (W, D, 3)
+        dist = np.sqrt(np.sum(d * d, axis=-1))
+        gap = dist - self.radius[domes]
+        if np.all(gap >= margin + SOFT_WIDTH):
+            return pts
+        lift = soft_floor(gap, margin, SOFT_WIDTH) - gap  # (W, D), 0 where clear
+        unit = np.where(dist[..., None] > 1e-9, d / np.maximum(dist, 1e-9)[..., None],
+                        np.array([0.0, 0.0, 1.0]))
+        out = pts + np.sum(lift[..., None] * unit, axis=1)
+        return out
+
+
+FOLD_STEPS = 18  # candidate fold angles between the arm's own and FOLD_MIN
+FOLD_SAMPLES = 24  # samples along each candidate arm
+# rad, the farthest an arm folds: 30 deg past the backward axis, onto the other side (30 deg
+# short of the herringbone's other arm). An arm passing a cylinder folds behind the leader;
+# as the cylinder recedes toward the leader's wake, the arm can keep clear of it by swinging
+# past the wake instead of sweeping its wingmen back through the cylinder.
+FOLD_MIN = math.radians(-30.0)
+
+
+def arms(slot: np.ndarray) -> list[np.ndarray]:
+    """Groups of wingmen whose slots lie on one ray from the leader (an arm of the V), each
+    sorted from the leader outward (a lone slot is an arm of one). slot (W, 3)."""
+    norm = np.maximum(np.linalg.norm(slot, axis=1), 1e-9)
+    unit = slot / norm[:, None]
+    groups: list[list[int]] = []
+    for i in np.argsort(norm, kind="stable"):
+        for g in groups:
+            if np.linalg.norm(unit[g[0]] - unit[i]) < 1e-6:
+                g.append(int(i))
+                break
+        else:
+            groups.append([int(i)])
+    return [np.array(g) for g in groups]
+
+
+def arm_angles(slot: np.ndarray, groups: list[np.ndarray]) -> np.ndarray:
+    """(A,) rad, each arm's horizontal angle from the backward axis (0 straight behind)."""
+    out = slot[[g[-1] for g in groups]]
+    return np.arctan2(np.abs(out[:, 1]), -out[:, 0])
+
+
+def folded_slots(slot: np.ndarray, groups: list[np.ndarray], angle: np.ndarray) -> np.ndarray:
+    """The slots (W, 3) with arm a turned to the half-angle angle[a] (rad) from the backward
+    axis (negative: past it, on the other side), keeping each slot's horizontal distance to
+    the leader and its height."""
+    out = slot.copy()
+    for g, phi in zip(groups, angle, strict=True):
+        r = np.hypot(slot[g, 0], slot[g, 1])
+        side = np.where(slot[g, 1] < 0.0, -1.0, 1.0)
+        out[g, 0] = -r * math.cos(phi)
+        out[g, 1] = side * r * math.sin(phi)
+    return out
+
+
+def fold_arms(world, bounds: ZoneBounds, p_lead: np.ndarray, rot: np.ndarray,
+              slot: np.ndarray, groups: list[np.ndarray], margin: float,
+              current: np.ndarray) -> np.ndarray:
+    """(A,) rad, the half-angle each arm should fold to, from its ``current`` one.
+
+    An arm (the segment from the leader to its outermost slot, rot (3, 3) = R(psi, theta)) is
+    clear at a half-angle when it keeps ``margin`` (or 0.9 of the leader's own gap, if smaller)
+    from every weather cylinder. A clear arm opens up to the top of its clear interval (at most
+    its own angle); a blocked one folds to the nearest clear angle below (at least FOLD_MIN),
+    or above if there is none below. The arm never jumps over a blocked interval while it is
+    clear, so it does not sweep its wingmen through a cylinder. Crossings are interpolated on
+    the gap between candidate angles, so the answer moves continuously with the leader.
+    """
+    own = arm_angles(slot, groups)
+    ends = p_lead + slot[[g[-1] for g in groups]] @ rot.T
+    if np.allclose(current, own) and not bounds.may_cross(p_lead, ends, margin).any():
+        return own
+    n_arm = len(groups)
+    frac = np.linspace(0.0, 1.0, FOLD_STEPS + 1)
+    low = np.minimum(FOLD_MIN, own)  # (A,), rad
+    cand = low[:, None] + frac[None, :] * (own - low)[:, None]  # ascending, (A, J+1)
+    out_slot = slot[[g[-1] for g in groups]]
+    r = np.hypot(out_slot[:, 0], out_slot[:, 1])[:, None]
+    side = np.where(out_slot[:, 1] < 0.0, -1.0, 1.0)[:, None]
+    arm = np.stack([-r * np.cos(cand), side * r * np.sin(cand),
+                    np.broadcast_to(out_slot[:, 2:3], cand.shape)], axis=-1)  # (A, J+1, 3)
+    f = np.linspace(0.0, 1.0, FOLD_SAMPLES + 1)[1:]
+    pts = p_lead + f[None, None, :, None] * (arm @ rot.T)[:, :, None, :]  # (A, J+1, M, 3)
+    dist = np.asarray(world.zone_signed_distance(np.vstack([pts.reshape(-1, 3), p_lead])))
+    dist = dist[~bounds.dome]
+    thr = min(margin, 0.9 * dist[:, -1].min())
+    gap = dist[:, :-1].min(axis=0).reshape(n_arm, FOLD_STEPS + 1, FOLD_SAMPLES).min(axis=2)
+    return np.array([_fold_one(cand[a], gap[a] - thr, float(current[a])) for a in range(n_arm)])
+
+
+def _fold_one(cand: np.ndarray, margin: np.ndarray, now: float) -> float:
+    """The fold of one arm: candidates ascending (J+1,), their clearance margin (>= 0 clear)."""
+    now = min(max(now, cand[0]), cand[-1])
+    m_now = float(np.interp(now, cand, margin))
+    j = int(np.clip(np.searchsorted(cand, now, side="right"), 1, len(cand) - 1))
+    if m_now >= 0.0:  # clear: open up to the top of the clear interval
+        above = np.flatnonzero(margin[j:] < 0.0)
+        if not above.size:
+            return float(cand[-1])
+        k = j + int(above[0])  # first blocked candidate above; its predecessor (or now) clear
+        lo_a, lo_m = (cand[k - 1], margin[k - 1]) if k - 1 >= j else (now, m_now)
+        return _crossing(lo_a, lo_m, cand[k], margin[k])
+    below = np.flatnonzero(margin[:j] >= 0.0)
+    if below.size:  # blocked: fold to the nearest clear angle below
+        k = int(below[-1])
+        hi_a, hi_m = (cand[k + 1], margin[k + 1]) if k + 1 < j else (now, m_now)
+        return _crossing(cand[k], margin[k], hi_a, hi_m)
+    above = np.flatnonzero(margin[j:] >= 0.0)
+    if above.size:  # nothing clear below: the nearest clear angle above
+        k = j + int(above[0])
+        lo_a, lo_m = (cand[k - 1], margin[k - 1]) if k - 1 >= j else (now, m_now)
+        return _crossing(lo_a, lo_m, cand[k], margin[k])
+    return float(cand[0])
+
+
+def _crossing(a0: float, m0: float, a1: float, m1: float) -> float:
+    """The angle between a0 and a1 where the margin, linear between m0 and m1, is 0."""
+    if m0 == m1:
+        return a0 if m0 >= 0.0 else a1
+    w = min(max(m0 / (m0 - m1), 0.0), 1.0)
+    return float(a0 + w * (a1 - a0))
+
+
+def place_targets(
+    p_lead: np.ndarray,
+    offset: np.ndarray,
+    raw: np.ndarray,
+    *,
+    bounds: ZoneBounds,
+    surface_height,
+    clearance: float,
+    margin: float,
+    lo: np.ndarray,
+    hi: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The targets the wingmen are steered to, from T*_i = p_lead + offset_i (Eq. 8).
+
+    offset (W, 3) m = R(psi, theta) S_i with the arms folded out of the weather cylinders
+    (``fold_arms``, smoothed by the caller), raw (W, 3) the unfolded T*_i. The target is then
+    pushed out of the domes
+    (``ZoneBounds.push_out_of_domes``), its height raised to terrain +
+    clearance + margin where lower, and each coordinate brought into [lo, hi] (the box less
+    its margin), both with ``soft_floor`` so the target and its velocity stay continuous.
+    Returns the targets (W, 3) and whether each differs from T*_i by more than MOVED_TOL (W,).
+    """
+    out = bounds.push_out_of_domes(p_lead + offset, margin)
+    ground = surface_height(out[:, :2]) + clearance + margin
+    out[:, 2] = ground + soft_floor(out[:, 2] - ground, 0.0, SOFT_WIDTH)
+    out = -soft_floor(-soft_floor(out, lo, SOFT_WIDTH), -hi, SOFT_WIDTH)
+    moved = np.linalg.norm(out - raw, axis=-1) > MOVED_TOL
+    return out, moved
+
+
+MOVED_TOL = 0.01  # m: a target moved by less is not counted as moved (float noise)
+SOFT_WIDTH = 20.0  # m, half-width of the rounded corner of soft_floor
+
+
+def soft_floor(x, floor, width: float):
+    """max(x, floor) with its corner rounded over floor +- width (C1: a quadratic blend).
+
+    Equal to x for x >= floor + width and to floor for x <= floor - width.
+    """
+    x = np.asarray(x, float)
+    d = x - floor
+    blend = floor + (d + width) ** 2 / (4.0 * width)
+    return np.where(d >= width, x, np.where(d <= -width, floor, blend))

@@ -1,0 +1,112 @@
+"""Virtual targets moved out of obstacles (planner.targets, PAPER.md Remark 1)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planner import formation, targets
+from planner.params import FormationSpec
+
+
+def test_soft_floor_is_c1_and_exact_outside_its_band():
+    x = np.linspace(-50.0, 50.0, 100001)
+    y = targets.soft_floor(x, 10.0, 20.0)
+    assert np.all(y >= np.maximum(x, 10.0) - 1e-12)
+    assert np.array_equal(y[x >= 30.0], x[x >= 30.0])
+    assert np.all(y[x <= -10.0] == 10.0)
+    slope = np.diff(y) / np.diff(x)
+    assert np.abs(np.diff(slope)).max() < 1e-3  # no kink
+
+
+class _Cylinder:
+    """A world with one weather cylinder, radius 100 m around (0, 0), z 0..1000 m."""
+
+    def zone_signed_distance(self, pts):
+        pts = np.asarray(pts, float)
+        return (np.linalg.norm(pts[..., :2], axis=-1) - 100.0)[None]
+
+
+CYL = targets.ZoneBounds(np.zeros((1, 2)), np.array([100.0]), np.array([[0.0, 1000.0]]),
+                         np.array([False]))
+
+
+def test_arms_group_the_herringbone_rays():
+    slot = formation.slots(FormationSpec(), 4)
+    assert sorted(map(tuple, targets.arms(slot))) == [(0, 2), (1, 3)]
+    assert np.allclose(targets.arm_angles(slot, targets.arms(slot)), math.radians(60.0))
+    lone = formation.slots(FormationSpec(), 1)
+    assert [list(g) for g in targets.arms(lone)] == [[0]]
+
+
+def test_folded_slots_keep_distance_side_and_height():
+    slot = formation.slots(FormationSpec(), 4)
+    groups = targets.arms(slot)
+    slot[:, 2] = [1.0, 2.0, 3.0, 4.0]
+    out = targets.folded_slots(slot, groups, np.array([0.2, 0.3]))
+    assert np.allclose(np.hypot(out[:, 0], out[:, 1]), np.hypot(slot[:, 0], slot[:, 1]))
+    assert np.array_equal(np.sign(out[:, 1]), np.sign(slot[:, 1]))
+    assert np.array_equal(out[:, 2], slot[:, 2])
+    unchanged = targets.folded_slots(slot, groups, targets.arm_angles(slot, groups))
+    assert np.allclose(unchanged, slot)
+
+
+def test_fold_clears_the_cylinder_and_moves_continuously():
+    # leader flying east past the cylinder, 150 m south of its axis: the left arm (north)
+    # would cut into it while the leader passes
+    slot = formation.slots(FormationSpec(spacing=150.0), 4)
+    groups = targets.arms(slot)
+    rot = formation.rotation(0.0, 0.0)
+    own = targets.arm_angles(slot, groups)
+    phi, angles, clear, jumps = own.copy(), [], [], []
+    for x in np.linspace(-600.0, 900.0, 1501):  # 1 m steps
+        lead = np.array([x, -150.0, 500.0])
+        want = targets.fold_arms(_Cylinder(), CYL, lead, rot, slot, groups, 20.0, phi)
+        jumps.append(np.abs(want - phi).max())
+        phi = phi + np.clip(want - phi, -0.02, 0.02)  # the planner's rate-limited follower
+        angles.append(phi)
+        wing = lead + targets.folded_slots(slot, groups, phi) @ rot.T
+        clear.append(_Cylinder().zone_signed_distance(wing)[0].min())
+    angles = np.array(angles)
+    assert np.allclose(angles[0], own) and np.allclose(angles[-1], own)
+    assert angles[:, 1].min() < own[1] - 0.5  # the left arm folded behind the leader
+    assert np.allclose(angles[:, 0], own[0])  # the right arm never had to
+    assert angles.min() >= targets.FOLD_MIN - 1e-12
+    assert min(clear) > 0.0  # no wingman target inside the cylinder
+    # up to the deepest fold (the cylinder beside the arm) the wanted angle moves in small
+    # steps; after it, it may open at once, the whole sweep being clear
+    deepest = int(np.argmin(angles[:, 1]))
+    assert np.max(np.array(jumps)[:deepest]) < 0.05
+
+
+def test_place_targets_lifts_clamps_and_pushes_out_of_domes():
+    dome = targets.ZoneBounds(np.array([[0.0, 0.0]]), np.array([300.0]),
+                              np.array([[0.0, 300.0]]), np.array([True]))
+    lead = np.array([0.0, -500.0, 200.0])
+    offset = np.array([[0.0, 400.0, 0.0], [0.0, 0.0, -190.0], [5000.0, 0.0, 0.0]])
+    out, moved = targets.place_targets(
+        lead, offset, lead + offset, bounds=dome,
+        surface_height=lambda xy: np.zeros(xy.shape[:-1]), clearance=30.0, margin=50.0,
+        lo=np.array([-1000.0, -1000.0, 0.0]), hi=np.array([1000.0, 1000.0, 1000.0]))
+    assert np.linalg.norm(out[0]) >= 300.0 + 30.0  # out of the dome (soft floor: margin - w)
+    assert out[1, 2] >= 30.0 + 30.0  # above terrain + clearance + (margin - soft width)
+    assert out[2, 0] <= 1000.0
+    assert moved.all()
+    same, moved = targets.place_targets(
+        lead, np.array([[0.0, -300.0, 0.0]]), lead + np.array([[0.0, -300.0, 0.0]]),
+        bounds=dome, surface_height=lambda xy: np.zeros(xy.shape[:-1]), clearance=30.0,
+        margin=50.0, lo=np.full(3, -1e4), hi=np.full(3, 1e4))
+    assert not moved.any() and np.allclose(same, lead + [0.0, -300.0, 0.0])
+
+
+def test_dome_push_is_continuous():
+    dome = targets.ZoneBounds(np.array([[0.0, 0.0]]), np.array([300.0]),
+                              np.array([[0.0, 300.0]]), np.array([True]))
+    xs = np.linspace(-600.0, 600.0, 2401)
+    pts = np.stack([xs, np.zeros_like(xs), np.full_like(xs, 250.0)], axis=1)
+    out = dome.push_out_of_domes(pts, 50.0)
+    assert np.all(np.linalg.norm(out, axis=1) >= 300.0 + 30.0 - 1e-9)
+    assert np.abs(np.diff(out, axis=0)).max() < 5.0  # 0.5 m apart in, a few metres out
+    assert pytest.approx(out[0]) == pts[0]
