@@ -70,8 +70,8 @@ def synthetic_plan(scenario, duration: float = 1000.0):
     return straight_plan(scenario.names, starts, ends, duration=duration, ramp=60.0)
 
 
-def bare_loop(scenario, plan, seconds: float) -> tuple[float, int]:
-    """Wall time of the bare mj_step loop over ``seconds`` of simulated time."""
+def bare_loop(scenario, plan, seconds: float) -> tuple[float, float, int]:
+    """Wall and CPU time of the bare mj_step loop over ``seconds`` of simulated time."""
     import mujoco
 
     from mjcf.scene import build_model
@@ -81,10 +81,10 @@ def bare_loop(scenario, plan, seconds: float) -> tuple[float, int]:
     mujoco.mj_resetDataKeyframe(m, d, 0)
     n = round(seconds / m.opt.timestep)
     step = mujoco.mj_step
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(n):
         step(m, d)
-    return time.perf_counter() - t0, n
+    return time.perf_counter() - t0, time.process_time() - c0, n
 
 
 def measure(quick: bool = False, planner: bool = False) -> dict:
@@ -108,12 +108,13 @@ def measure(quick: bool = False, planner: bool = False) -> dict:
         plan = SimplePlan(t=plan.t[:n], names=plan.names, p=plan.p[:, :n], v=plan.v[:, :n],
                           a=plan.a[:, :n])
     seconds = float(plan.t[-1] - plan.t[0])
-    bare_before, steps = bare_loop(scenario, plan, seconds)
-    t0 = time.perf_counter()
+    bare_before, cpu_before, steps = bare_loop(scenario, plan, seconds)
+    t0, c0 = time.perf_counter(), time.process_time()
     flight = fly(scenario, plan)
-    wall = time.perf_counter() - t0
-    bare_after, _ = bare_loop(scenario, plan, seconds)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    bare_after, cpu_after, _ = bare_loop(scenario, plan, seconds)
     bare = 0.5 * (bare_before + bare_after)
+    bare_cpu = 0.5 * (cpu_before + cpu_after)
     err = flight.tracking_error()
     return {
         "status": "ok",
@@ -127,6 +128,7 @@ def measure(quick: bool = False, planner: bool = False) -> dict:
         "bare_us_per_step": round(1e6 * bare / steps, 3),
         "flight_s": round(wall, 4),
         "ratio_flight_to_bare": round(wall / bare, 4),
+        "ratio_cpu": round(cpu / bare_cpu, 4),  # the same in process CPU time (less load noise)
         "real_time_factor": round(seconds / wall, 2),
         "tracking_error_max_m": float(np.nanmax(err)),
         "crashes": [r for r in flight.crash_reason if r],
@@ -145,7 +147,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"bare mj_step loop: {result['bare_mj_step_s']:.3f} s "
           f"({result['bare_us_per_step']:.2f} us/step; before/after {result['bare_spread_s']})")
     print(f"fly():             {result['flight_s']:.3f} s")
-    print(f"ratio fly / bare:  {result['ratio_flight_to_bare']:.3f}")
+    print(f"ratio fly / bare:  {result['ratio_flight_to_bare']:.3f} (wall), "
+          f"{result['ratio_cpu']:.3f} (CPU time)")
     print(f"real-time factor:  {result['real_time_factor']:.1f} x")
     print(f"tracking error max {result['tracking_error_max_m']:.4f} m, crashes {result['crashes']}")
     if args.json:

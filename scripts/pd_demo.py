@@ -95,7 +95,8 @@ def draw(flight, out: Path, controller: str) -> list[Path]:
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     ax.plot(*r.T, "r-", lw=2, label="reference")
     ax.plot(*p.T, "b--", lw=1.5, label="MuJoCo flight")
-    ax.set(xlabel="x east (m)", ylabel="y north (m)", zlabel="z up (m)", title="Path (3-D)")
+    ax.set(xlabel="x east (m)", ylabel="y north (m)", zlabel="z up (m)", title="Path (3-D)",
+           zlim=(ALTITUDE - 1.0, ALTITUDE + 1.0))
     ax.legend()
     ax2 = fig.add_subplot(1, 2, 2)
     ax2.plot(r[:, 0], r[:, 1], "r-", lw=2, label="reference")
