@@ -14,7 +14,7 @@ import test_planner_fakes
 
 from planner import PlanningError, plan
 from planner.api import Plan, formed_times
-from uavform.scenario import load_scenario
+from uavform.scenario import load_scenario, scenario_from_dict
 
 test_planner_fakes.install()  # a terrain.world stand-in until the real one lands
 
@@ -197,7 +197,12 @@ def test_never_reaching_the_target_is_a_planning_error():
 
 
 def test_progress_is_reported_monotonically():
-    s = load_scenario(ROOT / "scenarios" / "trap.toml")
+    s = scenario_from_dict({
+        "name": "tiny", "world": {"x": [0.0, 1500.0], "y": [0.0, 1000.0], "z": [0.0, 500.0]},
+        "uav": [{"name": "lead", "start": [100.0, 500.0, 200.0]},
+                {"name": "w1", "start": [50.0, 400.0, 200.0]}],
+        "target": {"position": [1400.0, 500.0, 250.0]}, "formation": {"spacing": 50.0},
+        "planner": {"dt": 0.2}})
     seen = []
     plan(s, progress=seen.append)
     assert 1 < len(seen) <= 300
