@@ -264,11 +264,11 @@ def cascade(
 class FastCascade:
     """``cascade`` for fixed state arrays, with preallocated buffers: the per-tick fast path.
 
-    About 25 numpy calls a tick, each on a few numbers, so the per-call overhead is the cost:
+    About 20 numpy calls a tick, each on a few numbers, so the per-call overhead is the cost:
     nothing is allocated or sliced per tick (every view is bound here), every operand is a
-    contiguous array or a 1-D view (2-D strided views cost 3x more per call), the linear maps
-    (position PD, attitude PD and the mixer) are folded into four small matrix products, and
-    the yaw rotation and the yaw-error wrap are products of unit complex numbers.
+    contiguous array or a 1-D view (a 2-D strided view costs 3 to 4 times more per call), the
+    linear maps (position PD, attitude PD and the mixer) are folded into four small matrix
+    products, and the yaw rotation and the yaw-error wrap are products of unit complex numbers.
 
     qpos: (U, 7) [x y z qw qx qy qz] and qvel: (U, 6) [v world, omega body] blocks of the free
     joints (views of MjData, or buffers the caller fills with noisy measurements); xmat: (U, 9)
@@ -278,12 +278,15 @@ class FastCascade:
     yaw reference is 0 throughout (two numpy calls fewer: the error is the measured yaw);
     clamp: False to leave the rotor limits to MuJoCo (actuators with ctrllimited clamp ctrl
     to ctrlrange in mj_step; two calls fewer, and ``out`` then holds the unclamped ctrl).
-    Per tick: ``measure()`` (attitude into ``roll_mpitch`` = [phi, -theta] and ``yaw``; edit
-    them for noise), then ``__call__(ff, spin)`` with one tick of ``prepare``'s output.
 
-    Signs, folded into the constants: the force is stored [fy, fx, fz, 0], so that times
-    exp(i (yaw + pi)) its complex part fy + i fx becomes -fyb - i fxb; the tilt is handled as
-    [phi, -theta] (arcsin(R20) = -theta) and the yaw error as yaw - yaw_r.
+    Per tick: ``measure()`` (attitude into ``meas`` = [phi; -theta] and ``yaw``; read ``rpy()``
+    or add noise to them now), then ``__call__(ff, spin)`` with one tick of ``prepare``'s
+    output (which may overwrite ``yaw``).
+
+    Layout and signs, folded into the constants: the force is (U, 4) [fy, fx, fz, 0], so that
+    times exp(i (yaw + pi)) its complex part fy + i fx becomes -fyb - i fxb; the second half
+    works on a (4, U) block x = [phi_r - phi; -(theta_r - theta); yaw - yaw_r; fz / (c phi c
+    theta)] whose rows are contiguous, and ctrl = x.T @ mix_x + qvel @ mix_w.
     """
 
     def __init__(
@@ -309,60 +312,55 @@ class FastCascade:
             )
         self.law, self.n = law, u
         self._qpos, self._qvel, self._out = qpos, qvel, out
-        # Measured attitude: [phi, -theta] and psi, rad.
-        self.roll_mpitch = np.zeros((u, 2))
-        self._ty = np.zeros((u, 2))  # [fz / (c phi c theta), yaw - yaw_r]
-        self._thrust, self._yaw_err = self._ty[:, 0], self._ty[:, 1]
-        self._track_yaw = bool(yaw_ref)
-        # Without a yaw reference (psi_r = 0) the yaw error is the measured yaw itself.
-        self.yaw = np.zeros(u) if self._track_yaw else self._yaw_err
-        self._roll, self._mpitch = self.roll_mpitch[:, 0], self.roll_mpitch[:, 1]
+        self._track_yaw, self._clamp, self._paper = bool(yaw_ref), bool(clamp), law.mode == "paper"
+        self._x = np.zeros((4, u))  # see the class doc
+        # Measured attitude: [phi; -theta] (arcsin(R20) = -theta) and yaw, rad. Without a yaw
+        # reference the yaw error is the measured yaw itself: measure() writes it into x[2].
+        self.meas = np.zeros((2, u))
+        self.yaw = np.zeros(u) if self._track_yaw else self._x[2]
         self._r00, self._r10, self._r20 = xmat[:, 0], xmat[:, 3], xmat[:, 6]
         self._r21, self._r22 = xmat[:, 7], xmat[:, 8]
         self._cos_tilt = self._r22 if cos_tilt is None else cos_tilt
-        # Outer loop output [fy, fx, fz, 0] and its yaw-frame form.
-        self._force = np.zeros((u, 4))
+        # Outer loop.
+        self._force = np.zeros((u, 4))  # [fy, fx, fz, 0]
         self._tmp4 = np.zeros((u, 4))
+        self._tmp3 = np.zeros((u, 3))
         self._fh = self._force[:, :2].view(np.complex128)[:, 0]  # fy + i fx
         self._fz = self._force[:, 2]
         self._arg = np.zeros(u, np.complex128)  # i (yaw + pi)
         self._arg_im = self._arg.view(float).reshape(u, 2)[:, 1]
         self._rot = np.zeros(u, np.complex128)  # exp(i (yaw + pi))
         self._fb = np.zeros(u, np.complex128)  # -fyb - i fxb
-        self._fb_f = self._fb.view(float).reshape(u, 2)  # [-fyb, -fxb]
-        self._mfyb, self._mfxb = self._fb_f[:, 0], self._fb_f[:, 1]
+        fb = self._fb.view(float).reshape(u, 2)
+        self._mfyb, self._mfxb = fb[:, 0], fb[:, 1]
         self._hyp = np.zeros(u)
-        self._tilt = np.zeros((u, 2))  # [phi_r, -theta_r], then the tilt error
-        self._phi_r, self._mtheta_r = self._tilt[:, 0], self._tilt[:, 1]
         self._yaw_c = np.zeros(u, np.complex128)  # exp(i (yaw - yaw_r))
         yaw_f = self._yaw_c.view(float).reshape(u, 2)
         self._yaw_re, self._yaw_im = yaw_f[:, 0], yaw_f[:, 1]
         self._tmpu = np.zeros(u)
-        self._tmp3 = np.zeros((u, 3))
         # Linear maps. force = ff + qpos @ wq + qvel @ wv.
-        self._wq = np.zeros((7, 4))
-        self._wv = np.zeros((6, 4))
+        self._wq, self._wv = np.zeros((7, 4)), np.zeros((6, 4))
         self._wq[[0, 1, 2], [1, 0, 2]] = -law.kp
         self._wv[[0, 1, 2], [1, 0, 2]] = -law.kv
-        # ctrl = tilt_err @ m_t + [thrust, yaw_err] @ m_y + qvel @ m_w: the attitude PD
-        # (I Kp_att e - I Kd_att omega) and Eq. 32's m, through the mixer (rows of inverse.T).
-        mix = np.asarray(law.inverse, float).T  # rows: uc1, tau_x, tau_y, tau_z
-        self._m_t = np.stack([law.att_kp[0] * mix[1], -law.att_kp[1] * mix[2]])
-        self._m_y = np.stack([law.mass * mix[0], -law.att_kp[2] * mix[3]])
-        self._m_w = np.zeros((6, 4))
-        self._m_w[3:] = -law.att_kd[:, None] * mix[1:]
-        # Constants with the operands' shapes (no broadcasting or conversion per call).
-        paper = law.mode == "paper"
-        lim = 1.0 if paper else math.asin(law.arg_max)
-        self._lim, self._neg_lim = np.full((u, 2), lim), np.full((u, 2), -lim)
+        # ctrl = x.T @ mix_x + qvel @ mix_w: the attitude PD (I Kp_att e - I Kd_att omega) and
+        # Eq. 32's m, through the mixer (rows of inverse.T: uc1, tau_x, tau_y, tau_z).
+        mix = np.asarray(law.inverse, float).T
+        self._mix_x = np.stack(
+            [law.att_kp[0] * mix[1], -law.att_kp[1] * mix[2], -law.att_kp[2] * mix[3],
+             law.mass * mix[0]]
+        )
+        self._mix_w = np.zeros((6, 4))
+        self._mix_w[3:] = -law.att_kd[:, None] * mix[1:]
+        # Bounds of x[0:3] (the tilt reference, or the arcsin argument, and the yaw error),
+        # and the other constants, with the operands' shapes.
+        tilt = 1.0 if self._paper else math.asin(law.arg_max)
+        self._hi3 = np.array([[tilt], [tilt], [law.yaw_err_max]]) * np.ones((1, u))
+        self._lo3 = -self._hi3
         self._lo, self._hi = np.tile(law.ctrl_lo, (u, 1)), np.tile(law.ctrl_hi, (u, 1))
         self._pi = np.full(u, math.pi)
-        self._inv_g = np.full((u, 2), 1.0 / law.gravity)
+        self._inv_g = np.full(u, 1.0 / law.gravity)
         self._cos_min = np.full(u, law.cos_min)
-        self._paper = paper
-        self._clamp = bool(clamp)
         self._yaw_rate_gain = law.att_kd[2] / law.att_kp[2]
-        self._yaw_max, self._neg_yaw_max = np.full(u, law.yaw_err_max), np.full(u, -law.yaw_err_max)
         # The position-error integral, m s (updated in place each tick of dt s).
         self.integral = np.zeros((u, 3)) if law.integral else None
         self.dt = float(dt)
@@ -381,16 +379,16 @@ class FastCascade:
         return ff, spin
 
     def measure(self) -> None:
-        """Roll, -pitch, yaw (ZYX) of the bound rotation matrices into roll_mpitch and yaw."""
-        np.arctan2(self._r21, self._r22, out=self._roll)
-        np.arcsin(self._r20, out=self._mpitch)
+        """Roll, -pitch (ZYX) into ``meas`` and yaw into ``yaw``, from the rotation matrices."""
+        np.arctan2(self._r21, self._r22, out=self.meas[0])
+        np.arcsin(self._r20, out=self.meas[1])
         np.arctan2(self._r10, self._r00, out=self.yaw)
 
     def rpy(self, out: np.ndarray | None = None) -> np.ndarray:
-        """(U, 3) rad, the measured roll, pitch, yaw."""
+        """(U, 3) rad, the measured roll, pitch, yaw (read between measure() and the tick)."""
         out = np.empty((self.n, 3)) if out is None else out
-        out[:, 0] = self._roll
-        np.negative(self._mpitch, out=out[:, 1])
+        out[:, 0] = self.meas[0]
+        np.negative(self.meas[1], out=out[:, 1])
         out[:, 2] = self.yaw
         return out
 
@@ -401,7 +399,8 @@ class FastCascade:
         return self._tick(ff, spin, ref_p, yaw_rate)
 
     def _build(self):
-        """The tick as a closure over every buffer and view (locals, positional ``out``)."""
+        """The tick as a closure over every buffer and view (locals; positional ``out`` where
+        numpy allows it)."""
         dot, add, subtract, multiply = np.dot, np.add, np.subtract, np.multiply
         maximum, minimum, exp, arctan2, hypot, arcsin, divide = (
             np.maximum, np.minimum, np.exp, np.arctan2, np.hypot, np.arcsin, np.divide
@@ -409,18 +408,18 @@ class FastCascade:
         qpos, qvel, out = self._qpos, self._qvel, self._out
         force, tmp4, tmp3, wq, wv = self._force, self._tmp4, self._tmp3, self._wq, self._wv
         yaw, pi, arg, arg_im, rot = self.yaw, self._pi, self._arg, self._arg_im, self._rot
-        fh, fb, fb_f, mfyb, mfxb = self._fh, self._fb, self._fb_f, self._mfyb, self._mfxb
-        fz, hyp, tilt, phi_r, mtheta_r = self._fz, self._hyp, self._tilt, self._phi_r, self._mtheta_r
-        neg_lim, lim, inv_g, roll_mpitch = self._neg_lim, self._lim, self._inv_g, self.roll_mpitch
-        yaw_c, yaw_re, yaw_im, yaw_err = self._yaw_c, self._yaw_re, self._yaw_im, self._yaw_err
-        cos_tilt, cos_min, tmpu, thrust, ty = (
-            self._cos_tilt, self._cos_min, self._tmpu, self._thrust, self._ty
+        fh, fb, mfyb, mfxb, fz, hyp = (
+            self._fh, self._fb, self._mfyb, self._mfxb, self._fz, self._hyp
         )
-        m_t, m_y, m_w, lo, hi = self._m_t, self._m_y, self._m_w, self._lo, self._hi
-        paper, rate_gain, track_yaw, clamp = (
-            self._paper, self._yaw_rate_gain, self._track_yaw, self._clamp
+        x, meas = self._x, self.meas
+        x0, x1, x2, x3, x01, x012, xt = x[0], x[1], x[2], x[3], x[0:2], x[0:3], x.T
+        lo3, hi3, inv_g = self._lo3, self._hi3, self._inv_g
+        yaw_c, yaw_re, yaw_im = self._yaw_c, self._yaw_re, self._yaw_im
+        cos_tilt, cos_min, tmpu = self._cos_tilt, self._cos_min, self._tmpu
+        mix_x, mix_w, lo, hi = self._mix_x, self._mix_w, self._lo, self._hi
+        paper, track_yaw, clamp, rate_gain = (
+            self._paper, self._track_yaw, self._clamp, self._yaw_rate_gain
         )
-        yaw_max, neg_yaw_max = self._yaw_max, self._neg_yaw_max
         integral, dt, law = self.integral, self.dt, self.law
         p = qpos[:, :3]
         swap = [1, 0, 2]
@@ -442,33 +441,29 @@ class FastCascade:
             add(yaw, pi, arg_im)
             exp(arg, rot)
             multiply(fh, rot, fb)
-            if paper:  # [-arcsin(fyb / g), -arcsin(fxb / g)] = [phi_r, -theta_r]
-                multiply(fb_f, inv_g, tilt)
-                maximum(tilt, neg_lim, out=tilt)
-                minimum(tilt, lim, out=tilt)
-                arcsin(tilt, tilt)
-            else:  # [-arcsin(fyb / |f|), -arcsin(fxb / hypot(fxb, fz))], tilt limited
-                hypot(mfxb, fz, hyp)
-                arctan2(mfyb, hyp, phi_r)
-                arctan2(mfxb, fz, mtheta_r)
-                maximum(tilt, neg_lim, out=tilt)
-                minimum(tilt, lim, out=tilt)
-            subtract(tilt, roll_mpitch, tilt)
             if track_yaw:
                 multiply(spin, rot, yaw_c)
-                arctan2(yaw_im, yaw_re, yaw_err)  # yaw - yaw_r, wrapped
-            # (without a yaw reference this clips the measured-yaw buffer: measure() refills it)
-            maximum(yaw_err, neg_yaw_max, out=yaw_err)
-            minimum(yaw_err, yaw_max, out=yaw_err)
+                arctan2(yaw_im, yaw_re, x2)  # yaw - yaw_r, wrapped
+            if paper:  # arcsin arguments [-fyb / g, -fxb / g] -> [phi_r, -theta_r]
+                multiply(mfyb, inv_g, x0)
+                multiply(mfxb, inv_g, x1)
+                maximum(x012, lo3, out=x012)
+                minimum(x012, hi3, out=x012)
+                arcsin(x01, x01)
+            else:  # [-arcsin(fyb / |f|), -arcsin(fxb / hypot(fxb, fz))], tilt limited
+                hypot(mfxb, fz, hyp)
+                arctan2(mfyb, hyp, x0)
+                arctan2(mfxb, fz, x1)
+                maximum(x012, lo3, out=x012)
+                minimum(x012, hi3, out=x012)
+            subtract(x01, meas, x01)
             if track_yaw and yaw_rate is not None:
-                subtract(yaw_err, rate_gain * yaw_rate, yaw_err)
+                subtract(x2, rate_gain * yaw_rate, x2)
             # Eq. 32, the attitude PD and the mixer, then the rotor limits.
             maximum(cos_tilt, cos_min, out=tmpu)
-            divide(fz, tmpu, thrust)
-            dot(tilt, m_t, out)
-            dot(ty, m_y, tmp4)
-            add(out, tmp4, out)
-            dot(qvel, m_w, tmp4)
+            divide(fz, tmpu, x3)
+            dot(xt, mix_x, out)
+            dot(qvel, mix_w, tmp4)
             add(out, tmp4, out)
             if clamp:
                 maximum(out, lo, out=out)

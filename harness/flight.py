@@ -222,9 +222,9 @@ class _Disturber:
         np.copyto(self.qvel, uavs.qvel)
         self.qpos[:, :3] += dist.noise_position * n[0]
         self.qvel[:, :3] += dist.noise_velocity * n[1]
-        fast.roll_mpitch += dist.noise_attitude * n[2, :, :2]
+        fast.meas += dist.noise_attitude * n[2, :, :2].T
         fast.yaw += dist.noise_attitude * n[2, :, 2]
-        np.multiply(np.cos(fast.roll_mpitch[:, 0]), np.cos(fast.roll_mpitch[:, 1]), out=self.cos_tilt)
+        np.multiply(np.cos(fast.meas[0]), np.cos(fast.meas[1]), out=self.cos_tilt)
 
     def wind(self, crashed: np.ndarray) -> None:
         """Advance the gusts at each UAV's airspeed; apply K w as xfrc_applied."""
@@ -245,6 +245,8 @@ def _perturb_model(m: mujoco.MjModel, idx, dist) -> None:
     m.body_mass[idx.body] *= 1.0 + dist.mass_error
     m.body_inertia[idx.body] *= 1.0 + dist.inertia_error
     m.actuator_gear[idx.actuator.ravel()] *= 1.0 + dist.thrust_error
+    d = mujoco.MjData(m)
+    mujoco.mj_setConst(m, d)  # derived constants (subtree masses, ...) of the new masses
 
 
 def _fly(scenario, plan, *, progress=None, disturbed: bool | None = None) -> Flight:

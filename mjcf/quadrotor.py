@@ -100,6 +100,12 @@ def _free_body(spec: mujoco.MjSpec, name: str) -> mujoco.MjsBody:
         raise ScenarioError(
             f"{name!r} must have exactly one body with a free joint; it has {len(free)}", key=KEY
         )
+    others = [j for b in spec.bodies[1:] for j in b.joints if j.type != mujoco.mjtJoint.mjJNT_FREE]
+    if others:
+        raise ScenarioError(
+            f"{name!r} must have no joint besides the free joint; it has {len(others)} more",
+            key=KEY,
+        )
     if len(spec.actuators) != 4:
         raise ScenarioError(
             f"{name!r} must have four rotor actuators; it has {len(spec.actuators)}", key=KEY

@@ -179,6 +179,7 @@ def build_spec(scenario, *, frame: Airframe | None = None) -> mujoco.MjSpec:
     spec.modelname = scenario.name
     spec.copy_during_attach = True  # one child spec attached U times
     spec.compiler.autolimits = True
+    spec.compiler.fusestatic = True  # a custom model's welded child bodies join the free body
     spec.option.timestep = scenario.flight.physics_dt
     lo, hi = np.array(scenario.world.lo, float), np.array(scenario.world.hi, float)
     _add_assets(spec, float(max(hi[:2] - lo[:2])))

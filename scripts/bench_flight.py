@@ -1,8 +1,8 @@
 """Benchmark of the flight loop: ``harness.flight.fly`` against the bare ``mj_step`` loop.
 
 Both fly the same model (the simple scenario's scene: five OS4 over its terrain) for the same
-simulated time, in one process, one after the other (the bare loop is timed before and after
-the flight and averaged, so that a change of machine load shows as their spread):
+simulated time, in one process, alternated over a few repeats; the fastest of each is reported
+(the least disturbed by other processes), all of them are listed:
 
 - bare: ``for _ in range(n): mujoco.mj_step(m, d)`` at physics_dt, rotors at hover;
 - flight: ``fly(scenario, plan)``, everything included (scene build, reference, controller at
@@ -87,8 +87,10 @@ def bare_loop(scenario, plan, seconds: float) -> tuple[float, float, int]:
     return time.perf_counter() - t0, time.process_time() - c0, n
 
 
-def measure(quick: bool = False, planner: bool = False) -> dict:
-    """The figures, as a dict (``uavform bench`` calls this)."""
+def measure(quick: bool = False, planner: bool = False, repeat: int | None = None) -> dict:
+    """The figures, as a dict (``uavform bench`` calls this). repeat: pairs of runs (default
+    3 with quick, 2 without); the fastest of each kind is reported."""
+    repeat = repeat if repeat is not None else (3 if quick else 2)
     from harness.flight import fly
     from harness.reference import SimplePlan
 
@@ -108,13 +110,17 @@ def measure(quick: bool = False, planner: bool = False) -> dict:
         plan = SimplePlan(t=plan.t[:n], names=plan.names, p=plan.p[:, :n], v=plan.v[:, :n],
                           a=plan.a[:, :n])
     seconds = float(plan.t[-1] - plan.t[0])
-    bare_before, cpu_before, steps = bare_loop(scenario, plan, seconds)
-    t0, c0 = time.perf_counter(), time.process_time()
-    flight = fly(scenario, plan)
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    bare_after, cpu_after, _ = bare_loop(scenario, plan, seconds)
-    bare = 0.5 * (bare_before + bare_after)
-    bare_cpu = 0.5 * (cpu_before + cpu_after)
+    bare_wall, bare_cpu, fly_wall, fly_cpu = [], [], [], []
+    for _ in range(repeat):  # alternated, so that a change of load hits both
+        wall, cpu, steps = bare_loop(scenario, plan, seconds)
+        bare_wall.append(wall)
+        bare_cpu.append(cpu)
+        t0, c0 = time.perf_counter(), time.process_time()
+        flight = fly(scenario, plan)
+        fly_wall.append(time.perf_counter() - t0)
+        fly_cpu.append(time.process_time() - c0)
+    # The fastest of the repeats: the one least disturbed by other processes.
+    bare, wall, cpu_ratio = min(bare_wall), min(fly_wall), min(fly_cpu) / min(bare_cpu)
     err = flight.tracking_error()
     return {
         "status": "ok",
@@ -124,11 +130,13 @@ def measure(quick: bool = False, planner: bool = False) -> dict:
         "physics_steps": steps,
         "control_hz": round(1.0 / scenario.flight.control_dt, 3),
         "bare_mj_step_s": round(bare, 4),
-        "bare_spread_s": [round(bare_before, 4), round(bare_after, 4)],
+        "repeats": repeat,
+        "bare_all_s": [round(x, 4) for x in bare_wall],
+        "flight_all_s": [round(x, 4) for x in fly_wall],
         "bare_us_per_step": round(1e6 * bare / steps, 3),
         "flight_s": round(wall, 4),
         "ratio_flight_to_bare": round(wall / bare, 4),
-        "ratio_cpu": round(cpu / bare_cpu, 4),  # the same in process CPU time (less load noise)
+        "ratio_cpu": round(cpu_ratio, 4),  # the same in process CPU time (less load noise)
         "real_time_factor": round(seconds / wall, 2),
         "tracking_error_max_m": float(np.nanmax(err)),
         "crashes": [r for r in flight.crash_reason if r],
@@ -139,14 +147,15 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="100 s of the plan instead of all")
     ap.add_argument("--planner", action="store_true", help="fly the planner's plan if available")
+    ap.add_argument("--repeat", type=int, help="pairs of runs, the fastest reported")
     ap.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     args = ap.parse_args(argv)
-    result = measure(quick=args.quick, planner=args.planner)
+    result = measure(quick=args.quick, planner=args.planner, repeat=args.repeat)
     print(f"plan: {result['plan']}, {result['uavs']} UAVs, {result['simulated_s']:.1f} s simulated, "
           f"{result['physics_steps']} physics steps, control at {result['control_hz']:g} Hz")
     print(f"bare mj_step loop: {result['bare_mj_step_s']:.3f} s "
-          f"({result['bare_us_per_step']:.2f} us/step; before/after {result['bare_spread_s']})")
-    print(f"fly():             {result['flight_s']:.3f} s")
+          f"({result['bare_us_per_step']:.2f} us/step; all {result['bare_all_s']})")
+    print(f"fly():             {result['flight_s']:.3f} s (all {result['flight_all_s']})")
     print(f"ratio fly / bare:  {result['ratio_flight_to_bare']:.3f} (wall), "
           f"{result['ratio_cpu']:.3f} (CPU time)")
     print(f"real-time factor:  {result['real_time_factor']:.1f} x")

@@ -119,7 +119,7 @@ def test_a_yaw_command_yields_yaw_and_no_roll_or_pitch():
     for _ in range(400):  # 4 s at 100 Hz
         mujoco.mj_step1(m, d)
         fast.measure()
-        worst = max(worst, np.abs(fast.roll_mpitch).max())
+        worst = max(worst, np.abs(fast.meas).max())
         fast(ff[0], spin[0])
         mujoco.mj_step2(m, d)
         mujoco.mj_step(m, d, 4)

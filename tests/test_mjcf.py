@@ -225,3 +225,21 @@ def test_real_terrain_scene_compiles(capfd):
     out, err = capfd.readouterr()
     assert "WARNING" not in out + err
     assert d.ncon == 0  # every start is above the terrain
+
+
+def test_a_custom_model_with_welded_parts_and_no_other_joints(tmp_path):
+    path = write_custom(tmp_path, [(0.2, 0.0), (0.0, 0.2), (-0.2, 0.0), (0.0, -0.2)])
+    text = path.read_text().replace(
+        "<freejoint/>", '<freejoint/><body name="cam" pos="0.1 0 0"><geom size="0.02" mass="0.1"/></body>'
+    )
+    path.write_text(text)
+    from harness.params import FlightParams
+
+    assert airframe(str(path)).mass == pytest.approx(1.3)
+    s = scenario(flight=FlightParams(quadrotor=str(path)))
+    m = build_model(s)
+    assert m.nbody == 3  # the welded part fused into each UAV's free body
+    hinge = path.read_text().replace('<geom size="0.02" mass="0.1"/>', '<joint type="hinge"/><geom size="0.02" mass="0.1"/>')
+    path.write_text(hinge)
+    with pytest.raises(ScenarioError, match="no joint besides the free joint"):
+        airframe(str(path))
