@@ -227,7 +227,7 @@ def draw_formation_error(plan: Any, bound: float | None, path: Path) -> Path:
         ax.legend(loc="upper left", fontsize=8, ncols=4)
         scored = s.scored[w]
         if scored.any():
-            ins = ax.inset_axes((0.52, 0.3, 0.46, 0.62))
+            ins = ax.inset_axes((0.52, 0.24, 0.46, 0.58))
             first = s.t[np.argmax(scored)]
             _shade(ins, s.t, s.influence[w] & ~s.before_formed[w], color="orange", alpha=0.35)
             ins.plot(s.t, np.where(scored, e, np.nan), color=uav_color(w + 1), lw=1.0)
@@ -235,7 +235,7 @@ def draw_formation_error(plan: Any, bound: float | None, path: Path) -> Path:
             ins.set_ylim(0, 1.25 * max(top, bound or 0.0, 1e-3))
             ins.set_xlim(first, s.t[-1])
             _bound_line(ins, bound, "")
-            ins.set_title(f"formed, outside repulsion: max {top:.2f} m", fontsize=8)
+            ins.set_title(f"formed, outside repulsion: max {top:.2f} m", fontsize=8, pad=3)
             ins.tick_params(labelsize=7)
             ins.grid(alpha=0.3)
     axes[-1].set_xlabel("time (s)")
@@ -257,9 +257,14 @@ def draw_tracking_error(
             if np.isfinite(ct):
                 ax.axvline(ct, color=uav_color(i), lw=1.0, ls=":", label=f"{names[i]} crashed")
     _bound_line(ax, bound, f"bound {bound:g} m" if bound is not None else "")
-    ax.set_ylabel("error (m)")
-    ax.set_ylim(bottom=0)
-    ax.grid(alpha=0.3)
+    # log scale: a start-up transient of metres and a steady error of millimetres both show
+    positive = err[np.isfinite(err) & (err > 0)]
+    ax.set_yscale("log")
+    if positive.size:
+        low = max(float(np.percentile(positive, 1)), 1e-6)
+        ax.set_ylim(0.5 * low, 2.0 * max(float(positive.max()), bound or 0.0))
+    ax.set_ylabel("error (m, log scale)")
+    ax.grid(alpha=0.3, which="both")
     ax.legend(loc="upper right", fontsize=8, ncols=3)
     d = np.asarray(_get(flight, "p"), float)[0] - np.asarray(_get(flight, "ref_p"), float)[0]
     for k, (axis, style) in enumerate(zip("xyz", ("-", "--", ":"), strict=True)):
