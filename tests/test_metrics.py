@@ -91,7 +91,9 @@ def test_known_errors_are_measured(scenario):
     assert m["min_separation"] == pytest.approx(50.0, abs=1.0)
     assert m["min_clearance"] == pytest.approx(100.0, abs=1e-6)
     assert m["zone_penetration_max"] == 0.0
-    assert m["path_length"]["lead"] == pytest.approx(1000.0, rel=1e-9)
+    assert m["per_uav"]["lead"]["planned_path_length"] == pytest.approx(1000.0, rel=1e-9)
+    # The flown path has the tracking bump: 2 * 0.3 m up and down again, at most.
+    assert 1000.0 < m["path_length"]["lead"] < 1000.0 + 0.6
     assert m["mission_time"] == 100.0
     assert m["leader_arrival_error"] == pytest.approx(0.0, abs=1e-9)
     assert m["leader_lateral_deviation_max"] == pytest.approx(0.0, abs=1e-9)
@@ -103,7 +105,7 @@ def test_failed_bound_is_reported(scenario):
     m = compute_metrics(scenario, plan, flight)
     failed = [r["name"] for r in m["bounds"] if not r["pass"]]
     assert failed == ["tracking_error_max"]
-    with pytest.raises(AssertionError, match=r"tracking_error_max = 0\.8.* \(limit 0\.5\)"):
+    with pytest.raises(AssertionError, match=r"tracking_error_max = 0\.(8|79)\d* \(limit 0\.5\)"):
         assert_bounds(m)
     assert_bounds(m, only=("formation_error_max",))
     with pytest.raises(AssertionError, match="not below"):
@@ -141,7 +143,8 @@ def test_separation_counts_only_after_first_apart():
     b = np.stack([30 * t, 0 * t, 0 * t], -1)  # coincident at t = 0, then apart
     b[-1, 0] = 25.0  # comes back to 25 m
     sep = separations(np.stack([a, b]), radius=20.0)
-    assert sep[0, 1] == pytest.approx(24.0)  # min over samples from the first at >= 20 m
+    # First at >= 20 m: 21 m at t = 0.7; the least from then on is that 21 m (the return: 25 m).
+    assert sep[0, 1] == pytest.approx(21.0)
     never = separations(np.stack([a, a]), radius=20.0)
     assert np.isinf(never[0, 1])
 

@@ -138,10 +138,10 @@ def from_table(cls: type, table: Any, key: str) -> Any:
     unknown = sorted(set(table) - set(fields))
     if unknown:
         allowed = ", ".join(fields)
-        raise ScenarioError(f"unknown key {unknown[0]!r} (allowed: {allowed})", key=key)
+        raise ScenarioError(f"unknown key (allowed: {allowed})", key=f"{key} {unknown[0]}")
     kwargs = {}
     for name, f in fields.items():
-        sub = f"{key} {name}" if key.endswith("]") else f"{key}.{name}"
+        sub = f"{key} {name}"
         if name in table:
             kwargs[name] = convert(hints[name], table[name], sub, f.metadata)
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
