@@ -19,6 +19,7 @@ too coarse to show anything. The renderer writes ``model.vis`` (offscreen size, 
 from __future__ import annotations
 
 import itertools
+import logging
 import math
 import os
 import platform
@@ -28,13 +29,15 @@ from pathlib import Path
 from typing import Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+# PyOpenGL (under mujoco.egl) logs "No OpenGL_accelerate module loaded" at INFO on import: noise
+logging.getLogger("OpenGL.acceleratesupport").setLevel(logging.WARNING)
 
-import mujoco  # after MUJOCO_GL, on purpose
-import numpy as np
+import mujoco  # noqa: E402  (after MUJOCO_GL, on purpose)
+import numpy as np  # noqa: E402
 
-from uavform._io import atomic_path
+from uavform._io import atomic_path  # noqa: E402
 
-from .figures import _get, formation_error_series, uav_color
+from .figures import _get, formation_error_series, uav_color  # noqa: E402
 
 __all__ = [
     "CameraPose",
