@@ -17,13 +17,17 @@ Outer loop, two modes (``FlightParams.controller``):
     velocity is already in the D term), compensation of the linear drag K v / m, the exact
     inversion of Eq. 27's thrust direction (the wanted specific force f = a_r + PD + K v / m
     + g z: theta_r = arcsin(f_xb / |(f_xb, f_z)|), phi_r = -arcsin(f_yb / |f|), which is Eq. 31
-    with the right denominators), arcsin arguments clipped to sin(tilt_max) (a 35 deg tilt
-    limit), Eq. 32's 1 / (cos phi cos theta) bounded at 60 deg, and an optional position
+    with the right denominators), arcsin arguments clipped to sin(tilt_max) (a 50 deg tilt
+    limit: the scenarios allow 10 m/s^2 of horizontal acceleration, which takes
+    atan(10 / 9.81) = 45.5 deg; with 35 deg the planner's 10 m/s^2 starts left a UAV 2.7 m
+    behind), Eq. 32's 1 / (cos phi cos theta) bounded at 60 deg, and an optional position
     integral (``FlightParams.integral``) with clamping anti-windup.
 
 Inner loop (both modes): attitude PD on the Euler errors with body rates as the derivative,
 tau = I (Kp_att (eta_r - eta) - Kd_att omega) (+ Kd_att psi_r' on yaw), then the Eq. 28 mixer
-(``harness.mixer``).
+(``harness.mixer``). The yaw error in the P term is bounded so that yaw asks for at most half
+of the rotors' yaw authority at hover (``Gains.yaw_share``): the drag torque is weak (d / b =
+0.024 m), and an unbounded yaw demand would clip rotors and steal thrust.
 
 Gains (``Gains``), by pole placement on the double integrators the cascade reduces to: a PD
 Kp = w^2, Kd = 2 zeta w places the closed-loop poles at natural frequency w, damping zeta.
@@ -79,7 +83,7 @@ class Gains:
     integral_omega: float = 1.0  # rad/s, the integral's real pole (with integral on)
     integral_limit: float = 3.0  # m/s^2, bound of |Ki * integral| (anti-windup)
     yaw_share: float = 0.5  # 1, share of the rotors' yaw authority at hover the yaw P term may use
-    tilt_max: float = math.radians(35.0)  # rad, default mode's tilt limit per axis
+    tilt_max: float = math.radians(50.0)  # rad, default mode's tilt limit per axis
     thrust_tilt_max: float = math.radians(60.0)  # rad, bound of the 1/(c phi c theta) term
 
 

@@ -105,7 +105,7 @@ def test_on_the_reference_at_rest_it_commands_hover(mode):
 
 def test_tilt_is_limited_in_default_mode_not_in_paper_mode():
     f = airframe("os4")
-    for mode, expect in (("default", math.radians(35.0)), ("paper", math.pi / 2)):
+    for mode, expect in (("default", Gains().tilt_max), ("paper", math.pi / 2)):
         law = make_law(f, mode=mode)
         force = np.array([[1e3, 0.0, G], [0.0, -1e3, G]])  # far too much horizontal demand
         from harness.control import tilt_reference
