@@ -39,6 +39,28 @@ def clip_velocity(v: np.ndarray, v_h: float, v_v: float) -> np.ndarray:
     return v * scale[:, None]
 
 
+def govern_speed(a: np.ndarray, v: np.ndarray, limits, tau: float) -> np.ndarray:
+    """The command a (U, 3) with its speed-raising part eased off near the speed limits.
+
+    Along the horizontal velocity, and vertically, the acceleration may raise the speed by at
+    most (limit - speed) / tau: the speed approaches its limit exponentially instead of hitting
+    the hard clip (which would stop the acceleration in one step, a jerk of a / dt).
+    """
+    out = a.copy()
+    vh = v[:, :2]
+    sh = np.sqrt(np.sum(vh * vh, axis=1))
+    moving = sh > 1e-9
+    if moving.any():
+        unit = np.where(moving[:, None], vh / np.maximum(sh, 1e-9)[:, None], 0.0)
+        along = np.sum(out[:, :2] * unit, axis=1)
+        room = (limits.v_horizontal - sh) / tau
+        excess = np.where(moving, np.maximum(along - np.maximum(room, 0.0), 0.0), 0.0)
+        out[:, :2] -= excess[:, None] * unit
+    out[:, 2] = np.clip(out[:, 2], (-limits.v_vertical - v[:, 2]) / tau,
+                        (limits.v_vertical - v[:, 2]) / tau)
+    return out
+
+
 def constrain_step(
     a: np.ndarray,
     v: np.ndarray,

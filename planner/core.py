@@ -32,13 +32,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import fields, formation, targets
-from .constraints import constrain_step, enforce_positions
+from .constraints import constrain_step, enforce_positions, govern_speed
 from .guide import GuidePath, NoPathError, build_guide
 from .proximity import Proximity
 from .riccati import receding_gains
 
 __all__ = ["LoopError", "NoPathError", "Trace", "run"]
 
+SPEED_TAU = 1.0  # s, time constant of the approach to a speed limit (constraints.govern_speed)
 FF_TAU = 1.0  # s, low-pass time constant of the references' finite-difference acceleration
 FOLD_OMEGA = 0.5  # rad/s, bandwidth of an arm's fold out of the weather cylinders
 FOLD_SPEED = 4.0  # m/s, the outermost slot's largest speed while folding
@@ -95,6 +96,7 @@ def run(scenario, world, *, progress=None) -> Trace:
     bounds = targets.ZoneBounds.of(scenario.zones, world.surface_height)
     groups = targets.arms(slot)
     arm_len = np.array([max(np.hypot(*slot[g[-1], :2]), 1.0) for g in groups])
+    own_angles = targets.arm_angles(slot, groups)
 
     s_ref, sdot = 0.0, 0.0
     _, tan0, _ = guide.at(0.0)
@@ -109,6 +111,7 @@ def run(scenario, world, *, progress=None) -> Trace:
     v = np.zeros_like(p)
     hist1 = hist2 = None
     acc_ff = np.zeros_like(p)
+    a_prev = np.zeros_like(p)  # the UAVs start at rest, with no acceleration
     events = 0
     every = max(1, n_max // 200)
     blend = dt / (FF_TAU + dt)
@@ -118,14 +121,16 @@ def run(scenario, world, *, progress=None) -> Trace:
         r_lead, _tan_lead, _ = guide.at(s_ref)
         rot = formation.rotation(frame.psi, frame.theta)
         if fold is None:
-            fold = targets.arm_angles(slot, groups)
-            fold_rate = np.zeros_like(fold)
+            fold, fold_rate = own_angles.copy(), np.zeros_like(own_angles)
         want = targets.fold_arms(world, bounds, p[0], rot, slot, groups, prm.target_margin, fold)
         # second-order follower: the arm folds with bounded speed and acceleration of its tip
         acc = np.clip(FOLD_OMEGA**2 * (want - fold) - 2.0 * FOLD_OMEGA * fold_rate,
                       -FOLD_ACCEL / arm_len, FOLD_ACCEL / arm_len)
         fold_rate = np.clip(fold_rate + dt * acc, -FOLD_SPEED / arm_len, FOLD_SPEED / arm_len)
         fold = fold + dt * fold_rate
+        if np.array_equal(want, own_angles) and np.all(np.abs(fold - own_angles) < 1e-9) \
+                and np.all(np.abs(fold_rate) < 1e-9):
+            fold, fold_rate = own_angles.copy(), np.zeros_like(fold)  # unfolded: exactly
         raw = p[0] + slot @ rot.T  # T*_i of Eq. 8
         ref, moved = targets.place_targets(
             p[0], targets.folded_slots(slot, groups, fold) @ rot.T, raw, bounds=bounds,
@@ -150,8 +155,12 @@ def run(scenario, world, *, progress=None) -> Trace:
         q = q + f_uav + gains.g * e_s  # attraction: G e_sat (Eq. 11)
         u_sub = np.clip(-(ks_e * e_s + ks_w * w), -prm.u_max, prm.u_max)  # Eqs. 24-25
         u = u_sub - (l_e * e_s + l_w * w) + acc_ff + prm.kz * v_ref  # Eq. 22, feed-forward
-        a = constrain_step(q + u - prm.kz * v, v, p, dt=dt, limits=lim, gaps=gaps,
+        a_cmd = govern_speed(q + u - prm.kz * v, v, lim, SPEED_TAU)
+        # jerk bound on the command (the hard constraints below still act at once)
+        a_cmd = a_prev + np.clip(a_cmd - a_prev, -prm.jerk_max * dt, prm.jerk_max * dt)
+        a = constrain_step(a_cmd, v, p, dt=dt, limits=lim, gaps=gaps,
                            normals=normals, floor=floor, lo=lo, hi=hi)
+        a_prev = a
 
         infl = (gaps < prm.d_safe).any(axis=0)
         infl[1:] |= (nearest_uav[1:] - lim.separation < prm.d_safe_uav) | moved

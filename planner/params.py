@@ -76,6 +76,7 @@ class PlannerParams:
     beta: float = field(default=0.05, metadata={"gt": 0.0})  # s^4/m^2 (cost scale), energy weight
     horizon: float = field(default=10.0, metadata={"gt": 0.0})  # s, Riccati horizon n dt
     u_max: float = field(default=2.5, metadata={"gt": 0.0})  # m/s^2, per-axis bound (Eq. 24)
+    jerk_max: float = field(default=5.0, metadata={"gt": 0.0})  # m/s^3, per axis, on the command
 
     # Mission logic: the leader's reference runs along the guide path at a fraction of the
     # limits, slows while it lags or while a wingman is behind its slot, and stops at T.

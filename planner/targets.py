@@ -122,6 +122,8 @@ def folded_slots(slot: np.ndarray, groups: list[np.ndarray], angle: np.ndarray) 
     axis (negative: past it, on the other side), keeping each slot's horizontal distance to
     the leader and its height."""
     out = slot.copy()
+    if np.array_equal(angle, arm_angles(slot, groups)):
+        return out
     for g, phi in zip(groups, angle, strict=True):
         r = np.hypot(slot[g, 0], slot[g, 1])
         side = np.where(slot[g, 1] < 0.0, -1.0, 1.0)
@@ -145,7 +147,7 @@ def fold_arms(world, bounds: ZoneBounds, p_lead: np.ndarray, rot: np.ndarray,
     """
     own = arm_angles(slot, groups)
     ends = p_lead + slot[[g[-1] for g in groups]] @ rot.T
-    if np.allclose(current, own) and not bounds.may_cross(p_lead, ends, margin).any():
+    if np.array_equal(current, own) and not bounds.may_cross(p_lead, ends, margin).any():
         return own
     n_arm = len(groups)
     frac = np.linspace(0.0, 1.0, FOLD_STEPS + 1)
@@ -222,8 +224,10 @@ def place_targets(
     """
     out = bounds.push_out_of_domes(p_lead + offset, margin)
     ground = surface_height(out[:, :2]) + clearance + margin
-    out[:, 2] = ground + soft_floor(out[:, 2] - ground, 0.0, SOFT_WIDTH)
-    out = -soft_floor(-soft_floor(out, lo, SOFT_WIDTH), -hi, SOFT_WIDTH)
+    if np.any(out[:, 2] - ground < SOFT_WIDTH):
+        out[:, 2] = ground + soft_floor(out[:, 2] - ground, 0.0, SOFT_WIDTH)
+    if np.any(out - lo < SOFT_WIDTH) or np.any(hi - out < SOFT_WIDTH):
+        out = -soft_floor(-soft_floor(out, lo, SOFT_WIDTH), -hi, SOFT_WIDTH)
     moved = np.linalg.norm(out - raw, axis=-1) > MOVED_TOL
     return out, moved
 
