@@ -225,6 +225,15 @@ def test_real_terrain_scene_compiles(capfd):
     out, err = capfd.readouterr()
     assert "WARNING" not in out + err
     assert d.ncon == 0  # every start is above the terrain
+    # The heightfield is at true heights: a ray down hits the surface grid's height.
+    surface = s.world_model.surface
+    geomid = np.zeros(1, np.int32)
+    rng = np.random.default_rng(0)
+    for iy, ix in zip(rng.integers(1, len(surface.y) - 1, 20), rng.integers(1, len(surface.x) - 1, 20), strict=True):
+        top = np.array([surface.x[ix], surface.y[iy], 5000.0])
+        terrain_only = np.array([1, 0, 0, 0, 0, 0], np.uint8)  # geom group 0 (zones are 1)
+        dist = mujoco.mj_ray(m, d, top, np.array([0, 0, -1.0]), terrain_only, 1, -1, geomid)
+        assert 5000.0 - dist == pytest.approx(surface.z[iy, ix], abs=0.05)  # float32 data
 
 
 def test_a_custom_model_with_welded_parts_and_no_other_joints(tmp_path):
