@@ -24,6 +24,7 @@ import logging
 import multiprocessing
 import os
 import queue
+import re
 import signal
 import threading
 import time
@@ -72,7 +73,11 @@ def with_world(scenario, world):
 
 
 def one_line(err: BaseException) -> str:
-    text = str(err).strip().splitlines()
+    """``Type: first line of the message``; a Ray task error names the error it wraps."""
+    cause = getattr(err, "cause", None)
+    if isinstance(cause, BaseException) and cause is not err:
+        return one_line(cause)
+    text = re.sub(r"\x1b\[[0-9;]*m", "", str(err)).strip().splitlines()
     return f"{type(err).__name__}: {text[0]}" if text else type(err).__name__
 
 
@@ -124,6 +129,8 @@ _CONTEXT: WorkerContext | None = None
 def _init_worker(context: WorkerContext) -> None:
     global _CONTEXT
     _CONTEXT = context
+    # Ctrl-C reaches the whole process group: the parent handles it and terminates the pool.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _pool_entry(task: RunTask) -> dict[str, Any]:

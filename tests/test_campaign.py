@@ -183,7 +183,7 @@ def test_a_failed_plan_makes_its_runs_errors(tmp_path):
 
 def test_a_run_deaf_to_its_timeout_is_abandoned(tmp_path, monkeypatch):
     """The parent's deadline (timeout + grace) restarts the pool; the other runs still finish."""
-    monkeypatch.setattr(campaign, "HARD_GRACE", 3.0)
+    monkeypatch.setattr(campaign, "HARD_GRACE", 6.0)  # > a loaded pool start-up
     run_campaign(
         fake_scenario(),
         runs=4,
