@@ -71,6 +71,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("scenario", type=Path)
     r.add_argument("--out", type=Path, help="run directory (default: a fresh runs/<name>-<time>)")
     r.add_argument("--no-video", action="store_true", help="skip flight.mp4")
+    _video_args(r)
 
     pl = sub.add_parser("plan", help="plan only: scenario.json, terrain.npz, plan.npz")
     pl.add_argument("scenario", type=Path)
@@ -84,6 +85,7 @@ def _parser() -> argparse.ArgumentParser:
     rd = sub.add_parser("render", help="figures, views, video and report again from a finished run")
     rd.add_argument("dir", type=Path)
     rd.add_argument("--no-video", action="store_true")
+    _video_args(rd)
 
     c = sub.add_parser("campaign", help="many perturbed runs: runs.csv, summary.json, figures")
     c.add_argument("scenario", type=Path)
@@ -106,6 +108,32 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _video_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--video-seconds", type=float, default=60.0, help="video length (default 60 s)")
+    p.add_argument("--video-fps", type=int, default=None, help="frames per second")
+    p.add_argument("--video-size", default=None, metavar="WxH", help="pixels, e.g. 1280x720")
+
+
+def _video_options(args):
+    from .run import VideoOptions
+
+    width = height = None
+    if args.video_size:
+        try:
+            width, height = (int(v) for v in args.video_size.lower().split("x"))
+        except ValueError:
+            raise _InputError(
+                f"--video-size: expected WxH such as 1280x720, got {args.video_size!r}"
+            ) from None
+        if width < 16 or height < 16 or width % 2 or height % 2:
+            raise _InputError(
+                f"--video-size: width and height must be even and at least 16, got {args.video_size}"
+            )
+    if args.video_seconds <= 0 or (args.video_fps is not None and args.video_fps < 1):
+        raise _InputError("--video-seconds and --video-fps must be positive")
+    return VideoOptions(seconds=args.video_seconds, fps=args.video_fps, width=width, height=height)
+
+
 def _fresh_out(args, name: str) -> Path:
     from .rundir import fresh_run_dir
 
@@ -115,8 +143,9 @@ def _fresh_out(args, name: str) -> Path:
 def _cmd_run(args, bars) -> int:
     from .run import as_scenario, run
 
+    options = _video_options(args)
     scenario = as_scenario(args.scenario)
-    result = run(scenario, args.out, video=not args.no_video, progress=bars)
+    result = run(scenario, args.out, video=not args.no_video, video_options=options, progress=bars)
     bars.close()
     return _finish(result.out, result.metrics)
 
@@ -186,6 +215,7 @@ def _load_plan(path: Path, scenario):
 def _cmd_render(args, bars) -> int:
     from .run import load_run, outputs_stage
 
+    options = _video_options(args)
     try:
         result = load_run(args.dir)
     except FileNotFoundError as err:
@@ -199,6 +229,7 @@ def _cmd_render(args, bars) -> int:
         result.metrics,
         result.out,
         video=not args.no_video,
+        video_options=options,
         progress=bars,
     )
     bars.close()
@@ -273,12 +304,15 @@ _COMMANDS = {
 
 
 def main(argv: list[str] | None = None) -> int:
+    import os
+
+    # Offscreen rendering needs the OpenGL platform chosen before mujoco is imported: EGL works
+    # headless (Mesa llvmpipe on a CPU, the driver's EGL on a GPU). A user's choice stands.
+    os.environ.setdefault("MUJOCO_GL", "egl")
     args = _parser().parse_args(argv)
-    logging.basicConfig(
-        level=logging.INFO if not args.quiet else logging.WARNING,
-        format="uavform: %(message)s",
-        stream=sys.stderr,
-    )
+    # Our own messages at INFO; other libraries' (PyOpenGL, Ray) only from WARNING.
+    logging.basicConfig(level=logging.WARNING, format="uavform: %(message)s", stream=sys.stderr)
+    logging.getLogger("uavform").setLevel(logging.WARNING if args.quiet else logging.INFO)
     bars = _Bars(enabled=not args.quiet, tty=sys.stderr.isatty())
     try:
         return _COMMANDS[args.command](args, bars)

@@ -29,6 +29,23 @@ FLIGHT_FILES = ("flight.npz", "metrics.json")
 
 
 @dataclass(frozen=True)
+class VideoOptions:
+    """How ``flight.mp4`` is rendered (see ``harness.video.render_video``)."""
+
+    seconds: float = 60.0  # s, length of the video: the mission is sped up to fit
+    fps: int | None = None  # frames per second (None: the video module's default)
+    width: int | None = None  # pixels (None: default)
+    height: int | None = None  # pixels (None: default)
+
+    def kwargs(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"seconds": self.seconds}
+        out.update(
+            {k: v for k in ("fps", "width", "height") if (v := getattr(self, k)) is not None}
+        )
+        return out
+
+
+@dataclass(frozen=True)
 class RunResult:
     """What a run produced. ``metrics`` is the content of ``metrics.json``."""
 
@@ -91,6 +108,7 @@ def outputs_stage(
     out: Path,
     *,
     video: bool = True,
+    video_options: VideoOptions | None = None,
     progress: Progress | None = None,
 ) -> dict[str, float]:
     """Figures, renders, video and the report; returns the wall time of each part."""
@@ -113,7 +131,19 @@ def outputs_stage(
         from .video import render_video
 
         t0 = time.perf_counter()
-        render_video(scenario, plan, flight, out / "flight.mp4", progress=_stage(progress, "video"))
+        options = video_options or VideoOptions()
+        try:
+            render_video(
+                scenario,
+                plan,
+                flight,
+                out / "flight.mp4",
+                progress=_stage(progress, "video"),
+                **options.kwargs(),
+            )
+        except Exception as err:  # the scores stand; a missing OpenGL costs the video only
+            log.warning("flight.mp4 not rendered: %s", err)
+            video = False
         timings["video"] = time.perf_counter() - t0
     write_report(scenario, metrics, out, figures=figures, video=video)
     return timings
@@ -124,6 +154,7 @@ def run(
     out: str | Path | None = None,
     *,
     video: bool = True,
+    video_options: VideoOptions | None = None,
     progress: Progress | None = None,
     runs_root: str | Path = "runs",
 ) -> RunResult:
@@ -149,7 +180,16 @@ def run(
     flight, metrics = fly_stage(scenario, plan, out, progress)
     timings["fly"] = time.perf_counter() - t0
     timings.update(
-        outputs_stage(scenario, plan, flight, metrics, out, video=video, progress=progress)
+        outputs_stage(
+            scenario,
+            plan,
+            flight,
+            metrics,
+            out,
+            video=video,
+            video_options=video_options,
+            progress=progress,
+        )
     )
     return RunResult(
         out=out, scenario=scenario, plan=plan, flight=flight, metrics=metrics, timings=timings
