@@ -122,7 +122,7 @@ def run(scenario, world, *, progress=None) -> Trace:
         rot = formation.rotation(frame.psi, frame.theta)
         if fold is None:
             fold, fold_rate = own_angles.copy(), np.zeros_like(own_angles)
-        want = targets.fold_arms(world, bounds, p[0], rot, slot, groups, prm.target_margin, fold)
+        want = targets.fold_arms(bounds, p[0], rot, slot, groups, prm.target_margin, fold)
         # second-order follower: the arm folds with bounded speed and acceleration of its tip
         acc = np.clip(FOLD_OMEGA**2 * (want - fold) - 2.0 * FOLD_OMEGA * fold_rate,
                       -FOLD_ACCEL / arm_len, FOLD_ACCEL / arm_len)

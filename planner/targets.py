@@ -62,6 +62,19 @@ class ZoneBounds:
         vert = (zhi > self.z[:, 0] - margin) & (zlo < self.z[:, 1] + margin)
         return np.any(horiz & vert & ~self.dome, axis=1)
 
+    def cylinder_distance(self, pts: np.ndarray) -> np.ndarray:
+        """(C, ...) m, the signed distance of pts (..., 3) to each weather cylinder (negative
+        inside), in closed form: the same solid as ``terrain.zones.Cylinder``, computed here
+        without the world so that the arm-folding search (many points a step) stays cheap."""
+        cyl = np.flatnonzero(~self.dome)
+        c, r, z = self.center[cyl], self.radius[cyl], self.z[cyl]
+        shape = (len(cyl),) + (1,) * (pts.ndim - 1)
+        rho = np.hypot(pts[..., 0] - c[:, 0].reshape(shape), pts[..., 1] - c[:, 1].reshape(shape))
+        dr = rho - r.reshape(shape)
+        dz = np.maximum(z[:, 0].reshape(shape) - pts[..., 2], pts[..., 2] - z[:, 1].reshape(shape))
+        outside = np.hypot(np.maximum(dr, 0.0), np.maximum(dz, 0.0))
+        return np.where((dr > 0.0) | (dz > 0.0), outside, np.maximum(dr, dz))
+
     def push_out_of_domes(self, pts: np.ndarray, margin: float) -> np.ndarray:
         """Targets pts (W, 3) pushed radially out of each dome to a gap of ``margin``.
 
@@ -132,7 +145,7 @@ def folded_slots(slot: np.ndarray, groups: list[np.ndarray], angle: np.ndarray) 
     return out
 
 
-def fold_arms(world, bounds: ZoneBounds, p_lead: np.ndarray, rot: np.ndarray,
+def fold_arms(bounds: ZoneBounds, p_lead: np.ndarray, rot: np.ndarray,
               slot: np.ndarray, groups: list[np.ndarray], margin: float,
               current: np.ndarray) -> np.ndarray:
     """(A,) rad, the half-angle each arm should fold to, from its ``current`` one.
@@ -160,8 +173,7 @@ def fold_arms(world, bounds: ZoneBounds, p_lead: np.ndarray, rot: np.ndarray,
                     np.broadcast_to(out_slot[:, 2:3], cand.shape)], axis=-1)  # (A, J+1, 3)
     f = np.linspace(0.0, 1.0, FOLD_SAMPLES + 1)[1:]
     pts = p_lead + f[None, None, :, None] * (arm @ rot.T)[:, :, None, :]  # (A, J+1, M, 3)
-    dist = np.asarray(world.zone_signed_distance(np.vstack([pts.reshape(-1, 3), p_lead])))
-    dist = dist[~bounds.dome]
+    dist = bounds.cylinder_distance(np.vstack([pts.reshape(-1, 3), p_lead]))
     thr = min(margin, 0.9 * dist[:, -1].min())
     gap = dist[:, :-1].min(axis=0).reshape(n_arm, FOLD_STEPS + 1, FOLD_SAMPLES).min(axis=2)
     return np.array([_fold_one(cand[a], gap[a] - thr, float(current[a])) for a in range(n_arm)])

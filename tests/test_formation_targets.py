@@ -63,7 +63,7 @@ def test_fold_clears_the_cylinder_and_moves_continuously():
     phi, angles, clear, jumps = own.copy(), [], [], []
     for x in np.linspace(-600.0, 900.0, 1501):  # 1 m steps
         lead = np.array([x, -150.0, 500.0])
-        want = targets.fold_arms(_Cylinder(), CYL, lead, rot, slot, groups, 20.0, phi)
+        want = targets.fold_arms(CYL, lead, rot, slot, groups, 20.0, phi)
         jumps.append(np.abs(want - phi).max())
         phi = phi + np.clip(want - phi, -0.02, 0.02)  # the planner's rate-limited follower
         angles.append(phi)
@@ -79,6 +79,16 @@ def test_fold_clears_the_cylinder_and_moves_continuously():
     # steps; after it, it may open at once, the whole sweep being clear
     deepest = int(np.argmin(angles[:, 1]))
     assert np.max(np.array(jumps)[:deepest]) < 0.05
+
+
+def test_cylinder_distance_matches_the_terrain_solid():
+    from terrain.zones import Cylinder
+
+    solid = Cylinder((100.0, -50.0), 80.0, (10.0, 300.0))
+    bounds = targets.ZoneBounds(np.array([[100.0, -50.0]]), np.array([80.0]),
+                                np.array([[10.0, 300.0]]), np.array([False]))
+    pts = np.random.default_rng(0).uniform([-100, -250, -100], [300, 150, 450], (2000, 3))
+    assert np.allclose(bounds.cylinder_distance(pts)[0], solid.signed_distance(pts), atol=1e-9)
 
 
 def test_place_targets_lifts_clamps_and_pushes_out_of_domes():

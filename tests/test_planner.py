@@ -10,13 +10,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import test_planner_fakes
 
 from planner import PlanningError, plan
 from planner.api import Plan, formed_times
 from uavform.scenario import load_scenario, scenario_from_dict
-
-test_planner_fakes.install()  # a terrain.world stand-in until the real one lands
 
 ROOT = Path(__file__).resolve().parents[1]
 LIMIT_SLACK = 1e-9  # relative: the limits are enforced exactly, up to float rounding

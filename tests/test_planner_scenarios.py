@@ -6,14 +6,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import test_planner_fakes
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from planner import plan
 from uavform.scenario import ScenarioError, load_scenario, scenario_from_dict
-
-test_planner_fakes.install()  # a terrain.world stand-in until the real one lands
 
 ROOT = Path(__file__).resolve().parents[1]
 
