@@ -95,15 +95,17 @@ def test_cli_campaign_writes_refuses_and_resumes(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("backend", ["local", "ray"])
-def test_simple_scenario_four_runs(backend, tmp_path):
-    if backend == "ray":
-        pytest.importorskip("ray", reason="the ray extra is not installed")
+@pytest.mark.ray
+def test_simple_scenario_four_runs_same_on_both_backends(tmp_path):
+    pytest.importorskip("ray", reason="the ray extra is not installed (pip install 'uavform[ray]')")
     scenario = load_scenario(ROOT / "scenarios" / "simple_wind.toml")
-    summary = run_campaign(scenario, runs=4, backend=backend, workers=2, out=tmp_path / "c")
-    rows = rows_of(tmp_path / "c")
-    assert len(rows) == 4 and summary["status_counts"]["error"] == 0
-    assert summary["status_counts"]["timeout"] == 0
+    rows = {}
+    for backend in ("local", "ray"):
+        summary = run_campaign(scenario, runs=4, backend=backend, workers=2, out=tmp_path / backend)
+        rows[backend] = rows_of(tmp_path / backend)
+        assert len(rows[backend]) == 4
+        assert summary["status_counts"]["error"] == summary["status_counts"]["timeout"] == 0
+    assert without_wall(rows["local"]) == without_wall(rows["ray"])
 
 
 def _toml(data: dict) -> str:
