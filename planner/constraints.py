@@ -26,7 +26,7 @@ def clip_acceleration(a: np.ndarray, a_h: float, a_v: float) -> np.ndarray:
     """a (U, 3) m/s^2 within |a_xy| <= a_h and |a_z| <= a_v."""
     out = a.copy()
     h = np.linalg.norm(out[:, :2], axis=1)
-    out[:, :2] *= np.minimum(1.0, a_h / np.maximum(h, 1e-12))[:, None]
+    out[:, :2] *= np.minimum(1.0, a_h * (1.0 - 1e-12) / np.maximum(h, 1e-12))[:, None]
     out[:, 2] = np.clip(out[:, 2], -a_v, a_v)
     return out
 
@@ -34,8 +34,9 @@ def clip_acceleration(a: np.ndarray, a_h: float, a_v: float) -> np.ndarray:
 def clip_velocity(v: np.ndarray, v_h: float, v_v: float) -> np.ndarray:
     """v (U, 3) m/s scaled (toward 0) so that |v_xy| <= v_h and |v_z| <= v_v."""
     h = np.linalg.norm(v[:, :2], axis=1)
-    scale = np.minimum(1.0, v_h / np.maximum(h, 1e-12))
-    scale = np.minimum(scale, v_v / np.maximum(np.abs(v[:, 2]), 1e-12))
+    # (1 - 1e-12): the rescaled norm, recomputed in floating point, stays within the limit
+    scale = np.minimum(1.0, v_h * (1.0 - 1e-12) / np.maximum(h, 1e-12))
+    scale = np.minimum(scale, v_v * (1.0 - 1e-12) / np.maximum(np.abs(v[:, 2]), 1e-12))
     return v * scale[:, None]
 
 

@@ -40,7 +40,7 @@ from .riccati import receding_gains
 __all__ = ["LoopError", "NoPathError", "Trace", "run"]
 
 SPEED_TAU = 1.0  # s, time constant of the approach to a speed limit (constraints.govern_speed)
-FF_TAU = 1.0  # s, low-pass time constant of the references' finite-difference acceleration
+FF_TAU = 0.3  # s, low-pass time constant of the references' finite-difference acceleration
 FOLD_OMEGA = 0.5  # rad/s, bandwidth of an arm's fold out of the weather cylinders
 FOLD_SPEED = 4.0  # m/s, the outermost slot's largest speed while folding
 FOLD_ACCEL = 0.5  # m/s^2, and its largest acceleration

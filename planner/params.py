@@ -97,5 +97,5 @@ class PlannerParams:
     # Ends of the mission.
     settle_speed: float = field(default=0.05, metadata={"gt": 0.0})  # m/s, "at rest"
     arrive_tol: float = field(default=1.0, metadata={"gt": 0.0})  # m, leader at the target
-    formed_tol: float = field(default=0.5, metadata={"gt": 0.0})  # m, wingman in its slot
+    formed_tol: float = field(default=0.1, metadata={"gt": 0.0})  # m, wingman in its slot
     formed_hold: float = field(default=20.0, metadata={"ge": 0.0})  # s, ... staying there

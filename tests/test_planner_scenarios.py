@@ -17,20 +17,21 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _attracted_straight_at_the_target_is_trapped(s) -> bool:
     """The paper's bare APF (attraction at T, repulsion from zones, drag) stalls in the U."""
-    w = s.world_model
-    p = s.starts[0].copy()
-    v = np.zeros(3)
-    target = np.array(s.target.position)
-    k, l, d_safe = s.planner.k_rep, s.planner.l_rep, s.planner.d_safe
     from planner.fields import attraction, obstacle_repulsion
 
-    for _ in range(1500):  # 600 s at 0.4 s
-        near = w.nearest(p[None])
-        q = obstacle_repulsion(near.distance[1:], near.normal[1:], k, l, d_safe)[0]
-        a = q + attraction((p - target)[None], s.planner.k_att, 80.0)[0] - 0.5 * v
-        v = v + 0.4 * a
-        p = p + 0.4 * v
-    return bool(np.linalg.norm(p - target) > 500.0)
+    w = s.world_model
+    p, v = s.starts[0].copy(), np.zeros(3)
+    target = np.array(s.target.position)
+    k, l, d_safe = s.planner.k_rep, s.planner.l_rep, s.planner.d_safe
+    for _ in range(1200):  # 600 s at 0.5 s
+        near = [z.nearest(p[None]) for z in w.zones]  # the zones only: the terrain is flat
+        q = obstacle_repulsion(np.stack([n[1] for n in near]), np.stack([n[2] for n in near]),
+                               k, l, d_safe)[0]
+        a = q + attraction((p - target)[None], s.planner.k_att, 80.0)[0] - 0.1 * v
+        v = v + 0.5 * a
+        p = p + 0.5 * v
+    inside_u = 900.0 < p[0] < 1300.0 and 700.0 < p[1] < 1300.0
+    return bool(inside_u and np.linalg.norm(v) < 0.1)
 
 
 def test_trap_is_escaped():
