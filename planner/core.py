@@ -128,8 +128,8 @@ def run(scenario, world, *, progress=None) -> Trace:
                       -FOLD_ACCEL / arm_len, FOLD_ACCEL / arm_len)
         fold_rate = np.clip(fold_rate + dt * acc, -FOLD_SPEED / arm_len, FOLD_SPEED / arm_len)
         fold = fold + dt * fold_rate
-        if np.array_equal(want, own_angles) and np.all(np.abs(fold - own_angles) < 1e-9) \
-                and np.all(np.abs(fold_rate) < 1e-9):
+        if np.array_equal(want, own_angles) and np.all(np.abs(fold - own_angles) < 1e-6) \
+                and np.all(np.abs(fold_rate) < 1e-6):
             fold, fold_rate = own_angles.copy(), np.zeros_like(fold)  # unfolded: exactly
         raw = p[0] + slot @ rot.T  # T*_i of Eq. 8
         ref, moved = targets.place_targets(
