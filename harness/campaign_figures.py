@@ -2,7 +2,8 @@
 
 ``error_distribution.png``: histograms of the worst tracking error and of the worst formation
 error of each run, and box plots of the four error metrics side by side. ``error_vs_wind.png``:
-each run's worst and rms tracking error against its steady wind speed, coloured by status.
+each run's worst and rms tracking error against its steady wind speed (against its direction
+when every run has the same speed), coloured by status.
 """
 
 from __future__ import annotations
@@ -77,6 +78,11 @@ def error_vs_wind(columns: dict[str, Any], path: Path) -> Path:
     ax = fig.subplots()
     wind = np.asarray(columns.get("wind_speed", ()), dtype=float)
     status = np.asarray(columns.get("status", ()), dtype=object)
+    xlabel = "steady wind speed (m/s)"
+    speeds = wind[np.isfinite(wind)]
+    if speeds.size > 1 and speeds[0] > 0.0 and np.ptp(speeds) <= 1e-9 * speeds[0]:  # one speed
+        wind = np.asarray(columns.get("wind_direction", ()), dtype=float)
+        xlabel = f"wind direction at {speeds[0]:g} m/s (deg towards, counter-clockwise from east)"
     for name, marker, label in (
         ("tracking_error_max", "o", "max"),
         ("tracking_error_rms", "x", "rms"),
@@ -88,7 +94,7 @@ def error_vs_wind(columns: dict[str, Any], path: Path) -> Path:
                 ax.scatter(
                     wind[pick], err[pick], marker=marker, color=colour, label=f"{label}, {st}"
                 )
-    ax.set_xlabel("steady wind speed (m/s)")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel("tracking error (m)")
     ax.grid(True, alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
