@@ -104,3 +104,25 @@ def test_tiny_formations_plan(n_wing):
     pl = plan(s)
     assert pl.reached and pl.p.shape[0] == 1 + n_wing
     assert pl.formed_time[0] == 0.0
+
+
+def test_skipping_far_nearest_queries_changes_nothing(monkeypatch):
+    # planner.proximity skips the nearest-point query of a UAV whose gap bound stays beyond
+    # d_safe; the fast path must give exactly the plan of querying every UAV every step.
+    from planner import core
+    from planner.proximity import Proximity
+
+    s = _random_scenario([("radar", 1000.0, 700.0, 200.0), ("weather", 1400.0, 1000.0, 120.0)],
+                         [(800.0, 900.0, 150.0, 200.0)], 2, 750.0, 900.0)
+    s = s.replace(planner=type(s.planner)(**{**s.planner.__dict__, "dt": 0.5}))
+    fast = plan(s)
+
+    class Always(Proximity):
+        def __init__(self, *args):
+            super().__init__(*args)
+            self.reach = np.inf
+
+    monkeypatch.setattr(core, "Proximity", Always)
+    slow = plan(s)
+    for key in ("p", "v", "a", "target", "influence"):
+        assert np.array_equal(getattr(fast, key), getattr(slow, key)), key
