@@ -66,14 +66,16 @@ class PlannerParams:
     d_safe_uav: float = field(default=40.0, metadata={"gt": 0.0})  # m, beyond the separation
 
     # Attraction: F = 2 k_att (T - p) within d_att of the target, constant magnitude
-    # 2 k_att d_att (conic) outside it (our choice; PAPER.md section 1).
+    # 2 k_att d_att (conic) outside it (our choice; PAPER.md section 1). With the Riccati gain
+    # a far UAV closes in at about d_att / horizon = 8 m/s (riccati.approach_speed).
     k_att: float = field(default=2.0e-3, metadata={"gt": 0.0})  # 1/s^2, k_y
     d_att: float = field(default=80.0, metadata={"gt": 0.0})  # m, quadratic-to-conic radius
 
     # Cost of Eq. 3 and its Riccati solution (Eqs. 9-26): receding horizon of `horizon` seconds
-    # with the terminal condition p(n) = target (hard, as a terminal weight), G frozen.
-    alpha: float = field(default=1.0, metadata={"gt": 0.0})  # 1/m^2 (cost scale), path weight
-    beta: float = field(default=0.05, metadata={"gt": 0.0})  # s^4/m^2 (cost scale), energy weight
+    # with the terminal condition p(n) = target (hard, as a terminal weight), G frozen. Only
+    # beta / alpha matters: the larger, the gentler the additional force (more APF-like).
+    alpha: float = field(default=1.0, metadata={"gt": 0.0})  # 1/m^2, weight of |p(k+1) - p(k)|^2
+    beta: float = field(default=0.05, metadata={"gt": 0.0})  # s^4/m^2, weight of |u(k)|^2
     horizon: float = field(default=10.0, metadata={"gt": 0.0})  # s, Riccati horizon n dt
     u_max: float = field(default=2.5, metadata={"gt": 0.0})  # m/s^2, per-axis bound (Eq. 24)
     jerk_max: float = field(default=5.0, metadata={"gt": 0.0})  # m/s^3, per axis, on the command
@@ -86,13 +88,16 @@ class PlannerParams:
     wait_lag: float = field(default=150.0, metadata={"gt": 0.0})  # m, wingman lag that halts it
     frame_speed_min: float = field(default=1.0, metadata={"gt": 0.0})  # m/s, at-rest blend speed
     frame_accel: float = field(default=2.0e-4, metadata={"gt": 0.0})  # rad/s^2, frame ang. accel
-    target_margin: float = field(default=100.0, metadata={"ge": 0.0})  # m, T*_i kept this far out
+    # m, how far moved virtual targets keep from zones and above terrain + clearance: d_safe +
+    # the 20 m of planner.targets.soft_floor, so a wingman at its target feels no repulsion
+    target_margin: float = field(default=100.0, metadata={"ge": 0.0})
     box_margin: float = field(default=10.0, metadata={"ge": 0.0})  # m, targets inside the box
 
-    # Global guide path (planner.guide): Dijkstra on a 3-D grid, then string pulling.
+    # Global guide path (planner.guide): Dijkstra on a 3-D grid, then string pulling; the
+    # margin is halved until a path exists (narrow passages).
     grid_xy: float = field(default=50.0, metadata={"gt": 0.0})  # m, horizontal cell
     grid_z: float = field(default=25.0, metadata={"gt": 0.0})  # m, vertical cell
-    guide_margin: float = field(default=80.0, metadata={"ge": 0.0})  # m, extra clearance of it
+    guide_margin: float = field(default=80.0, metadata={"ge": 0.0})  # m, its gap to obstacles
 
     # Ends of the mission.
     settle_speed: float = field(default=0.05, metadata={"gt": 0.0})  # m/s, "at rest"
