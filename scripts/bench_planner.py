@@ -25,7 +25,9 @@ def bench(path: Path) -> dict:
 
     scenario = load_scenario(path)
     t0 = time.perf_counter()
-    _ = scenario.world_model  # built (and cached) before the clock starts
+    # the world, and the terrain's nearest-point table (built on its first query), before the
+    # clock starts: they are the world's one-off cost, shared by the planner and the scoring
+    scenario.world_model.nearest(scenario.starts)
     world_s = time.perf_counter() - t0
     wall0, cpu0 = time.perf_counter(), time.process_time()
     result = plan(scenario)
