@@ -51,8 +51,15 @@ class Plan:
     def save(self, path: str | Path) -> None:
         """Write ``plan.npz`` (atomic) with exactly the keys of the fields."""
         save_npz(
-            path, t=self.t, names=np.array(self.names, dtype=str), p=self.p, v=self.v, a=self.a,
-            target=self.target, influence=self.influence, formed_time=self.formed_time,
+            path,
+            t=self.t,
+            names=np.array(self.names, dtype=str),
+            p=self.p,
+            v=self.v,
+            a=self.a,
+            target=self.target,
+            influence=self.influence,
+            formed_time=self.formed_time,
             reached=np.array(self.reached),
         )
 
@@ -64,9 +71,14 @@ class Plan:
             if missing:
                 raise ValueError(f"{path}: not a plan file, missing {', '.join(missing)}")
             return cls(
-                t=data["t"], names=tuple(str(n) for n in data["names"]), p=data["p"],
-                v=data["v"], a=data["a"], target=data["target"],
-                influence=data["influence"].astype(bool), formed_time=data["formed_time"],
+                t=data["t"],
+                names=tuple(str(n) for n in data["names"]),
+                p=data["p"],
+                v=data["v"],
+                a=data["a"],
+                target=data["target"],
+                influence=data["influence"].astype(bool),
+                formed_time=data["formed_time"],
                 reached=bool(data["reached"]),
             )
 
@@ -91,9 +103,13 @@ def plan(scenario, *, progress=None, world=None) -> Plan:
         raise PlanningError(f"{names[0]}: no collision-free path to the target ({err})") from None
     if not trace.reached:
         raise PlanningError(
-            _where(names[0], trace.t[-1], trace.p[0, -1],
-                   f"did not reach the target {tuple(scenario.target.position)} within "
-                   f"t_max = {scenario.planner.t_max:g} s")
+            _where(
+                names[0],
+                trace.t[-1],
+                trace.p[0, -1],
+                f"did not reach the target {tuple(scenario.target.position)} within "
+                f"t_max = {scenario.planner.t_max:g} s",
+            )
         )
     lo, hi = np.array(scenario.world.lo), np.array(scenario.world.hi)
     outside = np.any((trace.p < lo - 1e-9) | (trace.p > hi + 1e-9), axis=-1)
@@ -101,16 +117,27 @@ def plan(scenario, *, progress=None, world=None) -> Plan:
         i, k = np.argwhere(outside)[0]
         raise PlanningError(_where(names[i], trace.t[k], trace.p[i, k], "left the world box"))
     return Plan(
-        t=trace.t, names=tuple(names), p=trace.p, v=trace.v, a=trace.a, target=trace.target,
+        t=trace.t,
+        names=tuple(names),
+        p=trace.p,
+        v=trace.v,
+        a=trace.a,
+        target=trace.target,
         influence=trace.influence,
-        formed_time=formed_times(trace.t, trace.p, trace.target, scenario.planner.formed_tol,
-                                 scenario.planner.formed_hold),
+        formed_time=formed_times(
+            trace.t,
+            trace.p,
+            trace.target,
+            scenario.planner.formed_tol,
+            scenario.planner.formed_hold,
+        ),
         reached=trace.reached,
     )
 
 
-def formed_times(t: np.ndarray, p: np.ndarray, target: np.ndarray, tol: float, hold: float
-                 ) -> np.ndarray:
+def formed_times(
+    t: np.ndarray, p: np.ndarray, target: np.ndarray, tol: float, hold: float
+) -> np.ndarray:
     """(U,) s: the first time from which wingman i stays within ``tol`` of its target for
     ``hold`` seconds (or to the end); 0 for the leader; NaN if never.
 

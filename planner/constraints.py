@@ -57,8 +57,9 @@ def govern_speed(a: np.ndarray, v: np.ndarray, limits, tau: float) -> np.ndarray
         room = (limits.v_horizontal - sh) / tau
         excess = np.where(moving, np.maximum(along - np.maximum(room, 0.0), 0.0), 0.0)
         out[:, :2] -= excess[:, None] * unit
-    out[:, 2] = np.clip(out[:, 2], (-limits.v_vertical - v[:, 2]) / tau,
-                        (limits.v_vertical - v[:, 2]) / tau)
+    out[:, 2] = np.clip(
+        out[:, 2], (-limits.v_vertical - v[:, 2]) / tau, (limits.v_vertical - v[:, 2]) / tau
+    )
     return out
 
 
@@ -130,8 +131,11 @@ def enforce_positions(
             events += low.size
             p_new[low, 2] += floor - above[above < floor]
             v_new[low, 2] = np.maximum(v_new[low, 2], 0.0)
-    near_z = np.flatnonzero((predicted[1:] < floor + SAFETY_BAND).any(axis=0)) \
-        if predicted.shape[0] > 1 else np.zeros(0, int)
+    near_z = (
+        np.flatnonzero((predicted[1:] < floor + SAFETY_BAND).any(axis=0))
+        if predicted.shape[0] > 1
+        else np.zeros(0, int)
+    )
     if near_z.size:
         near = world.nearest(p_new[near_z])
         for z in range(1, predicted.shape[0]):

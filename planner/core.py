@@ -81,10 +81,23 @@ def run(scenario, world, *, progress=None) -> Trace:
     target = np.asarray(scenario.target.position, float)
     lo, hi = np.array(scenario.world.lo, float), np.array(scenario.world.hi, float)
     t_lo, t_hi = lo + prm.box_margin, hi - prm.box_margin
-    cruise_h, cruise_v = prm.cruise_fraction * lim.v_horizontal, prm.cruise_fraction * lim.v_vertical
-    guide = build_guide(world, scenario.world, clearance, p[0], target, h_xy=prm.grid_xy,
-                        h_z=prm.grid_z, margin=prm.guide_margin, cruise_h=cruise_h,
-                        cruise_v=cruise_v, accel=prm.ref_accel)
+    cruise_h, cruise_v = (
+        prm.cruise_fraction * lim.v_horizontal,
+        prm.cruise_fraction * lim.v_vertical,
+    )
+    guide = build_guide(
+        world,
+        scenario.world,
+        clearance,
+        p[0],
+        target,
+        h_xy=prm.grid_xy,
+        h_z=prm.grid_z,
+        margin=prm.guide_margin,
+        cruise_h=cruise_h,
+        cruise_v=cruise_v,
+        accel=prm.ref_accel,
+    )
     slot = formation.slots(scenario.formation, n_uav - 1)
     rate_max = formation.frame_rate_max(slot, lim.v_horizontal, lim.v_vertical, prm.cruise_fraction)
     theta_max = math.atan2(lim.v_vertical, lim.v_horizontal)
@@ -124,18 +137,31 @@ def run(scenario, world, *, progress=None) -> Trace:
             fold, fold_rate = own_angles.copy(), np.zeros_like(own_angles)
         want = targets.fold_arms(bounds, p[0], rot, slot, groups, prm.target_margin, fold)
         # second-order follower: the arm folds with bounded speed and acceleration of its tip
-        acc = np.clip(FOLD_OMEGA**2 * (want - fold) - 2.0 * FOLD_OMEGA * fold_rate,
-                      -FOLD_ACCEL / arm_len, FOLD_ACCEL / arm_len)
+        acc = np.clip(
+            FOLD_OMEGA**2 * (want - fold) - 2.0 * FOLD_OMEGA * fold_rate,
+            -FOLD_ACCEL / arm_len,
+            FOLD_ACCEL / arm_len,
+        )
         fold_rate = np.clip(fold_rate + dt * acc, -FOLD_SPEED / arm_len, FOLD_SPEED / arm_len)
         fold = fold + dt * fold_rate
-        if np.array_equal(want, own_angles) and np.all(np.abs(fold - own_angles) < 1e-6) \
-                and np.all(np.abs(fold_rate) < 1e-6):
+        if (
+            np.array_equal(want, own_angles)
+            and np.all(np.abs(fold - own_angles) < 1e-6)
+            and np.all(np.abs(fold_rate) < 1e-6)
+        ):
             fold, fold_rate = own_angles.copy(), np.zeros_like(fold)  # unfolded: exactly
         raw = p[0] + slot @ rot.T  # T*_i of Eq. 8
         ref, moved = targets.place_targets(
-            p[0], targets.folded_slots(slot, groups, fold) @ rot.T, raw, bounds=bounds,
-            surface_height=world.surface_height, clearance=clearance, margin=prm.target_margin,
-            lo=t_lo, hi=t_hi)
+            p[0],
+            targets.folded_slots(slot, groups, fold) @ rot.T,
+            raw,
+            bounds=bounds,
+            surface_height=world.surface_height,
+            clearance=clearance,
+            margin=prm.target_margin,
+            lo=t_lo,
+            hi=t_hi,
+        )
         ref = np.vstack([r_lead, ref])
         gaps, normals, fresh = prox.update(p)  # at most one nearest query, all UAVs at once
         if hist1 is None:
@@ -147,19 +173,28 @@ def run(scenario, world, *, progress=None) -> Trace:
         e = p - ref
         e_s = fields.saturate(e, prm.d_att)
         w = v - v_ref
-        q = fields.obstacle_repulsion(gaps, normals, prm.k_rep, prm.l_rep, prm.d_safe) \
-            if fresh.any() else 0.0
+        q = (
+            fields.obstacle_repulsion(gaps, normals, prm.k_rep, prm.l_rep, prm.d_safe)
+            if fresh.any()
+            else 0.0
+        )
         f_uav, nearest_uav = fields.uav_repulsion(
-            p, separation=lim.separation, k=prm.k_rep_uav, l=prm.l_rep_uav, d_safe=prm.d_safe_uav,
-            fallback=ref - p)
+            p,
+            separation=lim.separation,
+            k=prm.k_rep_uav,
+            l=prm.l_rep_uav,
+            d_safe=prm.d_safe_uav,
+            fallback=ref - p,
+        )
         q = q + f_uav + gains.g * e_s  # attraction: G e_sat (Eq. 11)
         u_sub = np.clip(-(ks_e * e_s + ks_w * w), -prm.u_max, prm.u_max)  # Eqs. 24-25
         u = u_sub - (l_e * e_s + l_w * w) + acc_ff + prm.kz * v_ref  # Eq. 22, feed-forward
         a_cmd = govern_speed(q + u - prm.kz * v, v, lim, SPEED_TAU)
         # jerk bound on the command (the hard constraints below still act at once)
         a_cmd = a_prev + np.clip(a_cmd - a_prev, -prm.jerk_max * dt, prm.jerk_max * dt)
-        a = constrain_step(a_cmd, v, p, dt=dt, limits=lim, gaps=gaps,
-                           normals=normals, floor=floor, lo=lo, hi=hi)
+        a = constrain_step(
+            a_cmd, v, p, dt=dt, limits=lim, gaps=gaps, normals=normals, floor=floor, lo=lo, hi=hi
+        )
         a_prev = a
 
         infl = (gaps < prm.d_safe).any(axis=0)
@@ -181,10 +216,14 @@ def run(scenario, world, *, progress=None) -> Trace:
         p_new = p + dt * v + 0.5 * dt * dt * a
         v_new = v + dt * a
         step = p_new - p
-        predicted = np.where(fresh, gaps + np.einsum("kui,ui->ku", normals, step),
-                             gaps - np.sqrt(np.sum(step * step, axis=1)))
-        p_new, v_new, n_ev = enforce_positions(p_new, v_new, world, predicted, clearance=clearance,
-                                               floor=floor, lo=lo, hi=hi)
+        predicted = np.where(
+            fresh,
+            gaps + np.einsum("kui,ui->ku", normals, step),
+            gaps - np.sqrt(np.sum(step * step, axis=1)),
+        )
+        p_new, v_new, n_ev = enforce_positions(
+            p_new, v_new, world, predicted, clearance=clearance, floor=floor, lo=lo, hi=hi
+        )
         events += n_ev
 
         # The leader's reference: cruise, slowed by the leader's own lag and the wingmen's.
@@ -195,8 +234,9 @@ def run(scenario, world, *, progress=None) -> Trace:
         leash = _ramp(float(np.linalg.norm(e[0])), prm.leash)
         s_next = min(s_ref + sdot * dt, guide.length)
         _, tan_next, cap = guide.at(s_next)
-        sdot = min(cap, max(sdot - prm.ref_accel * dt, min(sdot + prm.ref_accel * dt,
-                                                            cap * wait * leash)))
+        sdot = min(
+            cap, max(sdot - prm.ref_accel * dt, min(sdot + prm.ref_accel * dt, cap * wait * leash))
+        )
         s_ref = s_next
         if s_ref >= guide.length - 1e-9:
             sdot = 0.0
@@ -213,10 +253,19 @@ def run(scenario, world, *, progress=None) -> Trace:
     if progress is not None:
         progress(1.0)
     return Trace(
-        t=np.arange(n) * dt, p=_uav_first(out_p[:n]), v=_uav_first(out_v[:n]),
-        a=_uav_first(out_a[:n]), target=_uav_first(out_r[:n]),
-        raw_target=_uav_first(out_raw[:n]), influence=out_inf[:n].T.copy(),
-        reached=reached, settled=settled, guide=guide, hard_events=events, queries=prox.queries)
+        t=np.arange(n) * dt,
+        p=_uav_first(out_p[:n]),
+        v=_uav_first(out_v[:n]),
+        a=_uav_first(out_a[:n]),
+        target=_uav_first(out_r[:n]),
+        raw_target=_uav_first(out_raw[:n]),
+        influence=out_inf[:n].T.copy(),
+        reached=reached,
+        settled=settled,
+        guide=guide,
+        hard_events=events,
+        queries=prox.queries,
+    )
 
 
 def _ramp(x: float, x0: float) -> float:

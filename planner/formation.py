@@ -94,8 +94,9 @@ class FrameState:
             (self.theta, self.theta_rate, theta_des, False),
         ):
             d = _wrap(des - ang) if wrap else des - ang
-            cmd = math.copysign(min(rate_max, 0.8 * math.sqrt(2.0 * accel_max * abs(d)),
-                                    abs(d) / _TAU), d)
+            cmd = math.copysign(
+                min(rate_max, 0.8 * math.sqrt(2.0 * accel_max * abs(d)), abs(d) / _TAU), d
+            )
             rate = rate + max(-accel_max * dt, min(accel_max * dt, cmd - rate))
             rate = max(-rate_max, min(rate_max, rate))
             ang = ang + rate * dt

@@ -121,8 +121,9 @@ def string_pull(world, clearance, poly: np.ndarray, margin: float, step: float) 
     i, m = 0, len(poly)
     while i < m - 1:
         cand = np.arange(m - 1, i, -1)
-        ok = _segments_clear(world, clearance, poly[i], poly[cand],
-                             np.minimum(gaps[i], gaps[cand]) - 1e-6, step)
+        ok = _segments_clear(
+            world, clearance, poly[i], poly[cand], np.minimum(gaps[i], gaps[cand]) - 1e-6, step
+        )
         j = int(cand[np.argmax(ok)]) if ok.any() else i + 1
         keep.append(j)
         i = j
@@ -163,8 +164,9 @@ def round_corners(world, clearance, poly: np.ndarray, radius: float, margin: flo
     return dense[keep]
 
 
-def build_guide(world, box, clearance, start, target, *, h_xy, h_z, margin, cruise_h, cruise_v,
-                accel) -> GuidePath:
+def build_guide(
+    world, box, clearance, start, target, *, h_xy, h_z, margin, cruise_h, cruise_v, accel
+) -> GuidePath:
     """The guide path from start to target with its speed cap (see the module docstring).
 
     The grid margin is halved until a path exists (narrow passages), down to 0.
@@ -212,7 +214,8 @@ def _axis(lo: float, hi: float, h: float) -> np.ndarray:
 
 
 _HALF_OFFSETS = [  # 13 of the 26 neighbour offsets: one of each +-pair (the graph is undirected)
-    np.array(off) for off in (tuple(v - 1 for v in o) for o in np.ndindex(3, 3, 3))
+    np.array(off)
+    for off in (tuple(v - 1 for v in o) for o in np.ndindex(3, 3, 3))
     if off > (0, 0, 0)
 ]
 

@@ -30,8 +30,17 @@ class Reference:
     straight: float  # m, |target - start| (a lower bound)
 
 
-def shortest_path(world, box, clearance: float, start, target, *, h_xy: float = 25.0,
-                  h_z: float = 12.5, sweeps: int = 200) -> Reference:
+def shortest_path(
+    world,
+    box,
+    clearance: float,
+    start,
+    target,
+    *,
+    h_xy: float = 25.0,
+    h_z: float = 12.5,
+    sweeps: int = 200,
+) -> Reference:
     """The shortest-path estimate from ``start`` to ``target`` (3,) m over ``world``."""
     start, target = np.asarray(start, float), np.asarray(target, float)
     poly = grid_path(world, box, clearance, start, target, h_xy=h_xy, h_z=h_z, margin=0.0)
@@ -45,7 +54,9 @@ def shortest_path(world, box, clearance: float, start, target, *, h_xy: float = 
             best = min(best, length)
             break
         best = length
-    return Reference(points=poly, length=_length(poly), straight=float(np.linalg.norm(target - start)))
+    return Reference(
+        points=poly, length=_length(poly), straight=float(np.linalg.norm(target - start))
+    )
 
 
 def _length(poly: np.ndarray) -> float:

@@ -86,7 +86,9 @@ def paper_lq(dt: float, kz: float, g: float, alpha: float, beta: float, dim: int
     """
     eye = np.eye(dim)
     h = dt * dt / 2.0
-    phi = np.block([[(1.0 + h * g) * eye, (dt - h * kz) * eye], [dt * g * eye, (1.0 - dt * kz) * eye]])
+    phi = np.block(
+        [[(1.0 + h * g) * eye, (dt - h * kz) * eye], [dt * g * eye, (1.0 - dt * kz) * eye]]
+    )
     gamma = np.vstack([h * eye, dt * eye])
     c = np.hstack([h * g * eye, (dt - h * kz) * eye])  # p(k+1) - p(k) = C X + D u
     d = h * eye
@@ -160,8 +162,9 @@ def approach_speed(k: np.ndarray, g: float, kz: float, d_att: float) -> float:
 
 def receding_gains(params: PlannerParams) -> Gains:
     """The per-axis gain applied every step (first gain of the n-step problem, n = horizon/dt)."""
-    return _gains(params.dt, params.kz, params.k_att, params.d_att, params.alpha, params.beta,
-                  params.horizon)
+    return _gains(
+        params.dt, params.kz, params.k_att, params.d_att, params.alpha, params.beta, params.horizon
+    )
 
 
 def _gains(dt, kz, k_att, d_att, alpha, beta, horizon) -> Gains:

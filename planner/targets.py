@@ -43,10 +43,13 @@ class ZoneBounds:
         center = np.array([z.center for z in zones], float)
         radius = np.array([z.radius for z in zones], float)
         base = np.asarray(surface_height(center), float)
-        z = np.array([
-            (b, b + zn.radius) if zn.kind == "radar" else zn.z for zn, b in zip(zones, base,
-                                                                               strict=True)
-        ], float)
+        z = np.array(
+            [
+                (b, b + zn.radius) if zn.kind == "radar" else zn.z
+                for zn, b in zip(zones, base, strict=True)
+            ],
+            float,
+        )
         return cls(center, radius, z, np.array([zn.kind == "radar" for zn in zones]))
 
     def may_cross(self, a: np.ndarray, b: np.ndarray, margin: float) -> np.ndarray:
@@ -93,8 +96,9 @@ class ZoneBounds:
         if np.all(gap >= margin + SOFT_WIDTH):
             return pts
         lift = soft_floor(gap, margin, SOFT_WIDTH) - gap  # (W, D), 0 where clear
-        unit = np.where(dist[..., None] > 1e-9, d / np.maximum(dist, 1e-9)[..., None],
-                        np.array([0.0, 0.0, 1.0]))
+        unit = np.where(
+            dist[..., None] > 1e-9, d / np.maximum(dist, 1e-9)[..., None], np.array([0.0, 0.0, 1.0])
+        )
         out = pts + np.sum(lift[..., None] * unit, axis=1)
         return out
 
@@ -145,9 +149,15 @@ def folded_slots(slot: np.ndarray, groups: list[np.ndarray], angle: np.ndarray) 
     return out
 
 
-def fold_arms(bounds: ZoneBounds, p_lead: np.ndarray, rot: np.ndarray,
-              slot: np.ndarray, groups: list[np.ndarray], margin: float,
-              current: np.ndarray) -> np.ndarray:
+def fold_arms(
+    bounds: ZoneBounds,
+    p_lead: np.ndarray,
+    rot: np.ndarray,
+    slot: np.ndarray,
+    groups: list[np.ndarray],
+    margin: float,
+    current: np.ndarray,
+) -> np.ndarray:
     """(A,) rad, the half-angle each arm should fold to, from its ``current`` one.
 
     An arm (the segment from the leader to its outermost slot, rot (3, 3) = R(psi, theta)) is
@@ -169,8 +179,10 @@ def fold_arms(bounds: ZoneBounds, p_lead: np.ndarray, rot: np.ndarray,
     out_slot = slot[[g[-1] for g in groups]]
     r = np.hypot(out_slot[:, 0], out_slot[:, 1])[:, None]
     side = np.where(out_slot[:, 1] < 0.0, -1.0, 1.0)[:, None]
-    arm = np.stack([-r * np.cos(cand), side * r * np.sin(cand),
-                    np.broadcast_to(out_slot[:, 2:3], cand.shape)], axis=-1)  # (A, J+1, 3)
+    arm = np.stack(
+        [-r * np.cos(cand), side * r * np.sin(cand), np.broadcast_to(out_slot[:, 2:3], cand.shape)],
+        axis=-1,
+    )  # (A, J+1, 3)
     f = np.linspace(0.0, 1.0, FOLD_SAMPLES + 1)[1:]
     pts = p_lead + f[None, None, :, None] * (arm @ rot.T)[:, :, None, :]  # (A, J+1, M, 3)
     dist = bounds.cylinder_distance(np.vstack([pts.reshape(-1, 3), p_lead]))

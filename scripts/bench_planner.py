@@ -52,12 +52,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=None, help="also write the rows here")
     args = parser.parse_args(argv)
     rows = [bench(p) for p in args.scenarios]
-    print(f"{'scenario':<12}{'plan wall s':>12}{'plan cpu s':>12}{'simulated s':>13}"
-          f"{'wall %':>9}{'cpu %':>8}")
+    print(
+        f"{'scenario':<12}{'plan wall s':>12}{'plan cpu s':>12}{'simulated s':>13}"
+        f"{'wall %':>9}{'cpu %':>8}"
+    )
     for r in rows:
-        print(f"{r['scenario']:<12}{r['plan_wall_s']:>12.2f}{r['plan_cpu_s']:>12.2f}"
-              f"{r['simulated_s']:>13.0f}{r['ratio_wall_percent']:>9.2f}"
-              f"{r['ratio_cpu_percent']:>8.2f}")
+        print(
+            f"{r['scenario']:<12}{r['plan_wall_s']:>12.2f}{r['plan_cpu_s']:>12.2f}"
+            f"{r['simulated_s']:>13.0f}{r['ratio_wall_percent']:>9.2f}"
+            f"{r['ratio_cpu_percent']:>8.2f}"
+        )
     if args.json:
         from uavform._io import save_json
 

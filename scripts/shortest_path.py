@@ -26,7 +26,9 @@ def main(argv: list[str] | None = None) -> int:
     from uavform.scenario import load_scenario
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("scenario", nargs="?", type=Path, default=ROOT / "scenarios" / "complex.toml")
+    parser.add_argument(
+        "scenario", nargs="?", type=Path, default=ROOT / "scenarios" / "complex.toml"
+    )
     parser.add_argument("--plan", type=Path, default=None, help="a saved plan.npz (else plan)")
     parser.add_argument("--h-xy", type=float, default=25.0, help="m, horizontal grid cell")
     parser.add_argument("--h-z", type=float, default=12.5, help="m, vertical grid cell")
@@ -35,13 +37,24 @@ def main(argv: list[str] | None = None) -> int:
     pl = Plan.load(args.plan) if args.plan else plan(s)
     leader = float(np.linalg.norm(np.diff(pl.p[0], axis=0), axis=1).sum())
     t0 = time.perf_counter()
-    ref = shortest_path(s.world_model, s.world, s.terrain.clearance, s.starts[0],
-                        s.target.position, h_xy=args.h_xy, h_z=args.h_z)
+    ref = shortest_path(
+        s.world_model,
+        s.world,
+        s.terrain.clearance,
+        s.starts[0],
+        s.target.position,
+        h_xy=args.h_xy,
+        h_z=args.h_z,
+    )
     took = time.perf_counter() - t0
     print(f"{s.name}: leader path {leader:.1f} m")
-    print(f"  shortest-path estimate {ref.length:.1f} m (grid {args.h_xy:g} x {args.h_xy:g} x "
-          f"{args.h_z:g} m, {took:.1f} s): ratio {leader / ref.length:.3f}")
-    print(f"  straight segment {ref.straight:.1f} m (lower bound): ratio {leader / ref.straight:.3f}")
+    print(
+        f"  shortest-path estimate {ref.length:.1f} m (grid {args.h_xy:g} x {args.h_xy:g} x "
+        f"{args.h_z:g} m, {took:.1f} s): ratio {leader / ref.length:.3f}"
+    )
+    print(
+        f"  straight segment {ref.straight:.1f} m (lower bound): ratio {leader / ref.straight:.3f}"
+    )
     return 0
 
 

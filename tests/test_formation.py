@@ -38,15 +38,20 @@ def test_rotation_is_the_velocity_frame(psi, theta):
     r = formation.rotation(psi, theta)
     assert np.allclose(r.T @ r, np.eye(3), atol=1e-12)
     assert np.linalg.det(r) == pytest.approx(1.0)
-    v = np.array([math.cos(theta) * math.cos(psi), math.cos(theta) * math.sin(psi), math.sin(theta)])
+    v = np.array(
+        [math.cos(theta) * math.cos(psi), math.cos(theta) * math.sin(psi), math.sin(theta)]
+    )
     assert np.allclose(r[:, 0], v)  # x along the velocity
     assert r[2, 1] == pytest.approx(0.0, abs=1e-12)  # y horizontal: no roll
     assert r[2, 2] >= 0.0  # z up
 
 
 @settings(max_examples=30, deadline=None)
-@given(st.floats(-math.pi, math.pi), st.floats(-0.5, 0.5),
-       st.lists(st.floats(-1000, 1000), min_size=3, max_size=3))
+@given(
+    st.floats(-math.pi, math.pi),
+    st.floats(-0.5, 0.5),
+    st.lists(st.floats(-1000, 1000), min_size=3, max_size=3),
+)
 def test_virtual_targets_are_rigid_in_the_leader_frame(psi, theta, lead):
     s = formation.slots(FormationSpec(), 4)
     p = np.array(lead)

@@ -29,8 +29,9 @@ class _Cylinder:
         return (np.linalg.norm(pts[..., :2], axis=-1) - 100.0)[None]
 
 
-CYL = targets.ZoneBounds(np.zeros((1, 2)), np.array([100.0]), np.array([[0.0, 1000.0]]),
-                         np.array([False]))
+CYL = targets.ZoneBounds(
+    np.zeros((1, 2)), np.array([100.0]), np.array([[0.0, 1000.0]]), np.array([False])
+)
 
 
 def test_arms_group_the_herringbone_rays():
@@ -85,35 +86,52 @@ def test_cylinder_distance_matches_the_terrain_solid():
     from terrain.zones import Cylinder
 
     solid = Cylinder((100.0, -50.0), 80.0, (10.0, 300.0))
-    bounds = targets.ZoneBounds(np.array([[100.0, -50.0]]), np.array([80.0]),
-                                np.array([[10.0, 300.0]]), np.array([False]))
+    bounds = targets.ZoneBounds(
+        np.array([[100.0, -50.0]]), np.array([80.0]), np.array([[10.0, 300.0]]), np.array([False])
+    )
     pts = np.random.default_rng(0).uniform([-100, -250, -100], [300, 150, 450], (2000, 3))
     assert np.allclose(bounds.cylinder_distance(pts)[0], solid.signed_distance(pts), atol=1e-9)
 
 
 def test_place_targets_lifts_clamps_and_pushes_out_of_domes():
-    dome = targets.ZoneBounds(np.array([[0.0, 0.0]]), np.array([300.0]),
-                              np.array([[0.0, 300.0]]), np.array([True]))
+    dome = targets.ZoneBounds(
+        np.array([[0.0, 0.0]]), np.array([300.0]), np.array([[0.0, 300.0]]), np.array([True])
+    )
     lead = np.array([0.0, -500.0, 200.0])
     offset = np.array([[0.0, 400.0, 0.0], [0.0, 0.0, -190.0], [5000.0, 0.0, 0.0]])
     out, moved = targets.place_targets(
-        lead, offset, lead + offset, bounds=dome,
-        surface_height=lambda xy: np.zeros(xy.shape[:-1]), clearance=30.0, margin=50.0,
-        lo=np.array([-1000.0, -1000.0, 0.0]), hi=np.array([1000.0, 1000.0, 1000.0]))
+        lead,
+        offset,
+        lead + offset,
+        bounds=dome,
+        surface_height=lambda xy: np.zeros(xy.shape[:-1]),
+        clearance=30.0,
+        margin=50.0,
+        lo=np.array([-1000.0, -1000.0, 0.0]),
+        hi=np.array([1000.0, 1000.0, 1000.0]),
+    )
     assert np.linalg.norm(out[0]) >= 300.0 + 30.0  # out of the dome (soft floor: margin - w)
     assert out[1, 2] >= 30.0 + 30.0  # above terrain + clearance + (margin - soft width)
     assert out[2, 0] <= 1000.0
     assert moved.all()
     same, moved = targets.place_targets(
-        lead, np.array([[0.0, -300.0, 0.0]]), lead + np.array([[0.0, -300.0, 0.0]]),
-        bounds=dome, surface_height=lambda xy: np.zeros(xy.shape[:-1]), clearance=30.0,
-        margin=50.0, lo=np.full(3, -1e4), hi=np.full(3, 1e4))
+        lead,
+        np.array([[0.0, -300.0, 0.0]]),
+        lead + np.array([[0.0, -300.0, 0.0]]),
+        bounds=dome,
+        surface_height=lambda xy: np.zeros(xy.shape[:-1]),
+        clearance=30.0,
+        margin=50.0,
+        lo=np.full(3, -1e4),
+        hi=np.full(3, 1e4),
+    )
     assert not moved.any() and np.allclose(same, lead + [0.0, -300.0, 0.0])
 
 
 def test_dome_push_is_continuous():
-    dome = targets.ZoneBounds(np.array([[0.0, 0.0]]), np.array([300.0]),
-                              np.array([[0.0, 300.0]]), np.array([True]))
+    dome = targets.ZoneBounds(
+        np.array([[0.0, 0.0]]), np.array([300.0]), np.array([[0.0, 300.0]]), np.array([True])
+    )
     xs = np.linspace(-600.0, 600.0, 2401)
     pts = np.stack([xs, np.zeros_like(xs), np.full_like(xs, 250.0)], axis=1)
     out = dome.push_out_of_domes(pts, 50.0)

@@ -27,7 +27,7 @@ def separations_after_apart(p: np.ndarray, radius: float) -> float:
             d = np.linalg.norm(p[i] - p[j], axis=-1)
             apart = np.flatnonzero(d >= radius)
             if apart.size:
-                best = min(best, float(d[apart[0]:].min()))
+                best = min(best, float(d[apart[0] :].min()))
     return best
 
 
@@ -115,8 +115,9 @@ def test_frame_is_defined_with_the_leader_at_rest(simple):
     heading = np.array(s.target.position) - pl.p[0, 0]
     heading[2] = 0.0
     heading /= np.linalg.norm(heading)
-    right_front = pl.p[0, 0] + 200.0 * (-0.5 * heading + math.sqrt(3) / 2 * np.array(
-        [heading[1], -heading[0], 0.0]))
+    right_front = pl.p[0, 0] + 200.0 * (
+        -0.5 * heading + math.sqrt(3) / 2 * np.array([heading[1], -heading[0], 0.0])
+    )
     # (the frame is inclined with the route's climb, which moves the slot 0.3 m horizontally)
     assert np.linalg.norm(pl.target[1, 0, :2] - right_front[:2]) < 1.0
     # at the end the leader is at rest again and the slots hold the last heading
@@ -131,7 +132,8 @@ def test_plan_round_trips_through_npz(simple, tmp_path):
     pl.save(path)
     with np.load(path) as data:
         assert sorted(data.files) == sorted(
-            ["t", "names", "p", "v", "a", "target", "influence", "formed_time", "reached"])
+            ["t", "names", "p", "v", "a", "target", "influence", "formed_time", "reached"]
+        )
     back = Plan.load(path)
     assert back.names == pl.names and back.reached == pl.reached
     for key in ("t", "p", "v", "a", "target", "influence", "formed_time"):
@@ -194,12 +196,19 @@ def test_never_reaching_the_target_is_a_planning_error():
 
 
 def test_progress_is_reported_monotonically():
-    s = scenario_from_dict({
-        "name": "tiny", "world": {"x": [0.0, 1500.0], "y": [0.0, 1000.0], "z": [0.0, 500.0]},
-        "uav": [{"name": "lead", "start": [100.0, 500.0, 200.0]},
-                {"name": "w1", "start": [50.0, 400.0, 200.0]}],
-        "target": {"position": [1400.0, 500.0, 250.0]}, "formation": {"spacing": 50.0},
-        "planner": {"dt": 0.2}})
+    s = scenario_from_dict(
+        {
+            "name": "tiny",
+            "world": {"x": [0.0, 1500.0], "y": [0.0, 1000.0], "z": [0.0, 500.0]},
+            "uav": [
+                {"name": "lead", "start": [100.0, 500.0, 200.0]},
+                {"name": "w1", "start": [50.0, 400.0, 200.0]},
+            ],
+            "target": {"position": [1400.0, 500.0, 250.0]},
+            "formation": {"spacing": 50.0},
+            "planner": {"dt": 0.2},
+        }
+    )
     seen = []
     plan(s, progress=seen.append)
     assert 1 < len(seen) <= 300

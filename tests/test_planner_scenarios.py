@@ -25,8 +25,9 @@ def _attracted_straight_at_the_target_is_trapped(s) -> bool:
     k, l, d_safe = s.planner.k_rep, s.planner.l_rep, s.planner.d_safe
     for _ in range(1200):  # 600 s at 0.5 s
         near = [z.nearest(p[None]) for z in w.zones]  # the zones only: the terrain is flat
-        q = obstacle_repulsion(np.stack([n[1] for n in near]), np.stack([n[2] for n in near]),
-                               k, l, d_safe)[0]
+        q = obstacle_repulsion(
+            np.stack([n[1] for n in near]), np.stack([n[2] for n in near]), k, l, d_safe
+        )[0]
         a = q + attraction((p - target)[None], s.planner.k_att, 80.0)[0] - 0.1 * v
         v = v + 0.5 * a
         p = p + 0.5 * v
@@ -59,30 +60,56 @@ def _random_scenario(draw_zones, peaks, n_wing, start_y, target_y):
     data = {
         "name": "random",
         "world": {"x": [0.0, 2000.0], "y": [0.0, 1500.0], "z": [0.0, 600.0]},
-        "terrain": {"kind": "peaks" if peaks else "flat", "resolution": 25.0, "clearance": 30.0,
-                    **({"peaks": [{"x": px, "y": py, "height": h, "sigma": sg}
-                                  for px, py, h, sg in peaks]} if peaks else {})},
+        "terrain": {
+            "kind": "peaks" if peaks else "flat",
+            "resolution": 25.0,
+            "clearance": 30.0,
+            **(
+                {"peaks": [{"x": px, "y": py, "height": h, "sigma": sg} for px, py, h, sg in peaks]}
+                if peaks
+                else {}
+            ),
+        },
         "zones": zones,
         "formation": {"spacing": 60.0},
         "uav": [{"name": "lead", "start": [100.0, start_y, 350.0]}]
-        + [{"name": f"w{i}", "start": [60.0 - 20 * i, start_y + (-1) ** i * 40.0 * i, 350.0]}
-           for i in range(1, n_wing + 1)],
+        + [
+            {"name": f"w{i}", "start": [60.0 - 20 * i, start_y + (-1) ** i * 40.0 * i, 350.0]}
+            for i in range(1, n_wing + 1)
+        ],
         "target": {"position": [1900.0, target_y, 350.0]},
         "planner": {"dt": 0.25, "t_max": 1500.0},
     }
     return scenario_from_dict(data)
 
 
-zone_st = st.tuples(st.sampled_from(["radar", "weather"]), st.floats(600.0, 1400.0),
-                    st.floats(300.0, 1200.0), st.floats(80.0, 220.0))
-peak_st = st.tuples(st.floats(300.0, 1700.0), st.floats(200.0, 1300.0), st.floats(50.0, 250.0),
-                    st.floats(100.0, 300.0))
+zone_st = st.tuples(
+    st.sampled_from(["radar", "weather"]),
+    st.floats(600.0, 1400.0),
+    st.floats(300.0, 1200.0),
+    st.floats(80.0, 220.0),
+)
+peak_st = st.tuples(
+    st.floats(300.0, 1700.0),
+    st.floats(200.0, 1300.0),
+    st.floats(50.0, 250.0),
+    st.floats(100.0, 300.0),
+)
 
 
-@settings(max_examples=10, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-@given(st.lists(zone_st, min_size=1, max_size=3), st.lists(peak_st, max_size=2),
-       st.integers(0, 2), st.floats(400.0, 1100.0), st.floats(400.0, 1100.0))
+@settings(
+    max_examples=10,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+@given(
+    st.lists(zone_st, min_size=1, max_size=3),
+    st.lists(peak_st, max_size=2),
+    st.integers(0, 2),
+    st.floats(400.0, 1100.0),
+    st.floats(400.0, 1100.0),
+)
 def test_random_small_scenarios_never_enter_a_zone(zones, peaks, n_wing, start_y, target_y):
     try:
         s = _random_scenario(zones, peaks, n_wing, start_y, target_y)
@@ -112,8 +139,13 @@ def test_skipping_far_nearest_queries_changes_nothing(monkeypatch):
     from planner import core
     from planner.proximity import Proximity
 
-    s = _random_scenario([("radar", 1000.0, 700.0, 200.0), ("weather", 1400.0, 1000.0, 120.0)],
-                         [(800.0, 900.0, 150.0, 200.0)], 2, 750.0, 900.0)
+    s = _random_scenario(
+        [("radar", 1000.0, 700.0, 200.0), ("weather", 1400.0, 1000.0, 120.0)],
+        [(800.0, 900.0, 150.0, 200.0)],
+        2,
+        750.0,
+        900.0,
+    )
     s = s.replace(planner=type(s.planner)(**{**s.planner.__dict__, "dt": 0.5}))
     fast = plan(s)
 

@@ -32,8 +32,9 @@ def test_recursion_converges_to_dare_for_the_frozen_paper_system():
     dare = scipy.linalg.solve_discrete_are(lq.phi, lq.gamma, lq.q, lq.r, s=lq.s)
     # relative to the solution's scale; the slow mode (the APF spring) converges geometrically
     assert np.max(np.abs(ps[0] - dare)) < 1e-6 * np.max(np.abs(dare))
-    k_dare = np.linalg.solve(lq.r + lq.gamma.T @ dare @ lq.gamma,
-                             lq.gamma.T @ dare @ lq.phi + lq.s.T)
+    k_dare = np.linalg.solve(
+        lq.r + lq.gamma.T @ dare @ lq.gamma, lq.gamma.T @ dare @ lq.phi + lq.s.T
+    )
     _, l_map = remove_cross_term(lq)
     assert np.allclose(ks[0] + l_map, k_dare, rtol=1e-6, atol=1e-9)
 
@@ -52,8 +53,11 @@ def test_scalar_integrator_closed_form():
     # x+ = x + u, cost q x^2 + r u^2 (halved on both sides): P = (q + sqrt(q^2 + 4 q r)) / 2,
     # K = P / (r + P).
     q, r = 2.0, 3.0
-    ps, ks = riccati_recursion(LQ(np.eye(1), np.eye(1), q * np.eye(1), np.zeros((1, 1)),
-                                  r * np.eye(1)), np.zeros((1, 1)), 200)
+    ps, ks = riccati_recursion(
+        LQ(np.eye(1), np.eye(1), q * np.eye(1), np.zeros((1, 1)), r * np.eye(1)),
+        np.zeros((1, 1)),
+        200,
+    )
     p = (q + np.sqrt(q * q + 4.0 * q * r)) / 2.0
     assert ps[0, 0, 0] == pytest.approx(p, rel=1e-12)
     assert ks[0, 0, 0] == pytest.approx(p / (r + p), rel=1e-12)
@@ -65,11 +69,20 @@ def test_double_integrator_against_the_continuous_closed_form():
     # K = [sqrt(q/r), sqrt(2) (q/r)^(1/4)]. The discrete problem with the stage cost times dt
     # tends to it as dt -> 0 (error O(dt): 1e-3 here for dt = 1e-3).
     q, r, dt = 4.0, 0.25, 1e-3
-    lq = LQ(np.array([[1.0, dt], [0.0, 1.0]]), np.array([[dt * dt / 2.0], [dt]]),
-            np.diag([q * dt, 0.0]), np.zeros((2, 1)), np.array([[r * dt]]))
+    lq = LQ(
+        np.array([[1.0, dt], [0.0, 1.0]]),
+        np.array([[dt * dt / 2.0], [dt]]),
+        np.diag([q * dt, 0.0]),
+        np.zeros((2, 1)),
+        np.array([[r * dt]]),
+    )
     ps, ks = riccati_recursion(lq, np.zeros((2, 2)), 20000)
-    p_c = np.array([[np.sqrt(2) * q**0.75 * r**0.25, np.sqrt(q * r)],
-                    [np.sqrt(q * r), np.sqrt(2) * q**0.25 * r**0.75]])
+    p_c = np.array(
+        [
+            [np.sqrt(2) * q**0.75 * r**0.25, np.sqrt(q * r)],
+            [np.sqrt(q * r), np.sqrt(2) * q**0.25 * r**0.75],
+        ]
+    )
     k_c = np.array([np.sqrt(q / r), np.sqrt(2) * (q / r) ** 0.25])
     assert np.allclose(ps[0], p_c, rtol=5e-3)
     assert np.allclose(ks[0, 0], k_c, rtol=5e-3)
