@@ -13,6 +13,7 @@ import pytest
 
 from planner import PlanningError, plan
 from planner.api import Plan, formed_times
+from planner.reference import shortest_path
 from uavform.scenario import load_scenario, scenario_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -169,6 +170,26 @@ def test_complex_path_length_within_125_percent_of_the_shortest(complex_):
     length = np.linalg.norm(np.diff(pl.p[0], axis=0), axis=1).sum()
     # the straight segment is a lower bound of the shortest collision-free path
     assert length <= 1.25 * np.linalg.norm(np.array(s.target.position) - s.starts[0])
+
+
+@pytest.mark.parametrize(
+    "h_xy, h_z", [(50.0, 25.0), pytest.param(25.0, 12.5, marks=pytest.mark.slow)]
+)
+def test_complex_path_length_against_the_shortest_path_estimate(complex_, h_xy, h_z):
+    s, pl = complex_
+    length = np.linalg.norm(np.diff(pl.p[0], axis=0), axis=1).sum()
+    ref = shortest_path(
+        s.world_model,
+        s.world,
+        s.terrain.clearance,
+        s.starts[0],
+        s.target.position,
+        h_xy=h_xy,
+        h_z=h_z,
+    )
+    pts = ref.points
+    assert s.world_model.zone_signed_distance(pts).min() >= -1e-6  # the reference is clear
+    assert ref.straight <= ref.length <= length <= 1.25 * ref.length
 
 
 def test_complex_flies_smoothly_near_obstacles(complex_):
