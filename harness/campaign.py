@@ -37,6 +37,7 @@ import time
 import zlib
 from collections import deque
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -127,10 +128,10 @@ def plan_key(scenario: Scenario) -> str:
 # ---- the default run: plan once, fly and score each run -----------------------------------------
 
 
-def plan_scenario(scenario: Scenario) -> Any:
+def plan_scenario(scenario: Scenario, progress: Callable[[float], None] | None = None) -> Any:
     from planner.api import plan
 
-    return plan(scenario)
+    return plan(scenario, progress=progress)
 
 
 def fly_and_score(scenario: Scenario, plan: Any) -> dict[str, Any]:
@@ -169,7 +170,7 @@ def run_campaign(
     resume: bool = False,
     progress: Progress | None = None,
     _run_fn: Callable[[Scenario, Any], dict] = fly_and_score,
-    _plan_fn: Callable[[Scenario], Any] = plan_scenario,
+    _plan_fn: Callable[[Scenario], Any] | None = None,
 ) -> dict[str, Any]:
     """Run ``runs`` perturbed runs of ``scenario`` (see the module docstring); the summary.
 
@@ -177,7 +178,8 @@ def run_campaign(
     (the cluster at ``address``, e.g. "auto" or "ray://host:10001", or a local one of
     ``workers`` CPUs). Raises ``CampaignError`` (bad arguments, ray missing, --out refused).
     ``_run_fn(scenario, plan) -> metrics`` and ``_plan_fn(scenario) -> plan`` replace the real
-    pipeline in tests; ``_run_fn`` must be a top-level (picklable) function.
+    pipeline (``fly_and_score``, ``plan_scenario``) in tests; ``_run_fn`` must be a top-level
+    (picklable) function.
     """
     from .run import as_scenario
 
@@ -253,8 +255,9 @@ def _plan_all(tasks: dict[int, RunTask], plan_fn, world, progress) -> tuple[dict
     for n, (key, scenario) in enumerate(first.items()):
         if progress:
             progress("plan", n / len(first))
+        fn = plan_fn or partial(plan_scenario, progress=_part(progress, n, len(first)))
         try:
-            plans[key] = plan_fn(with_world(scenario.replace(), world))
+            plans[key] = fn(with_world(scenario.replace(), world))
         except Exception as err:
             plans[key] = f"planning failed: {one_line(err)}"
     if progress and first:
@@ -262,6 +265,13 @@ def _plan_all(tasks: dict[int, RunTask], plan_fn, world, progress) -> tuple[dict
     t_plan = time.perf_counter() - t0
     log.info("campaign: %d plan(s) in %.1f s", len(first), t_plan)
     return plans, t_plan
+
+
+def _part(progress: Progress | None, n: int, total: int) -> Callable[[float], None] | None:
+    """The "plan" progress of plan ``n`` of ``total``, as a fraction of that plan."""
+    if progress is None:
+        return None
+    return lambda fraction: progress("plan", (n + min(fraction, 0.999)) / total)
 
 
 def _recorder(out: Path, header: list[str], rows: dict, total: int, progress: Progress | None):
