@@ -31,10 +31,11 @@ class PlanningError(RuntimeError):
 class Plan:
     """Planned trajectories of U UAVs, sampled uniformly at ``dt``. World ENU, SI units.
 
-    ``target`` holds the point each UAV was steered to at each step: for wingman i its
-    virtual target T*_i(k) (moved out of obstacles and into the box where it fell outside,
-    PAPER.md Remark 1); for the leader its reference point on the guide path, which ends at the
-    mission target T (the leader is steered along the guide path, not straight at T).
+    ``target`` holds the point each UAV was steered to at each step, as SPEC.md fixes it: the
+    mission target T for the leader; for wingman i its virtual target T*_i(k) (moved out of
+    obstacles and into the box where it fell outside, PAPER.md Remark 1). The leader's own
+    moving reference on the global guide path (the dead-zone remedy, ``planner.guide``), which
+    ends at T, is kept apart in ``guide``.
     """
 
     t: np.ndarray  # (N,) s, uniform at dt, from 0
@@ -47,6 +48,7 @@ class Plan:
     # or (wingmen) its virtual target moved out of an obstacle (Remark 1)
     formed_time: np.ndarray  # (U,) s, wingman first in its slot to stay (0 leader; NaN never)
     reached: bool  # the leader reached the mission target
+    guide: np.ndarray | None = None  # (N, 3) m, the leader's reference point on the guide path
 
     def save(self, path: str | Path) -> None:
         """Write ``plan.npz`` (atomic) with exactly the keys of the fields."""
@@ -61,6 +63,7 @@ class Plan:
             influence=self.influence,
             formed_time=self.formed_time,
             reached=np.array(self.reached),
+            **({} if self.guide is None else {"guide": self.guide}),
         )
 
     @classmethod
@@ -80,6 +83,7 @@ class Plan:
                 influence=data["influence"].astype(bool),
                 formed_time=data["formed_time"],
                 reached=bool(data["reached"]),
+                guide=data["guide"] if "guide" in data.files else None,
             )
 
     @property
@@ -116,13 +120,17 @@ def plan(scenario, *, progress=None, world=None) -> Plan:
     if outside.any():
         i, k = np.argwhere(outside)[0]
         raise PlanningError(_where(names[i], trace.t[k], trace.p[i, k], "left the world box"))
+    target = np.array(trace.target, dtype=float)
+    guide = target[0].copy()
+    target[0] = np.asarray(scenario.target.position, dtype=float)  # SPEC.md: T for the leader
     return Plan(
         t=trace.t,
         names=tuple(names),
         p=trace.p,
         v=trace.v,
         a=trace.a,
-        target=trace.target,
+        target=target,
+        guide=guide,
         influence=trace.influence,
         formed_time=formed_times(
             trace.t,

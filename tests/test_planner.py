@@ -133,11 +133,14 @@ def test_plan_round_trips_through_npz(simple, tmp_path):
     pl.save(path)
     with np.load(path) as data:
         assert sorted(data.files) == sorted(
-            ["t", "names", "p", "v", "a", "target", "influence", "formed_time", "reached"]
+            ["t", "names", "p", "v", "a", "target", "influence", "formed_time", "reached", "guide"]
         )
     back = Plan.load(path)
     assert back.names == pl.names and back.reached == pl.reached
-    for key in ("t", "p", "v", "a", "target", "influence", "formed_time"):
+    # SPEC.md: the leader's target row is the mission target T itself.
+    assert np.all(back.target[0] == np.asarray(simple[0].target.position))
+    assert np.allclose(back.guide[-1], simple[0].target.position, atol=1e-6)
+    for key in ("t", "p", "v", "a", "target", "influence", "formed_time", "guide"):
         assert np.array_equal(getattr(back, key), getattr(pl, key), equal_nan=True)
 
 
