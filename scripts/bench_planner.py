@@ -46,6 +46,12 @@ def bench(path: Path) -> dict:
     }
 
 
+def measure(quick: bool = False) -> dict:
+    """For ``uavform bench``: the simple scenario (quick) or both shipped ones."""
+    paths = DEFAULT[1:] if quick else DEFAULT
+    return {"scenarios": [bench(p) for p in paths]}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenarios", nargs="*", type=Path, default=DEFAULT)
