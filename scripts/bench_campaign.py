@@ -1,12 +1,13 @@
 """Parallel efficiency of a campaign on the local backend: 2 worker processes against 1.
 
 The same N-run campaign (real plans and MuJoCo flights of a short windy mission) is run on one
-process and on two, in this one process, one after the other: efficiency = T1 / (2 * T2), T_w
-the campaign's wall time on w workers. The plan is computed once beforehand and handed to both
-campaigns (``plan_s`` reports it), so the number measures the campaign's parallel part: pool
-start-up, the runs, the table and the figures. On a shared machine, run it when it is quiet.
+process and on two, in this one process, alternated ``repeats`` times: efficiency =
+T1 / (2 * T2), T_w the fastest wall time of the campaign on w workers. The plan is computed once
+beforehand and handed to every campaign (``plan_s`` reports it), so the number measures the
+campaign's parallel part: pool start-up, the runs, the table and the figures. On a shared
+machine, run it when it is quiet (``load_average_1min`` is reported beside the result).
 
-    python scripts/bench_campaign.py [--quick] [--runs N]
+    python scripts/bench_campaign.py [--quick] [--runs N] [--repeats R]
 """
 
 from __future__ import annotations
@@ -19,7 +20,6 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
 
 
 def bench_scenario(quick: bool = False):
@@ -46,12 +46,13 @@ def bench_scenario(quick: bool = False):
     )
 
 
-def measure(quick: bool = False, runs: int | None = None) -> dict[str, Any]:
-    """{"runs", "t1_s", "t2_s", "efficiency", "plan_s", "run_s_mean"} on this machine."""
+def measure(quick: bool = False, runs: int | None = None, repeats: int | None = None) -> dict:
+    """{"efficiency", "t1_s", "t2_s", ...}: the fastest of ``repeats`` alternated campaigns."""
     from harness.campaign import plan_key, plan_scenario, run_campaign
 
     scenario = bench_scenario(quick)
     runs = runs or (4 if quick else 8)
+    repeats = repeats or (1 if quick else 2)
     t0 = time.perf_counter()
     plan = plan_scenario(scenario)
     plan_s = time.perf_counter() - t0
@@ -61,33 +62,39 @@ def measure(quick: bool = False, runs: int | None = None) -> dict[str, Any]:
         assert plan_key(s) == key
         return plan
 
-    times, summaries = {}, {}
+    times: dict[int, list[float]] = {1: [], 2: []}
+    run_s: dict[int, list[float]] = {1: [], 2: []}
+    ok: dict[int, list[int]] = {1: [], 2: []}
     with tempfile.TemporaryDirectory(prefix="bench_campaign-") as tmp:
-        for workers in (1, 2):
-            t0 = time.perf_counter()
-            summaries[workers] = run_campaign(
-                scenario,
-                runs=runs,
-                workers=workers,
-                out=Path(tmp) / f"w{workers}",
-                _plan_fn=cached,
-            )
-            times[workers] = time.perf_counter() - t0
-            with open(Path(tmp) / f"w{workers}" / "runs.csv", newline="") as fh:
-                wall = [float(row["wall_s"]) for row in csv.DictReader(fh)]
-            summaries[workers]["run_s_mean"] = sum(wall) / len(wall)
+        for n in range(repeats):
+            for workers in (1, 2) if n % 2 == 0 else (2, 1):  # alternated: drift hits both
+                out = Path(tmp) / f"w{workers}-{n}"
+                t0 = time.perf_counter()
+                summary = run_campaign(
+                    scenario, runs=runs, workers=workers, out=out, _plan_fn=cached
+                )
+                times[workers].append(time.perf_counter() - t0)
+                with open(out / "runs.csv", newline="") as fh:
+                    wall = [float(row["wall_s"]) for row in csv.DictReader(fh)]
+                run_s[workers].append(sum(wall) / len(wall))
+                ok[workers].append(summary["ok"])
+    t1, t2 = min(times[1]), min(times[2])
     return {
         "runs": runs,
+        "repeats": repeats,
         "cores": len(os.sched_getaffinity(0))
         if hasattr(os, "sched_getaffinity")
         else os.cpu_count(),
+        "load_average_1min": os.getloadavg()[0],
         "plan_s": plan_s,
-        "t1_s": times[1],
-        "t2_s": times[2],
-        "efficiency": times[1] / (2.0 * times[2]),
-        "run_s_mean_1": summaries[1]["run_s_mean"],
-        "run_s_mean_2": summaries[2]["run_s_mean"],
-        "ok": [summaries[1]["ok"], summaries[2]["ok"]],
+        "t1_s": t1,
+        "t2_s": t2,
+        "efficiency": t1 / (2.0 * t2),
+        "t1_all_s": times[1],
+        "t2_all_s": times[2],
+        "run_s_mean_1": run_s[1],
+        "run_s_mean_2": run_s[2],
+        "ok": ok,
     }
 
 
@@ -95,8 +102,9 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="a shorter mission and 4 runs")
     p.add_argument("--runs", type=int, default=None, help="runs per campaign (default 8, quick 4)")
+    p.add_argument("--repeats", type=int, default=None, help="campaigns per worker count (2)")
     args = p.parse_args(argv)
-    result = measure(quick=args.quick, runs=args.runs)
+    result = measure(quick=args.quick, runs=args.runs, repeats=args.repeats)
     print(json.dumps(result, indent=2))
     print(f"parallel efficiency (2 workers vs 1): {result['efficiency']:.1%}", file=sys.stderr)
     return 0
