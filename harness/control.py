@@ -105,7 +105,9 @@ class ControlLaw:
     att_kp: np.ndarray  # (3,) N m/rad, I * attitude P gain, (roll, pitch, yaw)
     att_kd: np.ndarray  # (3,) N m s/rad, I * attitude D gain
     arg_max: float  # 1, bound of the arcsin arguments (1 in paper mode)
-    yaw_err_max: float  # rad, bound of the yaw error in the P term (keeps yaw from saturating rotors)
+    yaw_err_max: (
+        float  # rad, bound of the yaw error in the P term (keeps yaw from saturating rotors)
+    )
     cos_min: float  # 1, lower bound of cos phi cos theta in Eq. 32 (paper mode: 1e-3, finite)
     inverse: np.ndarray  # (4, 4) the mixer (inverse allocation)
     ctrl_lo: np.ndarray  # (4,) ctrl limits
@@ -350,8 +352,12 @@ class FastCascade:
         # Eq. 32's m, through the mixer (rows of inverse.T: uc1, tau_x, tau_y, tau_z).
         mix = np.asarray(law.inverse, float).T
         self._mix_x = np.stack(
-            [law.att_kp[0] * mix[1], -law.att_kp[1] * mix[2], -law.att_kp[2] * mix[3],
-             law.mass * mix[0]]
+            [
+                law.att_kp[0] * mix[1],
+                -law.att_kp[1] * mix[2],
+                -law.att_kp[2] * mix[3],
+                law.mass * mix[0],
+            ]
         )
         self._mix_w = np.zeros((6, 4))
         self._mix_w[3:] = -law.att_kd[:, None] * mix[1:]
@@ -407,13 +413,24 @@ class FastCascade:
         numpy allows it)."""
         dot, add, subtract, multiply = np.dot, np.add, np.subtract, np.multiply
         maximum, minimum, exp, arctan2, hypot, arcsin, divide = (
-            np.maximum, np.minimum, np.exp, np.arctan2, np.hypot, np.arcsin, np.divide
+            np.maximum,
+            np.minimum,
+            np.exp,
+            np.arctan2,
+            np.hypot,
+            np.arcsin,
+            np.divide,
         )
         qpos, qvel, out = self._qpos, self._qvel, self._out
         force, tmp4, tmp3, wq, wv = self._force, self._tmp4, self._tmp3, self._wq, self._wv
         yaw, pi, arg, arg_im, rot = self.yaw, self._pi, self._arg, self._arg_im, self._rot
         fh, fb, mfyb, mfxb, fz, hyp = (
-            self._fh, self._fb, self._mfyb, self._mfxb, self._fz, self._hyp
+            self._fh,
+            self._fb,
+            self._mfyb,
+            self._mfxb,
+            self._fz,
+            self._hyp,
         )
         x, meas = self._x, self.meas
         x0, x1, x2, x3, x01, x012, xt = x[0], x[1], x[2], x[3], x[0:2], x[0:3], x.T
@@ -422,7 +439,10 @@ class FastCascade:
         cos_tilt, cos_min, tmpu = self._cos_tilt, self._cos_min, self._tmpu
         mix_x, mix_w, lo, hi = self._mix_x, self._mix_w, self._lo, self._hi
         paper, track_yaw, clamp, rate_gain = (
-            self._paper, self._track_yaw, self._clamp, self._yaw_rate_gain
+            self._paper,
+            self._track_yaw,
+            self._clamp,
+            self._yaw_rate_gain,
         )
         integral, dt, law = self.integral, self.dt, self.law
         p = qpos[:, :3]

@@ -108,7 +108,9 @@ def fly(scenario, plan, *, progress: Callable[[float], None] | None = None) -> F
 def _disturbed(dist) -> bool:
     """Whether any disturbance is non-zero (gust_length is a scale, not a disturbance)."""
     return any(
-        np.any(np.asarray(getattr(dist, f.name)) != 0) for f in fields(dist) if f.name != "gust_length"
+        np.any(np.asarray(getattr(dist, f.name)) != 0)
+        for f in fields(dist)
+        if f.name != "gust_length"
     )
 
 
@@ -117,7 +119,9 @@ class _Uavs:
 
     def __init__(self, m: mujoco.MjModel, d: mujoco.MjData, idx) -> None:
         u = len(idx.body)
-        q0, v0, b0, a0 = (int(x) for x in (idx.qpos[0], idx.dof[0], idx.body[0], idx.actuator[0, 0]))
+        q0, v0, b0, a0 = (
+            int(x) for x in (idx.qpos[0], idx.dof[0], idx.body[0], idx.actuator[0, 0])
+        )
         self.n = u
         self.qpos = d.qpos[q0 : q0 + 7 * u].reshape(u, 7)
         self.qvel = d.qvel[v0 : v0 + 6 * u].reshape(u, 6)
@@ -232,8 +236,11 @@ class _Disturber:
         np.subtract(self.uavs.vel, self.steady, out=self.air)
         self.air -= self.gust
         gust_step(
-            self.gust, self.wind_rng.standard_normal(self.gust.shape),
-            np.linalg.norm(self.air, axis=1), dt=self.dt, sigma=dist.gust_sigma,
+            self.gust,
+            self.wind_rng.standard_normal(self.gust.shape),
+            np.linalg.norm(self.air, axis=1),
+            dt=self.dt,
+            sigma=dist.gust_sigma,
             length=dist.gust_length,
         )
         self.uavs.xfrc[:, :3] = self.drag * (self.steady + self.gust)

@@ -133,13 +133,12 @@ def straight_plan(
     down = np.clip((duration - t) / ramp, 0, 1)
     shape = 0.5 * (1 - np.cos(np.pi * np.minimum(up, down)))
     rate = cruise * shape
+
     # Integral of the raised cosine ramp: (x - sin(pi x)/pi) * ramp / 2.
     def ramp_int(x):
         return 0.5 * ramp * (x - np.sin(np.pi * x) / np.pi)
 
-    dist = np.where(
-        t <= ramp, ramp_int(up), ramp_int(1.0) + np.clip(t - ramp, 0, None)
-    )
+    dist = np.where(t <= ramp, ramp_int(up), ramp_int(1.0) + np.clip(t - ramp, 0, None))
     tail = t > duration - ramp
     dist = np.where(tail, (duration - ramp) - ramp_int(down), dist)
     sigma = cruise * dist

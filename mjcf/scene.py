@@ -46,9 +46,13 @@ def hfield_arrays(surface) -> tuple[int, int, np.ndarray, np.ndarray, np.ndarray
         terrain_hfield_arrays = None
     if terrain_hfield_arrays is not None:
         nrow, ncol, size, pos, data = terrain_hfield_arrays(surface)
-        return int(nrow), int(ncol), np.asarray(size, float), np.asarray(pos, float), np.asarray(
-            data, float
-        ).ravel()
+        return (
+            int(nrow),
+            int(ncol),
+            np.asarray(size, float),
+            np.asarray(pos, float),
+            np.asarray(data, float).ravel(),
+        )
     x, y, z = np.asarray(surface.x), np.asarray(surface.y), np.asarray(surface.z)
     lo, hi = float(z.min()), float(z.max())
     span = hi - lo
@@ -82,12 +86,22 @@ def _look_quat(pos: np.ndarray, target: np.ndarray) -> np.ndarray:
 
 def _add_assets(spec: mujoco.MjSpec, span: float) -> None:
     spec.add_texture(
-        name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
-        rgb1=[0.55, 0.7, 0.9], rgb2=[0.95, 0.97, 1.0], width=512, height=3072,
+        name="sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.55, 0.7, 0.9],
+        rgb2=[0.95, 0.97, 1.0],
+        width=512,
+        height=3072,
     )
     spec.add_texture(
-        name="ground", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
-        rgb1=[0.42, 0.5, 0.33], rgb2=[0.46, 0.54, 0.36], width=512, height=512,
+        name="ground",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        rgb1=[0.42, 0.5, 0.33],
+        rgb2=[0.46, 0.54, 0.36],
+        width=512,
+        height=512,
     )
     tiles = max(1.0, span / 500.0)  # one checker square per 250 m
     spec.add_material(name="terrain", texrepeat=[tiles, tiles], reflectance=0.0).textures[
@@ -99,8 +113,14 @@ def _add_terrain(spec: mujoco.MjSpec, surface) -> None:
     nrow, ncol, size, pos, data = hfield_arrays(surface)
     spec.add_hfield(name="terrain", nrow=nrow, ncol=ncol, size=list(size), userdata=list(data))
     spec.worldbody.add_geom(
-        name="terrain", type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="terrain", pos=list(pos),
-        contype=_TERRAIN_CONTYPE, conaffinity=0, group=0, material="terrain",
+        name="terrain",
+        type=mujoco.mjtGeom.mjGEOM_HFIELD,
+        hfieldname="terrain",
+        pos=list(pos),
+        contype=_TERRAIN_CONTYPE,
+        conaffinity=0,
+        group=0,
+        material="terrain",
     )
 
 
@@ -108,20 +128,28 @@ def _add_zones(spec: mujoco.MjSpec, scenario, surface) -> None:
     for i, zone in enumerate(scenario.zones):
         cx, cy = zone.center
         common = dict(
-            name=f"zone{i + 1}_{zone.kind}", contype=0, conaffinity=0, group=1,
-            rgba=list(ZONE_RGBA[zone.kind]), density=0.0,
+            name=f"zone{i + 1}_{zone.kind}",
+            contype=0,
+            conaffinity=0,
+            group=1,
+            rgba=list(ZONE_RGBA[zone.kind]),
+            density=0.0,
         )
         if zone.kind == "radar":  # a dome on the terrain at its centre (the lower half is buried)
             base = _surface_height(surface, cx, cy)
             spec.worldbody.add_geom(
-                type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[zone.radius, 0, 0], pos=[cx, cy, base],
+                type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                size=[zone.radius, 0, 0],
+                pos=[cx, cy, base],
                 **common,
             )
         else:
             z0, z1 = zone.z
             spec.worldbody.add_geom(
-                type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[zone.radius, (z1 - z0) / 2, 0],
-                pos=[cx, cy, (z0 + z1) / 2], **common,
+                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                size=[zone.radius, (z1 - z0) / 2, 0],
+                pos=[cx, cy, (z0 + z1) / 2],
+                **common,
             )
 
 
@@ -139,8 +167,13 @@ def _add_view(spec: mujoco.MjSpec, scenario) -> None:
     vis.headlight.diffuse = [0.35, 0.35, 0.35]
     vis.headlight.specular = [0.0, 0.0, 0.0]
     spec.worldbody.add_light(
-        name="sun", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, pos=list(center + np.array([0.0, 0.0, extent])),
-        dir=[0.3, 0.4, -1.0], diffuse=[0.7, 0.7, 0.65], specular=[0.1, 0.1, 0.1], castshadow=False,
+        name="sun",
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        pos=list(center + np.array([0.0, 0.0, extent])),
+        dir=[0.3, 0.4, -1.0],
+        diffuse=[0.7, 0.7, 0.65],
+        specular=[0.1, 0.1, 0.1],
+        castshadow=False,
     )
     size = hi - lo
     corner = np.array([lo[0] - 0.25 * size[0], lo[1] - 0.25 * size[1], hi[2] + 0.5 * max(size[:2])])
@@ -255,7 +288,10 @@ def uav_index(model: mujoco.MjModel, names, frame: Airframe) -> UavIndex:
         bodies.append(b)
         qpos.append(int(model.jnt_qposadr[joint]))
         dof.append(int(model.jnt_dofadr[joint]))
-        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{name}_{a}") for a in frame.actuators]
+        ids = [
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{name}_{a}")
+            for a in frame.actuators
+        ]
         if min(ids) < 0:
             raise ValueError(f"UAV {name!r}: actuators {frame.actuators} not all in the model")
         acts.append(ids)
@@ -263,8 +299,12 @@ def uav_index(model: mujoco.MjModel, names, frame: Airframe) -> UavIndex:
         owner[mine] = i
         geoms.append(mine)
     return UavIndex(
-        body=np.array(bodies), qpos=np.array(qpos), dof=np.array(dof), actuator=np.array(acts),
-        geoms=tuple(geoms), geom_owner=owner,
+        body=np.array(bodies),
+        qpos=np.array(qpos),
+        dof=np.array(dof),
+        actuator=np.array(acts),
+        geoms=tuple(geoms),
+        geom_owner=owner,
     )
 
 

@@ -107,8 +107,9 @@ def measure(quick: bool = False, planner: bool = False, repeat: int | None = Non
         plan = synthetic_plan(scenario)
     if quick:
         n = int(np.searchsorted(plan.t, plan.t[0] + 100.0)) + 1
-        plan = SimplePlan(t=plan.t[:n], names=plan.names, p=plan.p[:, :n], v=plan.v[:, :n],
-                          a=plan.a[:, :n])
+        plan = SimplePlan(
+            t=plan.t[:n], names=plan.names, p=plan.p[:, :n], v=plan.v[:, :n], a=plan.a[:, :n]
+        )
     seconds = float(plan.t[-1] - plan.t[0])
     bare_wall, bare_cpu, fly_wall, fly_cpu = [], [], [], []
     for _ in range(repeat):  # alternated, so that a change of load hits both
@@ -151,13 +152,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     args = ap.parse_args(argv)
     result = measure(quick=args.quick, planner=args.planner, repeat=args.repeat)
-    print(f"plan: {result['plan']}, {result['uavs']} UAVs, {result['simulated_s']:.1f} s simulated, "
-          f"{result['physics_steps']} physics steps, control at {result['control_hz']:g} Hz")
-    print(f"bare mj_step loop: {result['bare_mj_step_s']:.3f} s "
-          f"({result['bare_us_per_step']:.2f} us/step; all {result['bare_all_s']})")
+    print(
+        f"plan: {result['plan']}, {result['uavs']} UAVs, {result['simulated_s']:.1f} s simulated, "
+        f"{result['physics_steps']} physics steps, control at {result['control_hz']:g} Hz"
+    )
+    print(
+        f"bare mj_step loop: {result['bare_mj_step_s']:.3f} s "
+        f"({result['bare_us_per_step']:.2f} us/step; all {result['bare_all_s']})"
+    )
     print(f"fly():             {result['flight_s']:.3f} s (all {result['flight_all_s']})")
-    print(f"ratio fly / bare:  {result['ratio_flight_to_bare']:.3f} (wall), "
-          f"{result['ratio_cpu']:.3f} (CPU time)")
+    print(
+        f"ratio fly / bare:  {result['ratio_flight_to_bare']:.3f} (wall), "
+        f"{result['ratio_cpu']:.3f} (CPU time)"
+    )
     print(f"real-time factor:  {result['real_time_factor']:.1f} x")
     print(f"tracking error max {result['tracking_error_max_m']:.4f} m, crashes {result['crashes']}")
     if args.json:

@@ -95,8 +95,13 @@ def draw(flight, out: Path, controller: str) -> list[Path]:
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     ax.plot(*r.T, "r-", lw=2, label="reference")
     ax.plot(*p.T, "b--", lw=1.5, label="MuJoCo flight")
-    ax.set(xlabel="x east (m)", ylabel="y north (m)", zlabel="z up (m)", title="Path (3-D)",
-           zlim=(ALTITUDE - 1.0, ALTITUDE + 1.0))
+    ax.set(
+        xlabel="x east (m)",
+        ylabel="y north (m)",
+        zlabel="z up (m)",
+        title="Path (3-D)",
+        zlim=(ALTITUDE - 1.0, ALTITUDE + 1.0),
+    )
     ax.legend()
     ax2 = fig.add_subplot(1, 2, 2)
     ax2.plot(r[:, 0], r[:, 1], "r-", lw=2, label="reference")
@@ -140,10 +145,16 @@ def main(argv: list[str] | None = None) -> int:
     flight, worst, rms = run(args.controller)
     flight.save(args.out / "flight.npz")
     figures = draw(flight, args.out, args.controller)
-    crashed = [f"{n}: {r} at {c:.2f} s" for n, r, c in zip(flight.names, flight.crash_reason,
-                                                           flight.crash_time, strict=True) if r]
-    print(f"PD demo ({args.controller}): {flight.t[-1]:.2f} s of flight, tracking error after "
-          f"{SETTLE:g} s: max {worst:.4f} m, rms {rms:.4f} m" + (f"; CRASH {crashed}" if crashed else ""))
+    crashed = [
+        f"{n}: {r} at {c:.2f} s"
+        for n, r, c in zip(flight.names, flight.crash_reason, flight.crash_time, strict=True)
+        if r
+    ]
+    print(
+        f"PD demo ({args.controller}): {flight.t[-1]:.2f} s of flight, tracking error after "
+        f"{SETTLE:g} s: max {worst:.4f} m, rms {rms:.4f} m"
+        + (f"; CRASH {crashed}" if crashed else "")
+    )
     for f in [args.out / "flight.npz", *figures]:
         print(f"  wrote {f}")
     return 0

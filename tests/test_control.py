@@ -32,10 +32,17 @@ def state(u, *, tilt=0.3, rng=RNG):
 def fast_ctrl(law, qpos, qvel, rpy, ref_p, ref_v, ref_a, yaw_ref=None, *, clamp=True):
     out = np.zeros((len(qpos), 4))
     fast = FastCascade(
-        law, qpos=qpos, qvel=qvel, xmat=xmat_of(rpy), out=out, yaw_ref=yaw_ref is not None,
+        law,
+        qpos=qpos,
+        qvel=qvel,
+        xmat=xmat_of(rpy),
+        out=out,
+        yaw_ref=yaw_ref is not None,
         clamp=clamp,
     )
-    ff, spin = fast.prepare(ref_p[None], ref_v[None], ref_a[None], None if yaw_ref is None else yaw_ref[None])
+    ff, spin = fast.prepare(
+        ref_p[None], ref_v[None], ref_a[None], None if yaw_ref is None else yaw_ref[None]
+    )
     fast.measure()
     np.testing.assert_allclose(fast.rpy(), rpy, atol=1e-12)
     return fast(ff[0], spin[0]).copy()
@@ -46,7 +53,11 @@ def test_mixer_round_trips():
         f = airframe(name)
         hover = f.mass * f.gravity
         wrench = np.column_stack(
-            [RNG.uniform(0.5, 1.5, 50) * hover, RNG.uniform(-0.1, 0.1, (50, 2)), RNG.uniform(-0.01, 0.01, 50)]
+            [
+                RNG.uniform(0.5, 1.5, 50) * hover,
+                RNG.uniform(-0.1, 0.1, (50, 2)),
+                RNG.uniform(-0.01, 0.01, 50),
+            ]
         )
         ctrl = mix(wrench, f.inverse, f.ctrl_range[:, 0], f.ctrl_range[:, 1])
         inside = np.all((ctrl > f.ctrl_range[:, 0]) & (ctrl < f.ctrl_range[:, 1]), axis=1)
@@ -57,8 +68,12 @@ def test_mixer_round_trips():
 
 def test_mixer_saturates_at_the_rotor_limits_and_keeps_nan():
     f = airframe("os4")
-    ctrl = mix(np.array([[100.0, 0, 0, 0], [-5.0, 0, 0, 0], [np.nan, 0, 0, 0]]), f.inverse,
-               f.ctrl_range[:, 0], f.ctrl_range[:, 1])
+    ctrl = mix(
+        np.array([[100.0, 0, 0, 0], [-5.0, 0, 0, 0], [np.nan, 0, 0, 0]]),
+        f.inverse,
+        f.ctrl_range[:, 0],
+        f.ctrl_range[:, 1],
+    )
     np.testing.assert_array_equal(ctrl[0], f.ctrl_range[:, 1])
     np.testing.assert_array_equal(ctrl[1], 0.0)
     assert np.all(np.isnan(ctrl[2]))  # the loop must see a NaN, not a clipped number
@@ -75,8 +90,17 @@ def test_fast_path_equals_the_plain_one(mode, track_yaw):
         ref_a = RNG.normal(0, 2, (5, 3))
         yaw_ref = RNG.uniform(-math.pi, math.pi, 5) if track_yaw else None
         fast = fast_ctrl(law, qpos, qvel, rpy, ref_p, ref_v, ref_a, yaw_ref)
-        plain = cascade(law, ref_p, ref_v, ref_a, qpos[:, :3], qvel[:, :3], rpy, qvel[:, 3:],
-                        yaw_ref=0.0 if yaw_ref is None else yaw_ref)
+        plain = cascade(
+            law,
+            ref_p,
+            ref_v,
+            ref_a,
+            qpos[:, :3],
+            qvel[:, :3],
+            rpy,
+            qvel[:, 3:],
+            yaw_ref=0.0 if yaw_ref is None else yaw_ref,
+        )
         # Same equations, other operation order: round-off of products of ~1e4 (kp * p).
         np.testing.assert_allclose(fast, plain, rtol=0, atol=1e-9)
 
@@ -128,16 +152,19 @@ def test_the_controller_is_yaw_aware():
     q2[:, :3], v2[:, :3] = rz.apply(qpos[:, :3]), rz.apply(qvel[:, :3])  # body rates unchanged
     r2 = rpy.copy()
     r2[:, 2] = (rpy[:, 2] + alpha + math.pi) % (2 * math.pi) - math.pi
-    turned = fast_ctrl(law, q2, v2, r2, rz.apply(ref_p), rz.apply(ref_v), rz.apply(ref_a),
-                       yaw_ref + alpha)
+    turned = fast_ctrl(
+        law, q2, v2, r2, rz.apply(ref_p), rz.apply(ref_v), rz.apply(ref_a), yaw_ref + alpha
+    )
     np.testing.assert_allclose(turned, base, atol=1e-9)
 
 
 def test_gains_place_the_poles_at_the_chosen_bandwidth():
     g = Gains()
     law = make_law(airframe("os4"))
-    for kp, kd, w, z in [(law.kp[0], law.kd[0], g.position_omega, g.position_zeta),
-                         (law.kp[2], law.kd[2], g.altitude_omega, g.altitude_zeta)]:
+    for kp, kd, w, z in [
+        (law.kp[0], law.kd[0], g.position_omega, g.position_zeta),
+        (law.kp[2], law.kd[2], g.altitude_omega, g.altitude_zeta),
+    ]:
         poles = np.roots([1.0, kd, kp])  # e'' + kd e' + kp e = 0
         assert np.abs(poles) == pytest.approx([w, w])
         assert -poles.real.mean() / w == pytest.approx(z)
@@ -164,8 +191,18 @@ def test_euler_from_xmat_matches_scipy():
 def test_fast_path_checks_its_arrays():
     law = make_law(airframe("os4"))
     with pytest.raises(ValueError, match="C-contiguous"):
-        FastCascade(law, qpos=np.zeros((2, 7)), qvel=np.zeros((2, 6)), xmat=np.zeros((2, 9)),
-                    out=np.zeros((4, 2)).T)
+        FastCascade(
+            law,
+            qpos=np.zeros((2, 7)),
+            qvel=np.zeros((2, 6)),
+            xmat=np.zeros((2, 9)),
+            out=np.zeros((4, 2)).T,
+        )
     with pytest.raises(ValueError, match=r"\(U, 7\)"):
-        FastCascade(law, qpos=np.zeros((2, 3)), qvel=np.zeros((2, 6)), xmat=np.zeros((2, 9)),
-                    out=np.zeros((2, 4)))
+        FastCascade(
+            law,
+            qpos=np.zeros((2, 3)),
+            qvel=np.zeros((2, 6)),
+            xmat=np.zeros((2, 9)),
+            out=np.zeros((2, 4)),
+        )

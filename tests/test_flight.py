@@ -79,7 +79,9 @@ def test_straight_plan_is_smooth_and_arrives():
     np.testing.assert_allclose(np.gradient(plan.v, dt, axis=1)[:, 1:-1], plan.a[:, 1:-1], atol=2e-3)
     # Peak acceleration pi V / (2 ramp), V = distance / (duration - ramp).
     speed = 1000.0 / 160.0 * np.linalg.norm([600, 800, 50]) / 1000.0
-    assert np.abs(plan.a[0]).max() == pytest.approx(np.pi * speed / 80.0 * 800 / np.linalg.norm([600, 800, 50]), rel=1e-3)
+    assert np.abs(plan.a[0]).max() == pytest.approx(
+        np.pi * speed / 80.0 * 800 / np.linalg.norm([600, 800, 50]), rel=1e-3
+    )
 
 
 def test_closed_loop_hover_holds_position():
@@ -111,8 +113,9 @@ def test_a_yaw_command_yields_yaw_and_no_roll_or_pitch():
     mujoco.mj_resetDataKeyframe(m, d, 0)
     idx = uav_index(m, s.names, frame)
     uavs = _Uavs(m, d, idx)
-    fast = FastCascade(make_law(frame), qpos=uavs.qpos, qvel=uavs.qvel, xmat=uavs.xmat,
-                       out=uavs.ctrl, yaw_ref=True)
+    fast = FastCascade(
+        make_law(frame), qpos=uavs.qpos, qvel=uavs.qvel, xmat=uavs.xmat, out=uavs.ctrl, yaw_ref=True
+    )
     here = s.starts[None]
     ff, spin = fast.prepare(here, 0 * here, 0 * here, np.array([[0.3]]))
     worst = 0.0
@@ -141,7 +144,9 @@ def test_heading_along_the_velocity():
 def test_terrain_contact_is_a_crash_and_the_others_fly_on():
     s = scenario(((20.0, 20.0, 10.0), (60.0, 60.0, 10.0)))
     start = s.starts
-    plan = straight_plan(s.names, start, start + [[0, 0, -15.0], [5.0, 0, 0]], duration=10.0, ramp=2.0)
+    plan = straight_plan(
+        s.names, start, start + [[0, 0, -15.0], [5.0, 0, 0]], duration=10.0, ramp=2.0
+    )
     flight = fly(s, plan)
     assert flight.crash_reason == ("terrain contact", "")
     assert np.isnan(flight.crash_time[1])
@@ -149,7 +154,9 @@ def test_terrain_contact_is_a_crash_and_the_others_fly_on():
     # At the crash the body is within its collision box (0.04 m half height) of the ground.
     crash_sample = np.searchsorted(flight.t, flight.crash_time[0])
     assert flight.p[0, crash_sample, 2] < 0.1
-    np.testing.assert_array_equal(flight.p[0, after], np.tile(flight.p[0, crash_sample], (after.sum(), 1)))
+    np.testing.assert_array_equal(
+        flight.p[0, after], np.tile(flight.p[0, crash_sample], (after.sum(), 1))
+    )
     assert np.all(flight.rotor_speed[0, after] == 0)
     assert flight.tracking_error()[1].max() < 0.02
 
@@ -213,8 +220,13 @@ def test_mass_error_sags_and_the_integral_removes_it():
 
 
 def test_noise_and_jitter_are_seeded():
-    dist = Disturbances(noise_position=0.02, noise_velocity=0.05, noise_attitude=0.002,
-                        start_jitter=0.5, gust_sigma=1.0)
+    dist = Disturbances(
+        noise_position=0.02,
+        noise_velocity=0.05,
+        noise_attitude=0.002,
+        start_jitter=0.5,
+        gust_sigma=1.0,
+    )
     s = scenario(disturbances=dist)
     a = fly(s, hold_plan(s, 5.0))
     b = fly(s, hold_plan(s, 5.0))
@@ -231,8 +243,18 @@ def test_save_load_round_trip(tmp_path):
     flight = fly(s, hold_plan(s, 1.0))
     flight.save(tmp_path / "flight.npz")
     with np.load(tmp_path / "flight.npz") as z:
-        assert set(z.files) == {"t", "names", "p", "v", "rpy", "rotor_speed", "ref_p", "ref_v",
-                                "crash_time", "crash_reason"}
+        assert set(z.files) == {
+            "t",
+            "names",
+            "p",
+            "v",
+            "rpy",
+            "rotor_speed",
+            "ref_p",
+            "ref_v",
+            "crash_time",
+            "crash_reason",
+        }
     back = Flight.load(tmp_path / "flight.npz")
     assert back.names == flight.names and back.crash_reason == flight.crash_reason
     for name in ("t", "p", "rotor_speed", "crash_time"):
@@ -245,8 +267,13 @@ def test_progress_and_bad_inputs():
     calls = []
     fly(s, hold_plan(s, 30.0), progress=calls.append)
     assert 1 <= len(calls) <= 300 and calls[-1] == 1.0 and calls == sorted(calls)
-    bad = SimplePlan(t=np.array([0.0, 1.0]), names=("other",), p=np.zeros((1, 2, 3)),
-                     v=np.zeros((1, 2, 3)), a=np.zeros((1, 2, 3)))
+    bad = SimplePlan(
+        t=np.array([0.0, 1.0]),
+        names=("other",),
+        p=np.zeros((1, 2, 3)),
+        v=np.zeros((1, 2, 3)),
+        a=np.zeros((1, 2, 3)),
+    )
     with pytest.raises(ValueError, match="differ from the scenario"):
         fly(s, bad)
     with pytest.raises(ScenarioError, match="whole multiple"):

@@ -14,7 +14,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _bench():
-    spec = importlib.util.spec_from_file_location("bench_flight", ROOT / "scripts" / "bench_flight.py")
+    spec = importlib.util.spec_from_file_location(
+        "bench_flight", ROOT / "scripts" / "bench_flight.py"
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

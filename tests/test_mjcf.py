@@ -56,17 +56,13 @@ def test_builtin_parameters_read_back_from_the_compiled_model():
 def test_plus_allocation_is_eq_28():
     # [uc1, l uc2, l uc3, uc4] per rotor thrust b w^2 (Eq. 28, rotor 1 aft, 2 left, 3 front, 4 right).
     k = D / B
-    expected = np.array(
-        [[1, 1, 1, 1], [0, L, 0, -L], [L, 0, -L, 0], [k, -k, k, -k]], dtype=float
-    )
+    expected = np.array([[1, 1, 1, 1], [0, L, 0, -L], [L, 0, -L, 0], [k, -k, k, -k]], dtype=float)
     np.testing.assert_allclose(airframe("os4").allocation, expected, atol=1e-9)
 
 
 def test_x_allocation_is_the_plus_one_turned_45_deg():
     a, k = L / math.sqrt(2), D / B
-    expected = np.array(
-        [[1, 1, 1, 1], [-a, a, a, -a], [a, a, -a, -a], [k, -k, k, -k]], dtype=float
-    )
+    expected = np.array([[1, 1, 1, 1], [-a, a, a, -a], [a, a, -a, -a], [k, -k, k, -k]], dtype=float)
     np.testing.assert_allclose(airframe("os4_x").allocation, expected, atol=1e-9)
 
 
@@ -125,8 +121,9 @@ def test_a_singular_custom_model_is_refused(tmp_path):
 def test_a_model_without_four_site_motors_is_refused(tmp_path):
     path = tmp_path / "three.xml"
     path.write_text(
-        CUSTOM.format(sites='<site name="s1"/><site name="s2"/><site name="s3"/><site name="s4"/>')
-        .replace('<motor site="s4" gear="0 0 1 0 0 -0.02" ctrlrange="0 8"/>', "")
+        CUSTOM.format(
+            sites='<site name="s1"/><site name="s2"/><site name="s3"/><site name="s4"/>'
+        ).replace('<motor site="s4" gear="0 0 1 0 0 -0.02" ctrlrange="0 8"/>', "")
     )
     with pytest.raises(ScenarioError, match="four rotor actuators"):
         airframe(str(path))
@@ -182,7 +179,9 @@ def test_terrain_heights_are_exact():
     geomid = np.zeros(1, np.int32)
     for iy, ix in [(8, 12), (3, 5), (10, 17)]:
         x, y = surface.x[ix], surface.y[iy]
-        dist = mujoco.mj_ray(m, d, np.array([x, y, 100.0]), np.array([0, 0, -1.0]), None, 1, -1, geomid)
+        dist = mujoco.mj_ray(
+            m, d, np.array([x, y, 100.0]), np.array([0, 0, -1.0]), None, 1, -1, geomid
+        )
         assert 100.0 - dist == pytest.approx(surface.z[iy, ix], abs=1e-4 * size[2])
 
 
@@ -199,7 +198,11 @@ def test_uavs_do_not_collide_with_each_other_but_with_the_terrain():
     mujoco.mj_resetDataKeyframe(m, d, 0)
     mujoco.mj_forward(m, d)
     idx = uav_index(m, ("u0", "u1", "u2"), airframe("os4"))
-    owners = {int(idx.geom_owner[g]) for c in range(d.ncon) for g in (d.contact.geom1[c], d.contact.geom2[c])}
+    owners = {
+        int(idx.geom_owner[g])
+        for c in range(d.ncon)
+        for g in (d.contact.geom1[c], d.contact.geom2[c])
+    }
     assert owners == {-1, 2}  # the terrain and the grounded UAV only
 
 
@@ -229,7 +232,11 @@ def test_real_terrain_scene_compiles(capfd):
     surface = s.world_model.surface
     geomid = np.zeros(1, np.int32)
     rng = np.random.default_rng(0)
-    for iy, ix in zip(rng.integers(1, len(surface.y) - 1, 20), rng.integers(1, len(surface.x) - 1, 20), strict=True):
+    for iy, ix in zip(
+        rng.integers(1, len(surface.y) - 1, 20),
+        rng.integers(1, len(surface.x) - 1, 20),
+        strict=True,
+    ):
         top = np.array([surface.x[ix], surface.y[iy], 5000.0])
         terrain_only = np.array([1, 0, 0, 0, 0, 0], np.uint8)  # geom group 0 (zones are 1)
         dist = mujoco.mj_ray(m, d, top, np.array([0, 0, -1.0]), terrain_only, 1, -1, geomid)
@@ -239,7 +246,8 @@ def test_real_terrain_scene_compiles(capfd):
 def test_a_custom_model_with_welded_parts_and_no_other_joints(tmp_path):
     path = write_custom(tmp_path, [(0.2, 0.0), (0.0, 0.2), (-0.2, 0.0), (0.0, -0.2)])
     text = path.read_text().replace(
-        "<freejoint/>", '<freejoint/><body name="cam" pos="0.1 0 0"><geom size="0.02" mass="0.1"/></body>'
+        "<freejoint/>",
+        '<freejoint/><body name="cam" pos="0.1 0 0"><geom size="0.02" mass="0.1"/></body>',
     )
     path.write_text(text)
     from harness.params import FlightParams
@@ -248,7 +256,9 @@ def test_a_custom_model_with_welded_parts_and_no_other_joints(tmp_path):
     s = scenario(flight=FlightParams(quadrotor=str(path)))
     m = build_model(s)
     assert m.nbody == 3  # the welded part fused into each UAV's free body
-    hinge = path.read_text().replace('<geom size="0.02" mass="0.1"/>', '<joint type="hinge"/><geom size="0.02" mass="0.1"/>')
+    hinge = path.read_text().replace(
+        '<geom size="0.02" mass="0.1"/>', '<joint type="hinge"/><geom size="0.02" mass="0.1"/>'
+    )
     path.write_text(hinge)
     with pytest.raises(ScenarioError, match="no joint besides the free joint"):
         airframe(str(path))

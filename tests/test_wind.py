@@ -17,8 +17,9 @@ def test_gusts_have_the_chosen_rms_and_correlation():
     airspeed = np.full(u, speed)
     series = np.empty((n, u, 3))
     for k in range(n):
-        series[k] = gust_step(gust, rng.standard_normal((u, 3)), airspeed, dt=dt, sigma=sigma,
-                              length=length)
+        series[k] = gust_step(
+            gust, rng.standard_normal((u, 3)), airspeed, dt=dt, sigma=sigma, length=length
+        )
     # Stationary from the first step: std sigma (2400 x 2000 correlated samples: ~1 % error).
     assert series.std() == pytest.approx(sigma, rel=0.03)
     # Autocorrelation at lag j is exp(-V j dt / L).
