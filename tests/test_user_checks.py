@@ -1,0 +1,34 @@
+"""What a user's own pytest file looks like (the README shows this one): the ``uavform_run``
+fixture of the installed pytest plugin runs a scenario once per session and caches it; the
+assertion helpers name the failing bound."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from harness.pytest_helpers import assert_bounds, assert_metric
+
+SMALL = Path(__file__).resolve().parents[1] / "scenarios" / "small.toml"
+
+
+def test_tracking_error_within_the_bound(uavform_run):
+    result = uavform_run(SMALL)
+    assert_bounds(result, only=("tracking_error_max", "crashes"))
+    assert result.metrics["tracking_error_max"] < 0.5
+
+
+def test_each_wingman_holds_its_slot(uavform_run):
+    result = uavform_run(SMALL)  # the same run as above: cached for the session
+    for name in result.scenario.names[1:]:
+        assert_metric(result, "formation_error_max", below=1.0, uav=name)
+
+
+def test_the_run_is_cached_and_failures_name_the_bound(uavform_run):
+    first = uavform_run(SMALL)
+    assert uavform_run(SMALL) is first
+    with pytest.raises(AssertionError, match=r"tracking_error_max\[lead\] = .* is not below 1e-09"):
+        assert_metric(first, "tracking_error_max", below=1e-9, uav="lead")
+    with pytest.raises(AssertionError, match="no such bound"):
+        assert_bounds(first, only=("no_such_bound",))
