@@ -23,6 +23,7 @@ import contextlib
 import logging
 import multiprocessing
 import os
+import pickle
 import queue
 import re
 import signal
@@ -126,9 +127,17 @@ def failure(status: str, message: str, wall_s: float | None = None) -> dict[str,
 _CONTEXT: WorkerContext | None = None
 
 
-def _init_worker(context: WorkerContext) -> None:
+# One BLAS thread per worker process, as Ray gives its workers (unless the user chose otherwise):
+# the runs are the parallelism, and idle BLAS threads spinning beside them cost CPU.
+_WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def _init_worker(blob: bytes) -> None:
+    """Set the worker's environment, then unpickle the context (which imports numpy)."""
     global _CONTEXT
-    _CONTEXT = context
+    for name, value in _WORKER_ENV.items():
+        os.environ.setdefault(name, value)
+    _CONTEXT = pickle.loads(blob)
     # Ctrl-C reaches the whole process group: the parent handles it and terminates the pool.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
@@ -153,7 +162,7 @@ class LocalBackend:
     def __init__(self, context: WorkerContext, workers: int):
         methods = multiprocessing.get_all_start_methods()
         self._mp = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-        self._context = context
+        self._blob = pickle.dumps(context)
         self.slots = workers
         self._results: queue.SimpleQueue = queue.SimpleQueue()
         self._generation = 0
@@ -164,7 +173,7 @@ class LocalBackend:
     def _start(self) -> None:
         self._generation += 1
         self._tasks = {}
-        self._pool = self._mp.Pool(self.slots, initializer=_init_worker, initargs=(self._context,))
+        self._pool = self._mp.Pool(self.slots, initializer=_init_worker, initargs=(self._blob,))
 
     def submit(self, task: RunTask) -> None:
         generation, results = self._generation, self._results
