@@ -244,7 +244,8 @@ class RayBackend:
         self._owned = not ray.is_initialized()
         if self._owned:
             if address is None:
-                ray.init(
+                ray.init(  # "local": a new instance, never a cluster found on this machine
+                    address="local",
                     num_cpus=workers or default_workers(),
                     include_dashboard=False,
                     logging_level=logging.WARNING,
