@@ -35,7 +35,9 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 def _evenly_spaced(a: np.ndarray, name: str) -> float:
     if a.ndim != 1 or a.size < 2:
-        raise ValueError(f"{name} must be a 1-D array of at least 2 coordinates, got shape {a.shape}")
+        raise ValueError(
+            f"{name} must be a 1-D array of at least 2 coordinates, got shape {a.shape}"
+        )
     step = (a[-1] - a[0]) / (a.size - 1)
     if not np.all(np.isfinite(a)) or step <= 0.0:
         raise ValueError(f"{name} must be finite and increasing")
@@ -150,7 +152,9 @@ def grid_axes(box: WorldBox, resolution: float) -> tuple[np.ndarray, np.ndarray]
     return axes[0], axes[1]
 
 
-def peak_heights(x: np.ndarray, y: np.ndarray, peaks: tuple[Peak, ...], base: float = 0.0) -> np.ndarray:
+def peak_heights(
+    x: np.ndarray, y: np.ndarray, peaks: tuple[Peak, ...], base: float = 0.0
+) -> np.ndarray:
     """z = base + sum of Gaussian bumps on the grid. x (nx,), y (ny,) m. Returns (ny, nx) m."""
     if not peaks:
         return np.full((y.size, x.size), float(base))
@@ -171,7 +175,10 @@ def draw_peaks(box: WorldBox, spec: TerrainSpec, rng: np.random.Generator) -> tu
     cy = rng.uniform(box.y[0], box.y[1], n)
     h = rng.uniform(spec.height[0], spec.height[1], n)
     s = rng.uniform(spec.sigma[0], spec.sigma[1], n)
-    return tuple(Peak(float(a), float(b), float(c), float(d)) for a, b, c, d in zip(cx, cy, h, s, strict=True))
+    return tuple(
+        Peak(float(a), float(b), float(c), float(d))
+        for a, b, c, d in zip(cx, cy, h, s, strict=True)
+    )
 
 
 def resample_heights(heights: ArrayLike, box: WorldBox, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -182,7 +189,9 @@ def resample_heights(heights: ArrayLike, box: WorldBox, x: np.ndarray, y: np.nda
     """
     heights = np.asarray(heights, dtype=float)
     if heights.ndim != 2 or min(heights.shape) < 2:
-        raise ValueError(f"heights must be a 2-D array of at least 2 x 2, got shape {heights.shape}")
+        raise ValueError(
+            f"heights must be a 2-D array of at least 2 x 2, got shape {heights.shape}"
+        )
     src = Heightfield(
         np.linspace(box.x[0], box.x[1], heights.shape[1]),
         np.linspace(box.y[0], box.y[1], heights.shape[0]),

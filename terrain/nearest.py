@@ -39,7 +39,7 @@ __all__ = ["TerrainSearch"]
 _DESCENT_STEPS = 6  # most Newton iterations per seed at query time (each stops once converged)
 _TABLE_STEPS = 10  # the same when the table is built
 _POLISH_STEPS = 3  # Newton iterations inside the polished cell
-_SETTLED = 1.0  # m: a descent stops once its Newton step is shorter (the polish is exact)
+_SETTLED = 0.4  # cells: a descent stops once its step is shorter (the polish ends it exactly)
 _FRACTIONS = (1.0, 0.4, 0.1)  # backtracking: fractions of the Newton step tried in turn
 _POLISH_ROUNDS = 3  # polish again, up to this many times, where the minimum moved away
 
@@ -80,7 +80,11 @@ class _Grid:
 
     def height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         k, u, v = self.cell(x, y)
-        return np.take(self.a, k) + np.take(self.b, k) * u + (np.take(self.c, k) + np.take(self.e, k) * u) * v
+        return (
+            np.take(self.a, k)
+            + np.take(self.b, k) * u
+            + (np.take(self.c, k) + np.take(self.e, k) * u) * v
+        )
 
     def height_slope(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
         """h, dh/dx, dh/dy of the patch and the flat cell index."""
@@ -124,17 +128,19 @@ def _smoothed_step(grid: _Grid, qx, qy, qz, x, y):
     return sx * scale, sy * scale, h
 
 
-def descend(grid: _Grid, qx, qy, qz, x, y, steps: int):
+def descend(grid: _Grid, qx, qy, qz, x, y, steps: int, *, polished: bool = True):
     """Damped Newton descent of f from (x, y). qx, qy, qz, x, y: (M,) m, (x, y) in the grid.
 
     Each iteration takes the Newton step if it lowers f, else 0.4, then 0.1 of it; a point
-    stops once it moves less than 1 mm or no fraction helps. Returns x, y, h (M,) m: a point
+    stops once no fraction helps or its step is under 0.4 cells (``polished``: the polish
+    that follows is exact over the cells around it), else under 1 mm. Returns x, y, h (M,) m: a point
     of the surface, and f (M,) m^2 there (never above the start's).
     """
     x, y = x.copy(), y.copy()
     h = grid.height(x, y)
     f = (x - qx) ** 2 + (y - qy) ** 2 + (h - qz) ** 2
     idx = np.arange(x.size)
+    settled = (_SETTLED * min(grid.dx, grid.dy)) ** 2 if polished else 1e-6
     for _ in range(steps):
         ax, ay, az, xa, ya, fa = (np.take(v, idx) for v in (qx, qy, qz, x, y, f))
         sx, sy, _ = _smoothed_step(grid, ax, ay, az, xa, ya)
@@ -146,13 +152,17 @@ def descend(grid: _Grid, qx, qy, qz, x, y, steps: int):
             bx, by = (xa, ya) if t == 1.0 else (np.take(xa, go), np.take(ya, go))
             tx, ty = grid.clamp(bx + gx, by + gy)
             th = grid.height(tx, ty)
-            tf = (tx - np.take(ax, go)) ** 2 + (ty - np.take(ay, go)) ** 2 + (th - np.take(az, go)) ** 2
+            tf = (
+                (tx - np.take(ax, go)) ** 2
+                + (ty - np.take(ay, go)) ** 2
+                + (th - np.take(az, go)) ** 2
+            )
             ok = tf < np.take(fa, go)
             dst = np.take(idx, go[ok])
             x[dst], y[dst], h[dst], f[dst] = tx[ok], ty[ok], th[ok], tf[ok]
             moved[go[ok]] = True
             if t == 1.0:
-                small = gx * gx + gy * gy < _SETTLED**2  # close enough for the polish
+                small = gx * gx + gy * gy < settled  # close enough for the polish
                 go = go[~ok & ~small]
             else:
                 go = go[~ok]
@@ -281,8 +291,11 @@ class TerrainSearch:
         n = len(qx)
         owner = keep % n
         x, y, h, f = descend(
-            self.grid, *(np.take(v, owner) for v in (qx, qy, qz)),
-            np.take(xs, keep), np.take(ys, keep), _DESCENT_STEPS,
+            self.grid,
+            *(np.take(v, owner) for v in (qx, qy, qz)),
+            np.take(xs, keep),
+            np.take(ys, keep),
+            _DESCENT_STEPS,
         )
         # Back to (9, N), dropped seeds at a huge (finite: _pick multiplies by 0) f.
         out = [np.full(9 * n, 1e300), np.zeros(9 * n), np.zeros(9 * n), np.zeros(9 * n)]

@@ -82,16 +82,10 @@ class Dome:
         point = np.stack([px, py, pz], axis=-1)
 
         rim_d = np.hypot(rho - r, h)
-        distance = np.select(
-            [on_disc, on_sphere, under_disc], [-h, dist - r, -h], rim_d
-        )
+        distance = np.select([on_disc, on_sphere, under_disc], [-h, dist - r, -h], rim_d)
         rim_safe = np.where(rim_d > 0.0, rim_d, 1.0)
-        nx = np.select(
-            [on_disc | under_disc, on_sphere], [0.0, sx], (rho - r) * ex / rim_safe
-        )
-        ny = np.select(
-            [on_disc | under_disc, on_sphere], [0.0, sy], (rho - r) * ey / rim_safe
-        )
+        nx = np.select([on_disc | under_disc, on_sphere], [0.0, sx], (rho - r) * ex / rim_safe)
+        ny = np.select([on_disc | under_disc, on_sphere], [0.0, sy], (rho - r) * ey / rim_safe)
         nz = np.select([on_disc | under_disc, on_sphere], [-1.0, sz], h / rim_safe)
         return point, distance, np.stack([nx, ny, nz], axis=-1)
 
@@ -128,7 +122,7 @@ class Cylinder:
         inside = (dr <= 0.0) & (dz <= 0.0)
         side = np.where(inside, dr >= dz, (dr > 0.0) & (dz <= 0.0))
         cap = np.where(inside, dr < dz, (dr <= 0.0) & (dz > 0.0))
-        rim = (dr > 0.0) & (dz > 0.0)
+        # Otherwise (dr > 0 and dz > 0): the rim circle of the nearer cap.
 
         wall_x, wall_y = self.center[0] + r * ex, self.center[1] + r * ey
         px = np.where(cap, q[..., 0], wall_x)
@@ -153,11 +147,15 @@ def zone_geometry(zone: Zone, base_height: float) -> Dome | Cylinder:
     """The solid of a scenario zone; ``base_height`` (m) is the terrain height at its centre
     (read by radar domes only)."""
     if zone.kind == "radar":
-        return Dome((float(zone.center[0]), float(zone.center[1]), float(base_height)), float(zone.radius))
+        return Dome(
+            (float(zone.center[0]), float(zone.center[1]), float(base_height)), float(zone.radius)
+        )
     if zone.kind == "weather":
         if zone.z is None:
             raise ValueError("a weather zone needs z = (bottom, top)")
         return Cylinder(
-            (float(zone.center[0]), float(zone.center[1])), float(zone.radius), (float(zone.z[0]), float(zone.z[1]))
+            (float(zone.center[0]), float(zone.center[1])),
+            float(zone.radius),
+            (float(zone.z[0]), float(zone.z[1])),
         )
     raise ValueError(f"unknown zone kind {zone.kind!r} (allowed: radar, weather)")
