@@ -36,6 +36,7 @@ from .heightfield import Heightfield
 
 __all__ = ["TerrainSearch"]
 
+_CHUNK = 8192  # points per chunk: (9, chunk) float64 temporaries stay in cache
 _DESCENT_STEPS = 6  # most Newton iterations per seed at query time (each stops once converged)
 _TABLE_STEPS = 10  # the same when the table is built
 _POLISH_STEPS = 3  # Newton iterations inside the polished cell
@@ -283,8 +284,14 @@ class TerrainSearch:
 
     def nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """q: (N, 3) m. Returns the nearest surface point (N, 3) and the distance to it (N,) m
-        (unsigned)."""
+        (unsigned). Works in chunks that keep the temporaries in cache."""
         q = np.asarray(q, dtype=float)
+        if len(q) <= _CHUNK:
+            return self._nearest(q)
+        parts = [self._nearest(q[s : s + _CHUNK]) for s in range(0, len(q), _CHUNK)]
+        return np.concatenate([p for p, _ in parts]), np.concatenate([d for _, d in parts])
+
+    def _nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         qx, qy, qz = (np.ascontiguousarray(q[:, k]) for k in range(3))
         xs, ys, fs = self._seeds(q, qx, qy, qz)
         keep = np.flatnonzero(~self._same_basin(xs, ys, fs).ravel())

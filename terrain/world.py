@@ -1,7 +1,8 @@
 """The world of a scenario: the terrain surface and the no-fly zones, with vectorised queries.
 
 Obstacles are indexed 0 = the terrain (the solid below the bilinear surface), then the zones
-in scenario order. Frame: world ENU, metres.
+in scenario order. Every query takes arrays of points, any leading shape, last axis (x, y, z)
+or (x, y). Frame: world ENU, metres.
 """
 
 from __future__ import annotations
@@ -19,27 +20,43 @@ from .zones import Cylinder, Dome, zone_geometry
 
 __all__ = ["Nearest", "World", "build_world"]
 
+_ON_SURFACE = 1e-9  # m: closer than this, the terrain normal is the surface's own normal
+
+
+def _points(points: ArrayLike, width: int = 3) -> np.ndarray:
+    p = np.asarray(points, dtype=float)
+    if p.shape[-1:] != (width,):
+        raise ValueError(f"points must have shape (..., {width}), got {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("points must be finite (got NaN or inf)")
+    return p
+
 
 @dataclass(frozen=True)
 class Nearest:
-    """Nearest boundary points of K obstacles to P query points."""
+    """Nearest boundary points of K obstacles (0 = the terrain, then the zones) to P points."""
 
     point: np.ndarray  # (K, P, 3) m, nearest point of each obstacle's boundary
     distance: np.ndarray  # (K, P) m, signed: negative inside the obstacle (terrain: below it)
-    normal: np.ndarray  # (K, P, 3) unit, out of the obstacle at the query point
+    normal: np.ndarray  # (K, P, 3) unit, grad of the signed distance: out of the obstacle
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class World:
-    """The terrain surface and the zones' solids of one scenario."""
+    """The terrain surface and the zones' solids of one scenario.
+
+    The terrain's nearest-point search (``terrain.nearest.TerrainSearch``) is built on the first
+    ``nearest`` / ``terrain_nearest`` call (a fraction of a second) and kept.
+    """
 
     box: WorldBox
     clearance: float  # m, the lowest allowed height above the surface
-    surface: Heightfield
-    zones: tuple[Dome | Cylinder, ...]
+    surface: Heightfield  # the grid: x (nx,), y (ny,), z (ny, nx) m, what terrain.npz saves
+    zones: tuple[Dome | Cylinder, ...]  # the zones' solids, in scenario order
 
     @property
     def n_obstacles(self) -> int:
+        """K = 1 + the number of zones."""
         return 1 + len(self.zones)
 
     @functools.cached_property
@@ -48,45 +65,47 @@ class World:
 
     def surface_height(self, xy: ArrayLike) -> np.ndarray:
         """(..., 2) m -> (...,) m, bilinear interpolation of the grid (clamped to it)."""
-        return self.surface.height(xy)
+        return self.surface.height(_points(xy, 2))
 
     def height_above_surface(self, points: ArrayLike) -> np.ndarray:
         """(..., 3) m -> (...,) m, z minus the surface height below the point."""
-        p = np.asarray(points, dtype=float)
+        p = _points(points)
         return p[..., 2] - self.surface.height(p[..., :2])
 
     def zone_signed_distance(self, points: ArrayLike) -> np.ndarray:
-        """(..., 3) m -> (Z, ...) m, distance to each zone's boundary, negative inside."""
-        p = np.asarray(points, dtype=float)
+        """(..., 3) m -> (Z, ...) m, Euclidean distance to each zone's boundary, negative
+        inside."""
+        p = _points(points)
         if not self.zones:
             return np.zeros((0, *p.shape[:-1]))
         return np.stack([z.signed_distance(p) for z in self.zones])
 
     def terrain_nearest(self, points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(P, 3) -> nearest surface point (P, 3), signed distance (P,), outward normal (P, 3)."""
-        q = np.asarray(points, dtype=float).reshape(-1, 3)
+        """The terrain alone. (..., 3) m -> nearest point of the bilinear surface (..., 3) m,
+        signed distance (...,) m (negative below the surface), outward unit normal (..., 3).
+
+        The normal is (q - point) / distance, the gradient of the signed distance; on the
+        surface itself, the surface's upward normal.
+        """
+        p = _points(points)
+        q = p.reshape(-1, 3)
         point, dist = self._search.nearest(q)
-        below = self.height_above_surface(q) < 0.0
-        sign = np.where(below, -1.0, 1.0)
-        diff = (q - point) * sign[:, None]
-        norm = np.linalg.norm(diff, axis=-1)
-        # On the surface itself the direction is the surface normal (never NaN).
-        up = self.surface.normal(q[:, :2])
-        safe = norm > 1e-9
-        normal = np.where(safe[:, None], diff / np.where(safe, norm, 1.0)[:, None], up)
-        return point, sign * dist, normal
+        sign = np.where(q[:, 2] < self.surface.height(q[:, :2]), -1.0, 1.0)
+        sd = sign * dist
+        safe = dist > _ON_SURFACE
+        normal = (q - point) / np.where(safe, sd, 1.0)[:, None]
+        if not safe.all():
+            normal[~safe] = self.surface.normal(point[~safe, :2])
+        shape = p.shape[:-1]
+        return point.reshape(p.shape), sd.reshape(shape), normal.reshape(p.shape)
 
     def nearest(self, points: ArrayLike) -> Nearest:
-        """(P, 3) m -> the nearest point of every obstacle (K = 1 + Z), see ``Nearest``."""
-        q = np.asarray(points, dtype=float).reshape(-1, 3)
-        tp, td, tn = self.terrain_nearest(q)
-        pts, dists, normals = [tp], [td], [tn]
-        for zone in self.zones:
-            zp, zd, zn = zone.nearest(q)
-            pts.append(zp)
-            dists.append(zd)
-            normals.append(zn)
-        return Nearest(point=np.stack(pts), distance=np.stack(dists), normal=np.stack(normals))
+        """(P, 3) m (or any (..., 3)) -> the nearest boundary point of every obstacle, K = 1 + Z
+        (0 = the terrain, then the zones), see ``Nearest``."""
+        p = _points(points)
+        results = [self.terrain_nearest(p), *(zone.nearest(p) for zone in self.zones)]
+        point, distance, normal = (np.stack(parts) for parts in zip(*results, strict=True))
+        return Nearest(point=point, distance=distance, normal=normal)
 
     def save_npz_arrays(self) -> dict[str, np.ndarray]:
         """What ``terrain.npz`` holds: x (nx,), y (ny,), z (ny, nx), metres."""
@@ -101,10 +120,13 @@ def build_world(
     *,
     heights: np.ndarray | None = None,
 ) -> World:
-    """The surface of ``spec`` over ``box`` (seeded by ``rng``) and the zones' solids.
+    """The surface of ``spec`` over ``box`` and the zones' solids.
 
-    heights: for ``spec.kind == "file"``, the loaded 2-D array (rows along y) spanning the box.
-    A radar dome's base is the surface height at its centre.
+    The grid: x = linspace(box.x[0], box.x[1], nx), nx = ceil(span / resolution) + 1, the same
+    for y. kind "flat": z = spec.base. kind "peaks": spec.base plus the Gaussian bumps of
+    ``spec.peaks``, or, when that is None, ``spec.count`` bumps drawn from ``rng``.
+    kind "file": ``heights`` (the loaded 2-D array, rows along y, spanning the box), resampled
+    bilinearly. A radar dome's base is the surface height at its centre.
     """
     surface = surface_from_spec(box, spec, rng, heights=heights)
     solids = tuple(
