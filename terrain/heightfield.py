@@ -97,6 +97,11 @@ class Heightfield:
         out.setflags(write=False)
         return out
 
+    @functools.cached_property
+    def _flat(self) -> tuple[np.ndarray, ...]:
+        """(a, b, c, e) of ``coefficients``, each flattened to ((ny-1) * (nx-1),) for np.take."""
+        return tuple(np.ascontiguousarray(self.coefficients[..., k]).ravel() for k in range(4))
+
     def locate(self, x: ArrayLike, y: ArrayLike) -> tuple[np.ndarray, ...]:
         """The cell of each point and its local coordinates.
 
@@ -104,19 +109,24 @@ class Heightfield:
         cell, (...,) int, and the local coordinates in [0, 1], (...,) float.
         """
         dx, dy = self.spacing
-        tx = (np.clip(x, self.x[0], self.x[-1]) - self.x[0]) / dx
-        ty = (np.clip(y, self.y[0], self.y[-1]) - self.y[0]) / dy
+        x0, y0 = self.x[0], self.y[0]
+        tx = (np.minimum(np.maximum(x, x0), self.x[-1]) - x0) * (1.0 / dx)
+        ty = (np.minimum(np.maximum(y, y0), self.y[-1]) - y0) * (1.0 / dy)
         i = np.minimum(tx.astype(np.intp), self.x.size - 2)
         j = np.minimum(ty.astype(np.intp), self.y.size - 2)
         return i, j, tx - i, ty - j
 
-    def height(self, xy: ArrayLike) -> np.ndarray:
-        """Bilinear surface height. xy: (..., 2) m. Returns (...,) m."""
+    def _patch(self, xy: ArrayLike) -> tuple[np.ndarray, ...]:
         xy = np.asarray(xy, dtype=float)
         if xy.shape[-1:] != (2,):
             raise ValueError(f"xy must have shape (..., 2), got {xy.shape}")
         i, j, u, v = self.locate(xy[..., 0], xy[..., 1])
-        a, b, c, e = np.moveaxis(self.coefficients[j, i], -1, 0)
+        k = j * (self.x.size - 1) + i
+        return (*(np.take(c, k) for c in self._flat), u, v)
+
+    def height(self, xy: ArrayLike) -> np.ndarray:
+        """Bilinear surface height. xy: (..., 2) m. Returns (...,) m."""
+        a, b, c, e, u, v = self._patch(xy)
         return a + b * u + (c + e * u) * v
 
     def gradient(self, xy: ArrayLike) -> np.ndarray:
@@ -124,9 +134,7 @@ class Heightfield:
 
         On a cell boundary (where the surface has a kink) it is that of the cell above/right.
         """
-        xy = np.asarray(xy, dtype=float)
-        i, j, u, v = self.locate(xy[..., 0], xy[..., 1])
-        _, b, c, e = np.moveaxis(self.coefficients[j, i], -1, 0)
+        _, b, c, e, u, v = self._patch(xy)
         dx, dy = self.spacing
         return np.stack([(b + e * v) / dx, (c + e * u) / dy], axis=-1)
 

@@ -176,16 +176,11 @@ def descend(grid: _Grid, qx, qy, qz, x, y, steps: int, *, polished: bool = True)
 
 
 def _pick(f: np.ndarray, *coords: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Running minimum over axis 0 of f (K, ...), carrying coords (K, ...) each: the first
-    minimum's f and coordinates (...)."""
-    bf = f[0]
-    best = [c[0] for c in coords]
-    for k in range(1, f.shape[0]):
-        m = (f[k] < bf).astype(float)
-        nm = 1.0 - m
-        bf = _blend(bf, f[k], m, nm)
-        best = [_blend(b, c[k], m, nm) for b, c in zip(best, coords, strict=True)]
-    return (bf, *best)
+    """The minimum over axis 0 of f (K, N) and the coords (K, N) each at it (the first
+    minimum): f (N,), coords (N,)."""
+    n = f.shape[1]
+    flat = np.argmin(f, axis=0) * n + np.arange(n)
+    return tuple(np.take(v, flat) for v in (f, *coords))
 
 
 class _Block:

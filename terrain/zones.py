@@ -22,8 +22,7 @@ from .spec import Zone
 
 __all__ = ["Cylinder", "Dome", "zone_geometry"]
 
-# Horizontal direction used where the horizontal offset from the axis is zero.
-_EAST = np.array([1.0, 0.0])
+_ON_BOUNDARY = 1e-9  # relative to the radius: closer than this, the normal is the face's own
 
 
 def _points(points: ArrayLike) -> np.ndarray:
@@ -33,14 +32,15 @@ def _points(points: ArrayLike) -> np.ndarray:
     return p
 
 
-def _radial(wx: np.ndarray, wy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Horizontal distance from the axis and the unit horizontal direction away from it
-    (east where the distance is zero)."""
-    rho = np.hypot(wx, wy)
-    safe = np.where(rho > 0.0, rho, 1.0)
-    ex = np.where(rho > 0.0, wx / safe, _EAST[0])
-    ey = np.where(rho > 0.0, wy / safe, _EAST[1])
-    return rho, ex, ey
+def _normal(q, point, distance, scale, face) -> np.ndarray:
+    """(q - point) / distance: the gradient of the signed distance on either side of the
+    boundary. Where |distance| < _ON_BOUNDARY * scale, ``face()`` gives (..., 3) instead."""
+    tiny = np.abs(distance) < _ON_BOUNDARY * scale
+    with np.errstate(divide="ignore", invalid="ignore"):
+        normal = (q - point) / distance[..., None]
+    if np.any(tiny):
+        normal = np.where(tiny[..., None], face(), normal)
+    return normal
 
 
 @dataclass(frozen=True)
@@ -57,37 +57,27 @@ class Dome:
     def nearest(self, points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Nearest boundary point (..., 3), signed distance (...,) m, outward normal (..., 3)."""
         q = _points(points)
-        c = np.asarray(self.center, dtype=float)
+        cx, cy, cz = self.center
         r = float(self.radius)
-        w = q - c
-        h = w[..., 2]
-        rho, ex, ey = _radial(w[..., 0], w[..., 1])
-        dist = np.sqrt(rho * rho + h * h)
-        # Unit direction from the centre (up where the query is the centre itself).
-        safe = np.where(dist > 0.0, dist, 1.0)
-        sx = np.where(dist > 0.0, w[..., 0] / safe, 0.0)
-        sy = np.where(dist > 0.0, w[..., 1] / safe, 0.0)
-        sz = np.where(dist > 0.0, h / safe, 1.0)
+        wx, wy, h = q[..., 0] - cx, q[..., 1] - cy, q[..., 2] - cz
+        rho2 = wx * wx + wy * wy
+        rho, dist = np.sqrt(rho2), np.sqrt(rho2 + h * h)
         up = h >= 0.0
-        # Above the base plane: the sphere (outside) or the nearer of sphere and disc (inside).
-        on_disc = up & (dist <= r) & (h <= r - dist)
-        on_sphere = up & ~on_disc
-        # Below the base plane: the disc straight above, or the rim.
-        under_disc = ~up & (rho <= r)
-        to_rim = ~up & (rho > r)
+        on_disc = up & (h <= r - dist)  # inside, the disc the nearer face (or the centre)
+        sphere = up & ~on_disc  # above the base plane, outside or nearer the hemisphere
+        rim = ~up & (rho > r)  # below the base plane and beyond it: the rim circle
+        # Otherwise (below, within the radius): the disc straight above.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k = np.where(sphere, r / dist, np.where(rim, r / rho, 1.0))  # horizontal scale
+        point = np.stack([cx + k * wx, cy + k * wy, cz + np.where(sphere, k * h, 0.0)], axis=-1)
+        distance = np.where(sphere, dist - r, np.where(rim, np.sqrt((rho - r) ** 2 + h * h), -h))
 
-        px = np.select([on_sphere, to_rim], [c[0] + r * sx, c[0] + r * ex], q[..., 0])
-        py = np.select([on_sphere, to_rim], [c[1] + r * sy, c[1] + r * ey], q[..., 1])
-        pz = np.select([on_sphere], [c[2] + r * sz], c[2] + np.zeros_like(h))
-        point = np.stack([px, py, pz], axis=-1)
+        def face() -> np.ndarray:  # on the boundary: the hemisphere's radial or the disc's down
+            with np.errstate(divide="ignore", invalid="ignore"):
+                radial = np.stack([wx, wy, h], axis=-1) / dist[..., None]
+            return np.where(sphere[..., None], radial, np.array([0.0, 0.0, -1.0]))
 
-        rim_d = np.hypot(rho - r, h)
-        distance = np.select([on_disc, on_sphere, under_disc], [-h, dist - r, -h], rim_d)
-        rim_safe = np.where(rim_d > 0.0, rim_d, 1.0)
-        nx = np.select([on_disc | under_disc, on_sphere], [0.0, sx], (rho - r) * ex / rim_safe)
-        ny = np.select([on_disc | under_disc, on_sphere], [0.0, sy], (rho - r) * ey / rim_safe)
-        nz = np.select([on_disc | under_disc, on_sphere], [-1.0, sz], h / rim_safe)
-        return point, distance, np.stack([nx, ny, nz], axis=-1)
+        return point, distance, _normal(q, point, distance, r, face)
 
     def signed_distance(self, points: ArrayLike) -> np.ndarray:
         """(..., 3) -> (...,) m, negative inside."""
@@ -109,34 +99,37 @@ class Cylinder:
     def nearest(self, points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Nearest boundary point (..., 3), signed distance (...,) m, outward normal (..., 3)."""
         q = _points(points)
+        cx, cy = self.center
         r = float(self.radius)
-        z0, z1 = float(self.z[0]), float(self.z[1])
-        wx, wy, qz = q[..., 0] - self.center[0], q[..., 1] - self.center[1], q[..., 2]
-        rho, ex, ey = _radial(wx, wy)
+        mid, half = 0.5 * (self.z[0] + self.z[1]), 0.5 * (self.z[1] - self.z[0])
+        wx, wy, t = q[..., 0] - cx, q[..., 1] - cy, q[..., 2] - mid
+        rho = np.sqrt(wx * wx + wy * wy)
         dr = rho - r  # > 0 outside the side wall
-        top = qz - z1 >= z0 - qz  # the top cap is the nearer (or equally near) cap
-        cap_z = np.where(top, z1, z0)
-        dz = np.where(top, qz - z1, z0 - qz)  # > 0 beyond the nearer cap
-        cap_n = np.where(top, 1.0, -1.0)
-
+        dz = np.abs(t) - half  # > 0 beyond the nearer cap (the top one when equally near)
         inside = (dr <= 0.0) & (dz <= 0.0)
-        side = np.where(inside, dr >= dz, (dr > 0.0) & (dz <= 0.0))
-        cap = np.where(inside, dr < dz, (dr <= 0.0) & (dz > 0.0))
-        # Otherwise (dr > 0 and dz > 0): the rim circle of the nearer cap.
-
-        wall_x, wall_y = self.center[0] + r * ex, self.center[1] + r * ey
-        px = np.where(cap, q[..., 0], wall_x)
-        py = np.where(cap, q[..., 1], wall_y)
-        pz = np.where(side, qz, cap_z)
+        side = np.where(inside, dr >= dz, dz <= 0.0)  # outside: dr > 0 then
+        cap = np.where(inside, dr < dz, dr <= 0.0)  # outside: dz > 0 then
+        # Otherwise (outside, dr > 0 and dz > 0): the rim circle of the nearer cap.
+        with np.errstate(divide="ignore", invalid="ignore"):  # rho = 0: replaced just below
+            k = np.where(cap, 1.0, r / rho)  # horizontal scale
+            px, py = cx + k * wx, cy + k * wy
+        axis = ~cap & (rho == 0.0)  # on the axis, inside, the wall nearest: the point east
+        if np.any(axis):
+            px, py = np.where(axis, cx + r, px), np.where(axis, cy, py)
+        pz = np.where(side, q[..., 2], mid + np.copysign(half, t))
         point = np.stack([px, py, pz], axis=-1)
+        distance = np.where(
+            inside, np.maximum(dr, dz), np.sqrt(np.maximum(dr, 0.0) ** 2 + np.maximum(dz, 0.0) ** 2)
+        )
 
-        rim_d = np.hypot(dr, dz)
-        distance = np.select([side, cap], [dr, dz], rim_d)
-        rim_safe = np.where(rim_d > 0.0, rim_d, 1.0)
-        nx = np.select([side, cap], [ex, 0.0], dr * ex / rim_safe)
-        ny = np.select([side, cap], [ey, 0.0], dr * ey / rim_safe)
-        nz = np.select([side, cap], [0.0, cap_n], dz * cap_n / rim_safe)
-        return point, distance, np.stack([nx, ny, nz], axis=-1)
+        def face() -> np.ndarray:  # on the boundary: the wall's radial or the cap's up/down
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ex, ey = np.where(rho > 0, wx / rho, 1.0), np.where(rho > 0, wy / rho, 0.0)
+            wall = np.stack([ex, ey, np.zeros_like(ex)], axis=-1)
+            up = np.stack([np.zeros_like(t), np.zeros_like(t), np.copysign(1.0, t)], axis=-1)
+            return np.where(side[..., None], wall, up)
+
+        return point, distance, _normal(q, point, distance, r, face)
 
     def signed_distance(self, points: ArrayLike) -> np.ndarray:
         """(..., 3) -> (...,) m, negative inside."""
