@@ -36,31 +36,18 @@ OFFSCREEN = (1280, 720)  # px, offscreen buffer for renders and video
 
 
 def hfield_arrays(surface) -> tuple[int, int, np.ndarray, np.ndarray, np.ndarray]:
-    """``terrain.export.hfield_arrays`` when the terrain package provides it, else the same
-    mapping here: nrow (y), ncol (x), size (4,), pos (3,), data (nrow*ncol,) in [0, 1], with
-    height = pos[2] + size[2] * data, row 0 at the lowest y.
-    """
-    try:
-        from terrain.export import hfield_arrays as terrain_hfield_arrays
-    except ImportError:
-        terrain_hfield_arrays = None
-    if terrain_hfield_arrays is not None:
-        nrow, ncol, size, pos, data = terrain_hfield_arrays(surface)
-        return (
-            int(nrow),
-            int(ncol),
-            np.asarray(size, float),
-            np.asarray(pos, float),
-            np.asarray(data, float).ravel(),
-        )
-    x, y, z = np.asarray(surface.x), np.asarray(surface.y), np.asarray(surface.z)
-    lo, hi = float(z.min()), float(z.max())
-    span = hi - lo
-    elevation = span if span > 0 else 1.0
-    size = np.array([(x[-1] - x[0]) / 2, (y[-1] - y[0]) / 2, elevation, max(1.0, 0.05 * elevation)])
-    pos = np.array([(x[0] + x[-1]) / 2, (y[0] + y[-1]) / 2, lo])
-    data = (z - lo) / elevation
-    return len(y), len(x), size, pos, data.ravel()
+    """``terrain.export.hfield_arrays`` as plain arrays: nrow (y), ncol (x), size (4,), pos (3,),
+    data (nrow*ncol,) in [0, 1], with height = pos[2] + size[2] * data, row 0 at the lowest y."""
+    from terrain.export import hfield_arrays as terrain_hfield_arrays
+
+    nrow, ncol, size, pos, data = terrain_hfield_arrays(surface)
+    return (
+        int(nrow),
+        int(ncol),
+        np.asarray(size, float),
+        np.asarray(pos, float),
+        np.asarray(data, float).ravel(),
+    )
 
 
 def _surface_height(surface, px: float, py: float) -> float:
