@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
-BENCHES = ("terrain", "planner", "flight", "render")
+BENCHES = ("terrain", "planner", "flight", "render", "campaign")
 
 
 def _load(name: str):
