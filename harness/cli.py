@@ -259,7 +259,8 @@ def _cmd_campaign(args, bars) -> int:
         f"campaign: {summary['runs']} runs, {summary['ok']} ok, success rate {summary['success_rate']:.2f}"
     )
     print(f"wrote {summary['out']}")
-    return EXIT_OK
+    # As for a run: 0 when every run held every bound, 1 when some did not (rows still written).
+    return EXIT_OK if summary["ok"] == summary["runs"] else EXIT_BOUND_FAILED
 
 
 def _cmd_bench(args, bars) -> int:
