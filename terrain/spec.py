@@ -49,12 +49,16 @@ class TerrainSpec:
 
     kind: Literal["flat", "peaks", "file"] = "flat"
     resolution: float = field(default=25.0, metadata={"gt": 0.0})  # m between height samples
-    clearance: float = field(default=30.0, metadata={"ge": 0.0})  # m, lowest allowed height above the surface
+    clearance: float = field(
+        default=30.0, metadata={"ge": 0.0}
+    )  # m, lowest allowed height above the surface
     base: float = 0.0  # m, the height of the flat surface / the plane the peaks stand on
     peaks: tuple[Peak, ...] | None = None  # explicit bumps (kind = "peaks")
     count: int = field(default=12, metadata={"ge": 0})  # number of seeded bumps
     height: tuple[float, float] = field(default=(200.0, 900.0), metadata={"ordered": True})  # m
-    sigma: tuple[float, float] = field(default=(150.0, 500.0), metadata={"ordered": True, "gt": 0.0})  # m
+    sigma: tuple[float, float] = field(
+        default=(150.0, 500.0), metadata={"ordered": True, "gt": 0.0}
+    )  # m
     path: str | None = None  # kind = "file": .npy path, resolved against the scenario's folder
 
 
@@ -69,4 +73,6 @@ class Zone:
     kind: Literal["radar", "weather"]
     center: tuple[float, float]  # m, (x, y)
     radius: float = field(metadata={"gt": 0.0})  # m
-    z: tuple[float, float] | None = field(default=None, metadata={"ordered": True})  # m, weather only
+    z: tuple[float, float] | None = field(
+        default=None, metadata={"ordered": True}
+    )  # m, weather only

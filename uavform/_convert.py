@@ -117,7 +117,8 @@ def convert(tp: Any, value: Any, key: str, meta: typing.Mapping[str, Any] | None
                     f"must be a list of {len(args)} values (got {len(value)})", key=key
                 )
             out = tuple(
-                convert(a, v, f"{key}[{i}]", meta) for i, (a, v) in enumerate(zip(args, value, strict=False))
+                convert(a, v, f"{key}[{i}]", meta)
+                for i, (a, v) in enumerate(zip(args, value, strict=False))
             )
         if meta.get("ordered") and len(out) == 2 and not out[0] < out[1]:
             raise ScenarioError(
