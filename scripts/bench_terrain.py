@@ -136,9 +136,26 @@ class _Scalar:
                     pf = self.f(q, *p)
                     if pf < best[0]:
                         best = (pf, *p)
-        k, u, v = self.cell(x, y)
+        for r in range(by):
+            for c in range(bx):
+                k = (j0 + r) * (nx - 1) + i0 + c
+                ox, oy = g.x0 + (i0 + c) * dx, g.y0 + (j0 + r) * dy
+                p = self.interior(
+                    q,
+                    k,
+                    ox,
+                    oy,
+                    min(max((x - ox) / dx, 0.0), 1.0),
+                    min(max((y - oy) / dy, 0.0), 1.0),
+                )
+                pf = self.f(q, *p)
+                if pf < best[0]:
+                    best = (pf, *p)
+        return best
+
+    def interior(self, q, k, ox, oy, u, v):
+        dx, dy = self.g.dx, self.g.dy
         a, b, c, e = self.a[k], self.b[k], self.c[k], self.e[k]
-        ox, oy = x - u * dx, y - v * dy
         for _ in range(self.tn._POLISH_STEPS):
             hu, hv = b + e * v, c + e * u
             r = a + b * u + hv * v - q[2]
@@ -147,11 +164,17 @@ class _Scalar:
                 dx * dx + hu * hu, dy * dy + hv * hv, hu * hv + r * e, 0.25 * min(dx, dy) ** 2,
             )  # fmt: skip
             u, v = min(max(u + su, 0.0), 1.0), min(max(v + sv, 0.0), 1.0)
-        p = (ox + u * dx, oy + v * dy, a + b * u + (c + e * u) * v)
-        pf = self.f(q, *p)
-        if pf < best[0]:
-            best = (pf, *p)
-        return best
+        return ox + u * dx, oy + v * dy, a + b * u + (c + e * u) * v
+
+    def polished(self, q, x, y, h, f):
+        g = self.g
+        for _ in range(self.tn._POLISH_ROUNDS):
+            pf, px, py, pz = self.polish(q, x, y, h, f)
+            far = abs(px - x) > 0.5 * g.dx or abs(py - y) > 0.5 * g.dy
+            x, y, h, f = px, py, pz, pf
+            if not far:
+                break
+        return x, y, h, f
 
     def nearest(self, q):
         s, g = self.s, self.g
@@ -167,7 +190,7 @@ class _Scalar:
             f0, f1 = self.f(q, x0, y0, h0), self.f(q, x1, y1, self.height(x1, y1))
             moved.append((f1, x1, y1) if f1 < f0 else (f0, x0, y0))
         near = 2.25 * max(g.dx, g.dy) ** 2
-        best = None
+        found = []
         for k, (fk, xk, yk) in enumerate(moved):
             dominated = any(
                 (xk - xj) ** 2 + (yk - yj) ** 2 < near and (fj < fk or (fj == fk and j < k))
@@ -175,16 +198,20 @@ class _Scalar:
                 if j != k
             )
             if not dominated:
-                r = self.descend(q, xk, yk)
+                found.append(self.descend(q, xk, yk))
+        bx, by, _, bf = min(found, key=lambda r: r[3])  # the first of equals, as argmin
+        margin, frac = self.tn._RIVALS
+        best = None
+        for x, y, h, f in found:
+            first = (x, y, f) == (bx, by, bf)
+            rival = math.sqrt(f) <= math.sqrt(bf) * (1.0 + frac) + margin and (
+                (x - bx) ** 2 + (y - by) ** 2 > max(g.dx, g.dy) ** 2
+            )
+            if first or rival:
+                r = self.polished(q, x, y, h, f)
                 if best is None or r[3] < best[3]:
                     best = r
         x, y, h, f = best
-        for _ in range(self.tn._POLISH_ROUNDS):
-            pf, px, py, pz = self.polish(q, x, y, h, f)
-            far = abs(px - x) > 0.5 * g.dx or abs(py - y) > 0.5 * g.dy
-            x, y, h, f = px, py, pz, pf
-            if not far:
-                break
         return (x, y, h), math.sqrt(f)
 
 

@@ -12,20 +12,26 @@ The problem: minimise f(x, y) = |q - (x, y, h(x, y))|^2 over the grid, h bilinea
 2. Descent. Damped Newton steps on f with the patch's exact height and slope and a smoothed
    curvature (the grid's central second differences, since the bilinear patches carry almost
    all of the terrain's curvature in their kinks), with backtracking; each iterate is a point
-   of the surface and f only decreases.
-3. Polish. The exact minimum over the 2 x 2 cells around the grid node nearest to the descent's
-   result: the 12 cell edges are straight 3-D segments (closed-form projection) and the cell
-   holding the result gets a few Newton steps with its exact Hessian; repeated where the
-   minimum moved away. The answer is a point of the surface, so its distance is never below
-   the true one.
+   of the surface and f only decreases. It stops within 0.4 cells of its goal: the rest is
+   the polish's.
+3. Polish. For the best descent result, and any other basin's within 5 m + 1 % of it (a
+   descent can stall above its basin's minimum at a kink), the exact minimum over the 2 x 2
+   cells around the grid node nearest to it: the 12 cell edges are straight 3-D segments
+   (closed-form projection) and the 4 cell interiors get a few Newton steps with their exact
+   Hessian; repeated where the minimum moved away. The best of them is the answer: a point
+   of the surface, so its distance is never below the true one.
 
 The table's nodes are solved by a brute force over all grid nodes, computed separably (a
 min-plus pass along x, then along y, per table level), then by the same descent and polish.
+Queries run in chunks of 8192 points, which keeps the (9, chunk) temporaries in cache.
 
-Performance notes (numpy 2, one core): elementwise arithmetic costs ~0.2 ns per element, but
-``argmin`` along a short axis, ``np.where`` with irregular masks and ``hypot`` cost 10-100
-times more, so candidates lie along axis 0 and are reduced by a running minimum that selects
-with exact 0/1 blending (``a * (1 - m) + b * m``, all values finite). Frame: world ENU, metres.
+Measured (scripts/bench_terrain.py): the distance equals a 2.5M-sample brute force's to under
+a centimetre, and a transliteration into scalar Python to 1e-12 m. Performance notes (numpy 2,
+one core): elementwise arithmetic costs 0.3-0.7 ns per element, a gather ~1.3 ns, boolean
+indexing 3-5 ns, and ``np.where`` with irregular masks, ``np.select``, ``hypot`` and many
+small calls cost more still, so the candidates of a point lie along axis 0, are picked by one
+``argmin`` and flat ``take``, and are selected elsewhere by exact 0/1 blending
+(``a * (1 - m) + b * m``, all values finite). Frame: world ENU, metres.
 """
 
 from __future__ import annotations
@@ -41,6 +47,7 @@ _DESCENT_STEPS = 6  # most Newton iterations per seed at query time (each stops 
 _TABLE_STEPS = 10  # the same when the table is built
 _POLISH_STEPS = 3  # Newton iterations inside the polished cell
 _SETTLED = 0.4  # cells: a descent stops once its step is shorter (the polish ends it exactly)
+_RIVALS = (5.0, 0.01)  # m and fraction: also polish another basin this close to the best
 _FRACTIONS = (1.0, 0.4, 0.1)  # backtracking: fractions of the Newton step tried in turn
 _POLISH_ROUNDS = 3  # polish again, up to this many times, where the minimum moved away
 
@@ -184,7 +191,7 @@ def _pick(f: np.ndarray, *coords: np.ndarray) -> tuple[np.ndarray, ...]:
 
 
 class _Block:
-    """The 12 edges of a 2 x 2 block of cells, as offsets from the block's first node."""
+    """The 12 edges and 4 cells of a 2 x 2 block of cells, as offsets from its first node."""
 
     def __init__(self, grid: _Grid):
         bx, by = min(2, grid.nx - 1), min(2, grid.ny - 1)  # block size in cells
@@ -197,10 +204,14 @@ class _Block:
         self.start = (e[:, 0] * grid.nx + e[:, 1]).astype(np.intp)[:, None]
         self.end = self.start + (e[:, 3] * grid.nx + e[:, 2]).astype(np.intp)[:, None]
         self.len2 = self.ux**2 + self.uy**2
+        cells = np.array([(r, c) for r in range(by) for c in range(bx)], dtype=float)
+        self.cell_row, self.cell_col = cells[:, 0:1], cells[:, 1:2]  # (C, 1) in cells
+        self.cells = (cells[:, 0] * (grid.nx - 1) + cells[:, 1]).astype(np.intp)[:, None]
 
 
 def polish(grid: _Grid, block: _Block, qx, qy, qz, x, y, h, f):
-    """Exact minimum of f over the 2 x 2 cells around the grid node nearest to (x, y).
+    """Exact minimum of f over the 2 x 2 cells around the grid node nearest to (x, y): the
+    12 edges in closed form, the 4 interiors by Newton from (x, y) clamped into each cell.
 
     All arguments (M,): the query, a surface point and its f (kept if nothing nearer is
     found). Returns x, y, z, f (M,): the nearest point found and f there (m^2).
@@ -218,11 +229,14 @@ def polish(grid: _Grid, block: _Block, qx, qy, qz, x, y, h, f):
     np.clip(t, 0.0, 1.0, out=t)
     ex, ey, ez = ax + t * block.ux, ay + t * block.uy, za + t * dz
     ef = (ex - qx) ** 2 + (ey - qy) ** 2 + (ez - qz) ** 2
-    # The interior of the cell holding (x, y): Newton on its exact patch, clamped to the cell.
-    k, u, v = grid.cell(x, y)
+    # The block's cell interiors: Newton on each exact patch from (x, y) clamped into the cell.
+    k = j0 * (grid.nx - 1) + i0 + block.cells  # (C, M)
     a, b, c, e = (np.take(arr, k) for arr in (grid.a, grid.b, grid.c, grid.e))
-    ox, oy = x - u * dx, y - v * dy  # the cell's corner
+    ox = (grid.x0 + i0 * dx) + block.cell_col * dx  # (C, M) the cells' lower corners
+    oy = (grid.y0 + j0 * dy) + block.cell_row * dy
     rx, ry = qx - ox, qy - oy
+    u = np.clip((x - ox) * (1.0 / dx), 0.0, 1.0)
+    v = np.clip((y - oy) * (1.0 / dy), 0.0, 1.0)
     for _ in range(_POLISH_STEPS):
         hu, hv = b + e * v, c + e * u
         r = a + b * u + hv * v - qz
@@ -239,10 +253,10 @@ def polish(grid: _Grid, block: _Block, qx, qy, qz, x, y, h, f):
     ix, iy, iz = ox + u * dx, oy + v * dy, a + b * u + (c + e * u) * v
     iff = (ix - qx) ** 2 + (iy - qy) ** 2 + (iz - qz) ** 2
     bf, px, py, pz = _pick(
-        np.concatenate([f[None], iff[None], ef]),
-        np.concatenate([x[None], ix[None], ex]),
-        np.concatenate([y[None], iy[None], ey]),
-        np.concatenate([h[None], iz[None], ez]),
+        np.concatenate([f[None], iff, ef]),
+        np.concatenate([x[None], ix, ex]),
+        np.concatenate([y[None], iy, ey]),
+        np.concatenate([h[None], iz, ez]),
     )
     return px, py, pz, bf
 
@@ -292,19 +306,30 @@ class TerrainSearch:
         keep = np.flatnonzero(~self._same_basin(xs, ys, fs).ravel())
         n = len(qx)
         owner = keep % n
+        q_keep = [np.take(v, owner) for v in (qx, qy, qz)]
         x, y, h, f = descend(
-            self.grid,
-            *(np.take(v, owner) for v in (qx, qy, qz)),
-            np.take(xs, keep),
-            np.take(ys, keep),
-            _DESCENT_STEPS,
+            self.grid, *q_keep, np.take(xs, keep), np.take(ys, keep), _DESCENT_STEPS
         )
-        # Back to (9, N), dropped seeds at a huge (finite: _pick multiplies by 0) f.
+        # Polish the best candidate of each point, and every other one within a margin of it
+        # that lies in another basin (over a cell away): a descent can stall above its basin's
+        # minimum at a kink, so the ranking is only final after the polish.
+        grid = self.grid
+        sf, sx_, sy_ = np.full(9 * n, 1e300), np.zeros(9 * n), np.zeros(9 * n)  # finite sentinel
+        sf[keep], sx_[keep], sy_[keep] = f, x, y
+        flat = np.argmin(sf.reshape(9, n), axis=0) * n + np.arange(n)  # each point's best
+        bf, bx, by = (np.take(v, flat) for v in (sf, sx_, sy_))
+        bo = [np.take(v, owner) for v in (bf, bx, by)]
+        rival = (np.sqrt(f) <= np.sqrt(bo[0]) * (1.0 + _RIVALS[1]) + _RIVALS[0]) & (
+            (x - bo[1]) ** 2 + (y - bo[2]) ** 2 > max(grid.dx, grid.dy) ** 2
+        )
+        sel = np.flatnonzero(rival | (keep == np.take(flat, owner)))
+        x, y, h, f = self._polish(*(np.take(v, sel) for v in (*q_keep, x, y, h, f)))
+        at = keep[sel]  # flat (seed, point) positions of the polished candidates
         out = [np.full(9 * n, 1e300), np.zeros(9 * n), np.zeros(9 * n), np.zeros(9 * n)]
         for full, part in zip(out, (f, x, y, h), strict=True):
-            full[keep] = part
+            full[at] = part
         f, x, y, h = _pick(*(v.reshape(9, n) for v in out))
-        return self._polish(qx, qy, qz, x, y, h, f)
+        return np.stack([x, y, h], axis=-1), np.sqrt(f)
 
     def _seeds(self, q, qx, qy, qz):
         """The 9 seeds (9, N): the table voxel's 8 corners' nearest points and the vertical
@@ -339,7 +364,7 @@ class TerrainSearch:
 
     def _polish(self, qx, qy, qz, x, y, h, f):
         """Polish; again, around the new point, where the minimum moved more than half a cell.
-        Returns the points (N, 3) and their distances (N,)."""
+        All (M,); returns x, y, z, f (M,) of the nearest points found."""
         grid = self.grid
         px, py, pz, pf = polish(grid, self._block, qx, qy, qz, x, y, h, f)
         moved = np.flatnonzero((np.abs(px - x) > 0.5 * grid.dx) | (np.abs(py - y) > 0.5 * grid.dy))
@@ -351,7 +376,7 @@ class TerrainSearch:
             px[moved], py[moved], pz[moved], pf[moved] = rx, ry, rz, rf
             again = (np.abs(rx - sub[3]) > 0.5 * grid.dx) | (np.abs(ry - sub[4]) > 0.5 * grid.dy)
             moved = moved[again]
-        return np.stack([px, py, pz], axis=-1), np.sqrt(pf)
+        return px, py, pz, pf
 
     def _build(self) -> tuple[np.ndarray, np.ndarray]:
         """Nearest surface point (x, y) of every table node: the nearest grid node by brute
@@ -375,5 +400,5 @@ class TerrainSearch:
         gz, gy, gx = np.meshgrid(tz, ty, tx, indexing="ij")
         qx, qy, qz = gx.ravel(), gy.ravel(), gz.ravel()
         x, y, h, f = descend(self.grid, qx, qy, qz, s.x[ix.ravel()], s.y[jy.ravel()], _TABLE_STEPS)
-        point, _ = self._polish(qx, qy, qz, x, y, h, f)
-        return np.ascontiguousarray(point[:, 0]), np.ascontiguousarray(point[:, 1])
+        px, py, _, _ = self._polish(qx, qy, qz, x, y, h, f)
+        return px, py

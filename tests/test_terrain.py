@@ -6,7 +6,9 @@ surface, and finite differences of the signed distance.
 
 from __future__ import annotations
 
+import importlib.util
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -186,13 +188,23 @@ def dense_surface_tree(surface: Heightfield, sub: int) -> tuple[cKDTree, float]:
     return cKDTree(np.stack([gx.ravel(), gy.ravel(), gz.ravel()], -1)), bound
 
 
-def test_peaks_nearest_matches_a_brute_force(peaks_world):
-    """Against the nearest of ~650k samples of the surface (sub-cells of 3.1 m), for points 5 m
+SHARP = TerrainSpec(
+    kind="peaks", resolution=25.0, count=20, height=(200.0, 900.0), sigma=(60.0, 150.0)
+)
+
+
+@pytest.mark.parametrize(
+    ("spec", "seed", "typical"), [(PEAKS, 3, 1e-3), (SHARP, 11, 0.05)], ids=["peaks", "sharp"]
+)
+def test_peaks_nearest_matches_a_brute_force(spec, seed, typical):
+    """Against the nearest of ~410k samples of the surface (sub-cells of 3.1 m), for points 5 m
     to 1 km above it. Our point lies on the surface, so it is never nearer than the truth,
     which is at most the sampling bound nearer than the brute force; the brute force is
     never nearer than the truth, so ours may exceed it by our own error only: the required
-    max(0.5 m, 0.1 %). In practice we are within a few centimetres."""
-    w = peaks_world
+    max(0.5 m, 0.1 %). In practice we find the exact minimum: on the default peaks never a
+    millimetre above the brute force; "sharp" (bumps of 2.4 to 6 cells' sigma, slopes to 5)
+    is harder for the seeds, yet within a few centimetres."""
+    w = world_of(spec, seed=seed)
     tree, bound = dense_surface_tree(w.surface, 8)
     q = points_above(w, 3000, 5.0, 1000.0)
     point, dist, _ = w.terrain_nearest(q)
@@ -202,7 +214,24 @@ def test_peaks_nearest_matches_a_brute_force(peaks_world):
     excess = dist - brute
     assert np.all(excess <= np.maximum(0.5, 1e-3 * brute)), excess.max()
     assert np.all(excess >= -bound)
-    assert np.percentile(excess, 99) < 0.05
+    assert excess.max() < typical
+
+
+def test_fast_path_equals_the_scalar_loop(peaks_world):
+    """``scripts/bench_terrain.py``'s reference: the same algorithm in plain Python floats,
+    one point at a time. Vectorisation changes nothing but rounding."""
+    path = Path(__file__).resolve().parents[1] / "scripts" / "bench_terrain.py"
+    spec = importlib.util.spec_from_file_location("bench_terrain", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    w = peaks_world
+    q = np.concatenate(
+        [points_above(w, 40, 1.0, 900.0, seed=8), points_above(w, 10, -200.0, -1.0, seed=9)]
+    )
+    _, dist, _ = w.terrain_nearest(q)
+    scalar = bench._Scalar(w._search)
+    ref = np.array([scalar.nearest(p)[1] for p in q.tolist()])
+    np.testing.assert_allclose(np.abs(dist), ref, rtol=0, atol=1e-9)
 
 
 def test_below_the_surface_is_negative(peaks_world):
