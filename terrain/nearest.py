@@ -292,8 +292,9 @@ class TerrainSearch:
         self.px, self.py = self._build()
 
     def nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """q: (N, 3) m. Returns the nearest surface point (N, 3) and the distance to it (N,) m
-        (unsigned). Works in chunks that keep the temporaries in cache."""
+        """q: (N, 3) m. Returns the nearest surface point (N, 3) and the signed distance to it
+        (N,) m: negative where q is below the surface (at its xy clamped to the grid, as
+        ``Heightfield.height``). Works in chunks that keep the temporaries in cache."""
         q = np.asarray(q, dtype=float)
         if len(q) <= _CHUNK:
             return self._nearest(q)
@@ -302,7 +303,7 @@ class TerrainSearch:
 
     def _nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         qx, qy, qz = (np.ascontiguousarray(q[:, k]) for k in range(3))
-        xs, ys, fs = self._seeds(q, qx, qy, qz)
+        xs, ys, fs, below = self._seeds(q, qx, qy, qz)
         keep = np.flatnonzero(~self._same_basin(xs, ys, fs).ravel())
         n = len(qx)
         owner = keep % n
@@ -329,11 +330,13 @@ class TerrainSearch:
         for full, part in zip(out, (f, x, y, h), strict=True):
             full[at] = part
         f, x, y, h = _pick(*(v.reshape(9, n) for v in out))
-        return np.stack([x, y, h], axis=-1), np.sqrt(f)
+        d = np.sqrt(f)
+        return np.stack([x, y, h], axis=-1), d - 2.0 * d * below
 
     def _seeds(self, q, qx, qy, qz):
         """The 9 seeds (9, N): the table voxel's 8 corners' nearest points and the vertical
-        projection, each moved by one Newton step where that lowers f. Returns x, y, f."""
+        projection, each moved by one Newton step where that lowers f. Returns x, y, f and
+        whether q is below the surface (N,) bool."""
         grid = self.grid
         n = len(qx)
         t = (q - self.lo) * (1.0 / self.d)
@@ -352,7 +355,8 @@ class TerrainSearch:
         f1 = (x1 - qx) ** 2 + (y1 - qy) ** 2 + (h1 - qz) ** 2
         m = (f1 < f0).astype(float)
         nm = 1.0 - m
-        return _blend(x0, x1, m, nm), _blend(y0, y1, m, nm), _blend(f0, f1, m, nm)
+        below = qz < h0[8]  # the vertical seed's height is the surface's below q
+        return _blend(x0, x1, m, nm), _blend(y0, y1, m, nm), _blend(f0, f1, m, nm), below
 
     def _same_basin(self, xs, ys, fs) -> np.ndarray:
         """(9, N) bool: the seed lies within 1.5 cells of a better one (the first of equals

@@ -89,10 +89,8 @@ class World:
         """
         p = _points(points)
         q = p.reshape(-1, 3)
-        point, dist = self._search.nearest(q)
-        sign = np.where(q[:, 2] < self.surface.height(q[:, :2]), -1.0, 1.0)
-        sd = sign * dist
-        safe = dist > _ON_SURFACE
+        point, sd = self._search.nearest(q)  # signed: negative below the surface
+        safe = np.abs(sd) > _ON_SURFACE
         normal = (q - point) / np.where(safe, sd, 1.0)[:, None]
         if not safe.all():
             normal[~safe] = self.surface.normal(point[~safe, :2])
