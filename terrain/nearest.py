@@ -45,7 +45,7 @@ __all__ = ["TerrainSearch"]
 _CHUNK = 8192  # points per chunk: (9, chunk) float64 temporaries stay in cache
 _DESCENT_STEPS = 6  # most Newton iterations per seed at query time (each stops once converged)
 _TABLE_STEPS = 10  # the same when the table is built
-_POLISH_STEPS = 3  # Newton iterations inside the polished cell
+_POLISH_STEPS = 3  # Newton iterations inside each cell of the polish block
 _SETTLED = 0.4  # cells: a descent stops once its step is shorter (the polish ends it exactly)
 _RIVALS = (5.0, 0.01)  # m and fraction: also polish another basin this close to the best
 _FRACTIONS = (1.0, 0.4, 0.1)  # backtracking: fractions of the Newton step tried in turn
@@ -261,6 +261,16 @@ def polish(grid: _Grid, block: _Block, qx, qy, qz, x, y, h, f):
     return px, py, pz, bf
 
 
+def _argmin_plus(f: np.ndarray, d2: np.ndarray) -> np.ndarray:
+    """argmin over k of f[r, k] + d2[m, k]: f (R, K), d2 (M, K) -> (R, M) int, the min-plus
+    product's arguments, in row chunks of about 2M elements (memory)."""
+    out = np.empty((f.shape[0], d2.shape[0]), dtype=np.intp)
+    rows = max(1, 2_000_000 // d2.size)
+    for s in range(0, f.shape[0], rows):
+        out[s : s + rows] = np.argmin(f[s : s + rows, None, :] + d2[None], axis=2)
+    return out
+
+
 class TerrainSearch:
     """Nearest points of a ``Heightfield``'s bilinear surface (see the module docstring).
 
@@ -396,9 +406,9 @@ class TerrainSearch:
         jy = np.empty_like(ix)
         for level, z in enumerate(tz):
             fz = (s.z - z) ** 2  # (ny, nx)
-            ax = np.argmin(fz[:, None, :] + ddx[None], axis=2)  # (ny, mx): best column per row
+            ax = _argmin_plus(fz, ddx)  # (ny, mx): best column of each row for each table x
             gx = fz[rows, ax] + ddx[cols, ax]  # (ny, mx)
-            ay = np.argmin(gx.T[:, None, :] + ddy[None], axis=2)  # (mx, my): best row
+            ay = _argmin_plus(np.ascontiguousarray(gx.T), ddy)  # (mx, my): best row
             jy[level] = ay.T
             ix[level] = ax[ay.T, cols]
         gz, gy, gx = np.meshgrid(tz, ty, tx, indexing="ij")

@@ -41,7 +41,7 @@ class Nearest:
     normal: np.ndarray  # (K, P, 3) unit, grad of the signed distance: out of the obstacle
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True)
 class World:
     """The terrain surface and the zones' solids of one scenario.
 
