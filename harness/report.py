@@ -123,6 +123,12 @@ def _excluded(m: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _relative(path: Path, folder: Path) -> Path:
+    """``path`` as the report (in ``folder``) links to it, whether given absolute or relative."""
+    path, folder = path.resolve(), folder.resolve()
+    return path.relative_to(folder) if path.is_relative_to(folder) else path
+
+
 def write_report(
     scenario, metrics: dict[str, Any], out: Path, *, figures: Iterable[Path], video: bool
 ) -> Path:
@@ -188,11 +194,7 @@ def write_report(
         )
     lines += ["", "## Figures", ""]
     for fig in figures:
-        rel = (
-            Path(fig).relative_to(out)
-            if Path(fig).is_absolute() and Path(fig).is_relative_to(out)
-            else Path(fig)
-        )
+        rel = _relative(Path(fig), Path(out))
         lines += [f"### {rel.stem.replace('_', ' ')}", "", f"![{rel.stem}]({rel.as_posix()})", ""]
     if video:
         lines += [

@@ -194,3 +194,15 @@ def test_interrupted_run_leaves_no_half_written_file(tmp_path, monkeypatch):
     names = sorted(p.name for p in out.iterdir())
     assert names == ["plan.npz", "scenario.json", "terrain.npz"]  # finished files only
     np.load(out / "plan.npz")["p"]  # complete and readable
+
+
+def test_report_links_resolve_from_a_relative_run_folder(small_run, tmp_path, monkeypatch):
+    """The default ``--out`` is relative (runs/<name>-<time>): links must still be figures/..."""
+    _, out = small_run
+    copy = tmp_path / "rel"
+    shutil.copytree(out, copy)
+    monkeypatch.chdir(tmp_path)
+    assert main(["-q", "render", "rel", "--no-video"]) == 0
+    text = (copy / "report.md").read_text()
+    links = [line.split("](")[1].rstrip(")") for line in text.splitlines() if line.startswith("![")]
+    assert links and all(link.startswith("figures/") and (copy / link).is_file() for link in links)
