@@ -63,14 +63,9 @@ class RunTask:
 
 
 def with_world(scenario, world):
-    """``scenario`` flying over ``world``: the cached ``world_model`` set, not rebuilt from seed.
-
-    ``Scenario.world_model`` is a ``functools.cached_property``, which stores its value in the
-    instance's ``__dict__``; setting it there is how a run keeps the base scenario's terrain
-    (seeded terrain is drawn from ``seed``, and a run's seed differs from the base's).
-    """
-    vars(scenario)["world_model"] = world
-    return scenario
+    """``scenario`` flying over ``world``, not rebuilding it from its seed (``Scenario.with_world``):
+    seeded terrain is drawn from ``seed``, and a run's seed differs from the base's."""
+    return scenario.with_world(world)
 
 
 def one_line(err: BaseException) -> str:

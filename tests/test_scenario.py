@@ -218,3 +218,12 @@ def test_scenario_from_dict_matches_file():
     data = tomllib.loads(SIMPLE.read_text())
     s = scenario_from_dict(data)
     assert scenario_to_dict(s) == scenario_to_dict(load_scenario(SIMPLE))
+
+
+def test_with_world_keeps_the_terrain_across_seeds(tmp_path):
+    text = BASE.replace('kind = "flat"', 'kind = "peaks"\ncount = 4\nheight = [50.0, 150.0]')
+    base = load_scenario(write(tmp_path, text))
+    rebuilt = base.replace(seed=base.seed + 1)
+    assert not np.array_equal(rebuilt.world_model.surface.z, base.world_model.surface.z)
+    kept = base.replace(seed=base.seed + 1).with_world(base.world_model)
+    assert kept.seed == base.seed + 1 and kept.world_model is base.world_model

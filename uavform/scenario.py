@@ -95,6 +95,14 @@ class Scenario:
             self.world, self.terrain, self.zones, self.rng("terrain"), heights=heights
         )
 
+    def with_world(self, world) -> Scenario:
+        """A copy that flies over ``world`` (a ``terrain.world.World`` already built) instead of
+        rebuilding it from ``seed``: a campaign run keeps its base scenario's seeded terrain
+        while its own seed (and so its disturbances) differ."""
+        out = dataclasses.replace(self)
+        vars(out)["world_model"] = world  # the cached_property's slot
+        return out
+
     def replace(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (validation is the caller's business)."""
         return dataclasses.replace(self, **changes)
