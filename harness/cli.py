@@ -134,12 +134,6 @@ def _video_options(args):
     return VideoOptions(seconds=args.video_seconds, fps=args.video_fps, width=width, height=height)
 
 
-def _fresh_out(args, name: str) -> Path:
-    from .rundir import fresh_run_dir
-
-    return fresh_run_dir(name)
-
-
 def _cmd_run(args, bars) -> int:
     from .run import as_scenario, run
 
@@ -152,11 +146,11 @@ def _cmd_run(args, bars) -> int:
 
 def _cmd_plan(args, bars) -> int:
     from .run import PLAN_FILES, WORLD_FILES, as_scenario, plan_stage, write_world
-    from .rundir import claim_dir
+    from .rundir import claim_dir, fresh_run_dir
 
     scenario = as_scenario(args.scenario)
     out = (
-        _fresh_out(args, scenario.name)
+        fresh_run_dir(scenario.name)
         if args.out is None
         else claim_dir(args.out, (*WORLD_FILES, *PLAN_FILES), must_be_empty=False)
     )
@@ -171,8 +165,6 @@ def _cmd_plan(args, bars) -> int:
 
 
 def _cmd_fly(args, bars) -> int:
-    from planner.api import Plan
-
     from .run import FLIGHT_FILES, PLAN_FILES, WORLD_FILES, as_scenario, fly_stage, write_world
     from .rundir import claim_dir
 
@@ -189,7 +181,6 @@ def _cmd_fly(args, bars) -> int:
         write_world(scenario, out)
     _, metrics = fly_stage(scenario, plan, out, bars)
     bars.close()
-    assert isinstance(plan, Plan)
     return _finish(out, metrics)
 
 
