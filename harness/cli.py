@@ -185,8 +185,8 @@ def _cmd_fly(args, bars) -> int:
 
 
 def _load_plan(path: Path, scenario):
+    from contract.errors import ScenarioError
     from planner.api import Plan
-    from uavform.scenario import ScenarioError
 
     try:
         plan = Plan.load(path)
@@ -229,7 +229,7 @@ def _cmd_render(args, bars) -> int:
 
 
 def _cmd_campaign(args, bars) -> int:
-    from .campaign import run_campaign
+    from .campaign.runner import run_campaign
     from .run import as_scenario
 
     scenario = as_scenario(args.scenario)
@@ -262,7 +262,7 @@ def _cmd_bench(args, bars) -> int:
     report = run_bench(quick=args.quick)
     text = json.dumps(report, indent=2)
     if args.out:
-        from uavform._io import save_text
+        from contract.atomic import save_text
 
         save_text(args.out, text + "\n")
     print(text)
@@ -327,7 +327,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _known_errors() -> tuple[type[BaseException], ...]:
-    from uavform.scenario import ScenarioError
+    from contract.errors import ScenarioError
 
     from .rundir import RunDirError
 

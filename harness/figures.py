@@ -16,7 +16,7 @@
 No pyplot: each figure is a ``matplotlib.figure.Figure`` on its own Agg canvas, so nothing global
 changes and drawing is safe off the main thread. Colours per UAV come from ``uav_color``, the one
 palette shared with the MuJoCo renders (``harness.render``) and the video. Every file is written
-through ``uavform._io.atomic_path``. The series drawn come from helpers (``formation_error_series``
+through ``contract.atomic.atomic_path``. The series drawn come from helpers (``formation_error_series``
 and the others) that use the definitions of ``harness.metrics``.
 """
 
@@ -34,7 +34,8 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
-from uavform._io import atomic_path
+from contract.atomic import atomic_path
+from terrain.scenario_world import world_of
 
 __all__ = [
     "PALETTE",
@@ -317,7 +318,7 @@ def draw_flying_state(
 
 
 def _surface(scenario: Any):
-    world = _get(scenario, "world_model")
+    world = None if scenario is None else world_of(scenario)
     return None if world is None else _get(world, "surface")
 
 

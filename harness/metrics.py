@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from terrain.scenario_world import world_of
+
 FORMATION_DEFAULT_FLAT = 2.0  # m, the paper's claim for the no-obstacle case (Fig. 13)
 FORMATION_DEFAULT_OBSTACLES = 8.0  # m, the paper's claim with terrain and zones (Fig. 18)
 TRACKING_DEFAULT = 2.0  # m, the paper's claim (Fig. 14)
@@ -127,7 +129,7 @@ def _flown_formation(plan, flight) -> np.ndarray:
 def compute_metrics(scenario, plan, flight) -> dict[str, Any]:
     """Every metric of SPEC.md plus per-UAV breakdowns and the bounds table."""
     names = list(plan.names)
-    world = scenario.world_model
+    world = world_of(scenario)
     track = tracking_errors(flight)
     form, scored = formation_errors(plan)
     form_flown = _flown_formation(plan, flight)

@@ -35,7 +35,8 @@ logging.getLogger("OpenGL.acceleratesupport").setLevel(logging.WARNING)
 import mujoco  # noqa: E402  (after MUJOCO_GL, on purpose)
 import numpy as np  # noqa: E402
 
-from uavform._io import atomic_path  # noqa: E402
+from contract.atomic import atomic_path  # noqa: E402
+from terrain.scenario_world import world_of  # noqa: E402
 
 from .figures import _get, formation_error_series, uav_color  # noqa: E402
 
@@ -159,7 +160,7 @@ def overview_pose(scenario: Any, *, fovy: float = 45.0, aspect: float = 16 / 9) 
     """The whole world box, seen from behind the starts toward the target, 40 deg down."""
     w = scenario.world
     lo, hi = np.array(w.lo, float), np.array(w.hi, float)
-    surface = _get(_get(scenario, "world_model"), "surface")
+    surface = _get(world_of(scenario), "surface")
     ground = float(np.mean(surface.z)) if surface is not None else lo[2]
     top = float(np.max(surface.z)) if surface is not None else lo[2]
     centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (ground + top) / 2])

@@ -6,7 +6,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from uavform._io import save_text
+from contract.atomic import save_text
 
 from .metrics import default_bounds
 

@@ -13,8 +13,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from uavform._io import save_json, save_npz
-from uavform.scenario import Scenario, load_scenario, scenario_to_dict
+from contract.atomic import save_json, save_npz
+from contract.scenario import Scenario, scenario_to_dict
+from harness.inputs import load_scenario
+from terrain.scenario_world import world_of
 
 from .metrics import all_pass, compute_metrics
 from .rundir import claim_dir, fresh_run_dir
@@ -52,7 +54,7 @@ class RunResult:
     out: Path  # the run directory
     scenario: Scenario
     plan: Any  # planner.api.Plan
-    flight: Any  # harness.flight.Flight
+    flight: Any  # flight.loop.Flight
     metrics: dict[str, Any]
     timings: dict[str, float] = field(default_factory=dict)  # s of wall time per stage
 
@@ -78,7 +80,7 @@ def _stage(progress: Progress | None, name: str) -> Callable[[float], None] | No
 def write_world(scenario: Scenario, out: Path) -> None:
     """``scenario.json`` (every default filled in) and ``terrain.npz`` (the surface grid)."""
     save_json(out / "scenario.json", scenario_to_dict(scenario))
-    surface = scenario.world_model.surface
+    surface = world_of(scenario).surface
     save_npz(out / "terrain.npz", x=surface.x, y=surface.y, z=surface.z)
 
 
@@ -91,7 +93,7 @@ def plan_stage(scenario: Scenario, out: Path, progress: Progress | None = None):
 
 
 def fly_stage(scenario: Scenario, plan, out: Path, progress: Progress | None = None):
-    from .flight import fly
+    from flight.loop import fly
 
     flight = fly(scenario, plan, progress=_stage(progress, "fly"))
     flight.save(out / "flight.npz")
@@ -200,9 +202,8 @@ def load_run(out: str | Path) -> RunResult:
     """A finished run read back from its directory (for ``uavform render`` and analysis)."""
     import json
 
+    from flight.loop import Flight
     from planner.api import Plan
-
-    from .flight import Flight
 
     out = Path(out)
     scenario = load_scenario(out / "scenario.json")

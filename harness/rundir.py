@@ -3,7 +3,7 @@
 ``uavform run`` without ``--out`` picks a fresh ``runs/<name>-<UTC time>`` (with ``-2``, ``-3``
 ... if that exists). An explicit ``--out`` must not exist or be empty. ``plan`` / ``fly`` add
 files to a folder only where those files do not exist yet. Every file is written atomically
-(``uavform._io``), so an interrupted run leaves only finished files under final names.
+(``contract.atomic``), so an interrupted run leaves only finished files under final names.
 """
 
 from __future__ import annotations

@@ -25,7 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from uavform._io import atomic_path
+from contract.atomic import atomic_path
+from terrain.scenario_world import world_of
 
 from .figures import _get, surface_height, uav_color
 from .render import CameraPose, RenderStyle, SceneRenderer, _Track, formation_pose
@@ -159,7 +160,7 @@ def camera_track(
         ]
     )
     d = np.exp(_smooth_above(np.log(need), sigma))
-    surface = _get(_get(scenario, "world_model"), "surface")
+    surface = _get(world_of(scenario), "surface")
     if surface is not None:
         back = (d * np.cos(np.radians(el)))[:, None] * np.stack([np.cos(az), np.sin(az)], -1)
         cam_xy = look[:, :2] - back

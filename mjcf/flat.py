@@ -1,8 +1,8 @@
 """A flat ground for scenes that need no terrain model: the PD demo, physics tests.
 
-``with_flat_ground(scenario)`` returns the scenario with its ``world_model`` replaced by a
+``with_flat_ground(scenario)`` returns the scenario flying over a
 plain flat surface (``FlatWorld``: ``.surface.x, .y, .z`` like ``terrain.world.World``),
-so ``mjcf.scene.build_model`` and ``harness.flight.fly`` run without ``terrain.world``.
+so ``mjcf.scene.build_model`` and ``flight.loop.fly`` run without ``terrain.world``.
 Zones are not modelled (they are only drawn by the scene).
 """
 
@@ -11,6 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from terrain.scenario_world import with_world
 
 __all__ = ["FlatSurface", "FlatWorld", "flat_surface", "with_flat_ground"]
 
@@ -42,7 +44,4 @@ def with_flat_ground(scenario, surface: FlatSurface | None = None):
     """A copy of ``scenario`` whose world model is ``surface`` (default: flat at terrain.base)."""
     if surface is None:
         surface = flat_surface(scenario.world, scenario.terrain.resolution, scenario.terrain.base)
-    out = scenario.replace()
-    # Scenario.world_model is a cached_property: setting the cache bypasses the frozen setattr.
-    out.__dict__["world_model"] = FlatWorld(surface=surface)
-    return out
+    return with_world(scenario, FlatWorld(surface=surface))

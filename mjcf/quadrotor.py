@@ -23,7 +23,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from uavform.scenario import ScenarioError
+from contract.errors import ScenarioError
 
 __all__ = ["ASSETS", "BUILTINS", "Airframe", "airframe", "load_spec", "quadrotor_path"]
 

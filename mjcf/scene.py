@@ -24,6 +24,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from terrain.scenario_world import world_of
+
 from .quadrotor import Airframe, airframe, load_spec
 
 __all__ = ["UavIndex", "build_model", "build_spec", "finish_model", "hfield_arrays", "uav_index"]
@@ -194,7 +196,7 @@ def build_spec(scenario, *, frame: Airframe | None = None) -> mujoco.MjSpec:
     """
     name = scenario.flight.quadrotor
     frame = frame if frame is not None else airframe(name, resolve=scenario.resolve)
-    surface = scenario.world_model.surface
+    surface = world_of(scenario).surface
     spec = mujoco.MjSpec()
     spec.modelname = scenario.name
     spec.copy_during_attach = True  # one child spec attached U times
@@ -221,7 +223,7 @@ def build_model(scenario, *, frame: Airframe | None = None) -> mujoco.MjModel:
     """The compiled scene: all U quadrotors over the terrain (see the module docstring)."""
     spec = build_spec(scenario, frame=frame)
     model = spec.compile()
-    finish_model(model, scenario.world_model.surface)
+    finish_model(model, world_of(scenario).surface)
     return model
 
 

@@ -1,7 +1,7 @@
 """The paper's planner (PAPER.md sections 1-2): pure NumPy/SciPy, never MuJoCo.
 
 ``plan(scenario) -> Plan`` (``planner.api``). Imports are lazy so that the scenario loader,
-which reads ``planner.params``, does not pull in SciPy's graph routines.
+which reads ``contract.planning``, does not pull in SciPy's graph routines.
 """
 
 from __future__ import annotations

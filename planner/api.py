@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from uavform._io import save_npz
+from contract.atomic import save_npz
+from terrain.scenario_world import world_of
 
 from . import core
 
@@ -95,9 +96,9 @@ def plan(scenario, *, progress=None, world=None) -> Plan:
     """Plan the scenario's mission. Returns the ``Plan``; raises ``PlanningError``.
 
     progress: optional callable(fraction in [0, 1]), called at most about 200 times.
-    world: the ``terrain.world.World`` to plan on (default ``scenario.world_model``).
+    world: the ``terrain.world.World`` to plan on (default ``terrain.world_of(scenario)``).
     """
-    world = scenario.world_model if world is None else world
+    world = world_of(scenario) if world is None else world
     names = scenario.names
     try:
         trace = core.run(scenario, world, progress=progress)

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import FormationSpec
+from contract.planning import FormationSpec
 
 
 def slots(spec: FormationSpec, n_wingmen: int) -> np.ndarray:

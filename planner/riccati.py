@@ -44,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import PlannerParams
+from contract.planning import PlannerParams
 
 TERMINAL_WEIGHT = 1.0e8  # w_T / alpha: the terminal condition p(n) = T, hard to float precision
 

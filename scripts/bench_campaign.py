@@ -24,7 +24,7 @@ from pathlib import Path
 
 def bench_scenario(quick: bool = False):
     """A 3-UAV mission over flat ground under a 5 m/s wind with gusts: about 60 s flown."""
-    from uavform.scenario import scenario_from_dict
+    from harness.inputs import scenario_from_dict
 
     reach = 300.0 if quick else 600.0  # m, leader's run east and north
     return scenario_from_dict(
@@ -48,7 +48,7 @@ def bench_scenario(quick: bool = False):
 
 def measure(quick: bool = False, runs: int | None = None, repeats: int | None = None) -> dict:
     """{"efficiency", "t1_s", "t2_s", ...}: the fastest of ``repeats`` alternated campaigns."""
-    from harness.campaign import plan_key, plan_scenario, run_campaign
+    from harness.campaign.runner import plan_key, plan_scenario, run_campaign
 
     scenario = bench_scenario(quick)
     runs = runs or (4 if quick else 8)

@@ -1,4 +1,4 @@
-"""Benchmark of the flight loop: ``harness.flight.fly`` against the bare ``mj_step`` loop.
+"""Benchmark of the flight loop: ``flight.loop.fly`` against the bare ``mj_step`` loop.
 
 Both fly the same model (the simple scenario's scene: five OS4 over its terrain) for the same
 simulated time, in one process, alternated over a few repeats; the fastest of each is reported
@@ -31,14 +31,14 @@ SIMPLE = ROOT / "scenarios" / "simple.toml"
 
 def simple_scenario():
     """The simple scenario; over a flat ground of our own if ``terrain.world`` is missing."""
-    from uavform.scenario import load_scenario
+    from harness.inputs import load_scenario
 
     try:
         return load_scenario(SIMPLE)
     except ImportError:
+        from contract.scenario import UAV, Scenario, Target
+        from contract.world import TerrainSpec, WorldBox
         from mjcf.flat import with_flat_ground
-        from terrain.spec import TerrainSpec, WorldBox
-        from uavform.scenario import UAV, Scenario, Target
 
         data = tomllib.loads(SIMPLE.read_text())
         scenario = Scenario(
@@ -54,7 +54,7 @@ def simple_scenario():
 
 def synthetic_plan(scenario, duration: float = 1000.0):
     """Straight climbs from the starts to herringbone slots behind the target."""
-    from harness.reference import straight_plan
+    from flight.reference import straight_plan
 
     starts = scenario.starts
     target = np.array(scenario.target.position)
@@ -91,8 +91,8 @@ def measure(quick: bool = False, planner: bool = False, repeat: int | None = Non
     """The figures, as a dict (``uavform bench`` calls this). repeat: pairs of runs (default
     3 with quick, 2 without); the fastest of each kind is reported."""
     repeat = repeat if repeat is not None else (3 if quick else 2)
-    from harness.flight import fly
-    from harness.reference import SimplePlan
+    from flight.loop import fly
+    from flight.reference import SimplePlan
 
     scenario = simple_scenario()
     plan, source = None, "synthetic (straight climbs to herringbone slots)"
@@ -168,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"real-time factor:  {result['real_time_factor']:.1f} x")
     print(f"tracking error max {result['tracking_error_max_m']:.4f} m, crashes {result['crashes']}")
     if args.json:
-        from uavform._io import save_json
+        from contract.atomic import save_json
 
         save_json(args.json, result)
     return 0

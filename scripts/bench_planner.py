@@ -15,19 +15,21 @@ import sys
 import time
 from pathlib import Path
 
+from terrain.scenario_world import world_of
+
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = [ROOT / "scenarios" / "complex.toml", ROOT / "scenarios" / "simple.toml"]
 
 
 def bench(path: Path) -> dict:
+    from harness.inputs import load_scenario
     from planner import plan
-    from uavform.scenario import load_scenario
 
     scenario = load_scenario(path)
     t0 = time.perf_counter()
     # the world, and the terrain's nearest-point table (built on its first query), before the
     # clock starts: they are the world's one-off cost, shared by the planner and the scoring
-    scenario.world_model.nearest(scenario.starts)
+    world_of(scenario).nearest(scenario.starts)
     world_s = time.perf_counter() - t0
     wall0, cpu0 = time.perf_counter(), time.process_time()
     result = plan(scenario)
@@ -69,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['ratio_cpu_percent']:>8.2f}"
         )
     if args.json:
-        from uavform._io import save_json
+        from contract.atomic import save_json
 
         save_json(args.json, {"planner": rows})
     return 0

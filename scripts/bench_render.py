@@ -123,10 +123,10 @@ def measure(
 ) -> dict[str, Any]:
     """ms per frame with and without terrain, writer ms per frame, and the video estimate, at
     the video's default size and rate (or the ones given)."""
+    from harness.inputs import load_scenario
     from harness.render import RenderStyle
     from harness.video import DEFAULT_FPS, DEFAULT_HEIGHT, DEFAULT_WIDTH
     from mjcf.scene import build_model
-    from uavform.scenario import load_scenario
 
     scenario = load_scenario(SCENARIO)
     flight = straight_formation(scenario)

@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from terrain.scenario_world import world_of
+
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = ROOT / "scenarios" / "complex.toml"
 
@@ -299,10 +301,10 @@ def _accuracy(world, n=2000, sub=8):
 
 
 def bench(path=DEFAULT, *, points=100_000, loop_points=300, accuracy=True, repeats=3):
-    from uavform.scenario import load_scenario
+    from harness.inputs import load_scenario
 
     scenario, load_wall, _ = _timed(lambda: load_scenario(path))  # validation builds the world
-    world = scenario.world_model
+    world = world_of(scenario)
     _, _, table_cpu = _timed(lambda: world.nearest(np.asarray(scenario.starts)))
     k = world.n_obstacles
     q = _points(world, points)

@@ -39,7 +39,7 @@ def curve(u: np.ndarray):
 
 def demo_plan(dt: float = 0.01):
     """The reference at constant speed (arc-length parametrised): a ``SimplePlan`` of one UAV."""
-    from harness.reference import SimplePlan
+    from flight.reference import SimplePlan
 
     u = np.linspace(0.0, 1.0, 20001)
     _, dp, _ = curve(u)
@@ -58,10 +58,10 @@ def demo_plan(dt: float = 0.01):
 
 def demo_scenario(controller: str = "default"):
     """One UAV over flat ground, in a box around the curve."""
-    from harness.params import FlightParams
+    from contract.flight import FlightParams
+    from contract.scenario import UAV, Scenario, Target
+    from contract.world import TerrainSpec, WorldBox
     from mjcf.flat import with_flat_ground
-    from terrain.spec import TerrainSpec, WorldBox
-    from uavform.scenario import UAV, Scenario, Target
 
     scenario = Scenario(
         name=f"pd_demo_{controller}",
@@ -76,7 +76,7 @@ def demo_scenario(controller: str = "default"):
 
 def run(controller: str = "default"):
     """Fly the demo; returns (flight, error after SETTLE: max and rms, m)."""
-    from harness.flight import fly
+    from flight.loop import fly
 
     flight = fly(demo_scenario(controller), demo_plan())
     err = flight.tracking_error()[0]

@@ -17,13 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
+from terrain.scenario_world import world_of
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def main(argv: list[str] | None = None) -> int:
+    from harness.inputs import load_scenario
     from planner import Plan, plan
     from planner.reference import shortest_path
-    from uavform.scenario import load_scenario
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -38,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     leader = float(np.linalg.norm(np.diff(pl.p[0], axis=0), axis=1).sum())
     t0 = time.perf_counter()
     ref = shortest_path(
-        s.world_model,
+        world_of(s),
         s.world,
         s.terrain.clearance,
         s.starts[0],

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .spec import Peak, TerrainSpec, WorldBox
+from contract.world import Peak, TerrainSpec, WorldBox
 
 __all__ = [
     "Heightfield",

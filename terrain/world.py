@@ -13,9 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from contract.world import TerrainSpec, WorldBox, Zone
+
 from .heightfield import Heightfield, surface_from_spec
 from .nearest import TerrainSearch
-from .spec import TerrainSpec, WorldBox, Zone
 from .zones import Cylinder, Dome, zone_geometry
 
 __all__ = ["Nearest", "World", "build_world"]

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .spec import Zone
+from contract.world import Zone
 
 __all__ = ["Cylinder", "Dome", "zone_geometry"]
 

@@ -15,12 +15,12 @@ from pathlib import Path
 
 import pytest
 
-from harness import campaign
-from harness.campaign import CampaignError, draw_disturbances, run_campaign, run_scenario
-from harness.campaign_backends import with_world
-from harness.params import CampaignParams, Disturbances
-from terrain.spec import WorldBox
-from uavform.scenario import UAV, Scenario, Target
+from contract.flight import CampaignParams, Disturbances
+from contract.scenario import UAV, Scenario, Target
+from contract.world import WorldBox
+from harness.campaign import runner as campaign
+from harness.campaign.runner import CampaignError, draw_disturbances, run_campaign, run_scenario
+from terrain.scenario_world import WORLD_SLOT, with_world, world_of
 
 SEED = 40
 RAISES, SLEEPS, CRASHES, FAILS = SEED + 2, SEED + 3, SEED + 4, SEED + 5
@@ -109,8 +109,8 @@ def test_draws_depend_on_the_run_seed_only():
     assert fixed.wind[1] == 5.0 and abs(fixed.wind[0]) < 1e-12
     run = run_scenario(s, 3)
     assert run.seed == SEED + 3 and run.disturbances == a
-    assert run.world_model == "no world"  # the base scenario's world, not rebuilt from the seed
-    assert "world_model" not in vars(campaign._unpinned(s, 3))  # tasks ship without the world
+    assert world_of(run) == "no world"  # the base scenario's world, not rebuilt from the seed
+    assert WORLD_SLOT not in vars(campaign._unpinned(s, 3))  # tasks ship without the world
 
 
 def test_statuses_timeout_and_error_are_recorded(tmp_path):

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from harness.campaign import run_campaign
+from harness.campaign.runner import run_campaign
 from harness.cli import main
-from uavform.scenario import load_scenario, scenario_from_dict
+from harness.inputs import load_scenario, scenario_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 

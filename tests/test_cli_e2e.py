@@ -180,7 +180,7 @@ def test_render_redoes_figures(small_run, tmp_path):
 
 
 def test_interrupted_run_leaves_no_half_written_file(tmp_path, monkeypatch):
-    import harness.flight as flight_module
+    import flight.loop as flight_module
 
     def interrupted(*args, **kwargs):
         progress = kwargs.get("progress")

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from harness.control import FastCascade, Gains, cascade, euler_from_xmat, make_law
-from harness.mixer import allocate, mix
+from flight.control import FastCascade, Gains, cascade, euler_from_xmat, make_law
+from flight.mixer import allocate, mix
 from mjcf.quadrotor import BUILTINS, airframe
 
 G, M = 9.81, 0.65
@@ -132,7 +132,7 @@ def test_tilt_is_limited_in_default_mode_not_in_paper_mode():
     for mode, expect in (("default", Gains().tilt_max), ("paper", math.pi / 2)):
         law = make_law(f, mode=mode)
         force = np.array([[1e3, 0.0, G], [0.0, -1e3, G]])  # far too much horizontal demand
-        from harness.control import tilt_reference
+        from flight.control import tilt_reference
 
         att = tilt_reference(law, force, np.zeros(2))
         assert att[0, 1] == pytest.approx(expect) and att[1, 0] == pytest.approx(expect)

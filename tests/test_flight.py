@@ -10,15 +10,15 @@ import mujoco
 import numpy as np
 import pytest
 
-from harness.control import FastCascade, make_law
-from harness.flight import Flight, _Crashes, _fly, _Uavs, fly
-from harness.params import Disturbances, FlightParams
-from harness.reference import SimplePlan, hermite, straight_plan
+from contract.flight import Disturbances, FlightParams
+from contract.scenario import UAV, Scenario, ScenarioError, Target
+from contract.world import WorldBox
+from flight.control import FastCascade, make_law
+from flight.loop import Flight, _Crashes, _fly, _Uavs, fly
+from flight.reference import SimplePlan, hermite, straight_plan
 from mjcf.flat import flat_surface, with_flat_ground
 from mjcf.quadrotor import airframe
 from mjcf.scene import build_model, uav_index
-from terrain.spec import WorldBox
-from uavform.scenario import UAV, Scenario, ScenarioError, Target
 
 G, M, K = 9.81, 0.65, 0.05
 ROOT = Path(__file__).resolve().parents[1]

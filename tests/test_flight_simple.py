@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.flight import fly
+from flight.loop import fly
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -38,7 +38,7 @@ def test_five_uavs_follow_a_synthetic_simple_plan_within_half_a_metre():
 def test_five_uavs_follow_the_planners_simple_plan_within_half_a_metre():
     pytest.importorskip("terrain.world")
     api = pytest.importorskip("planner.api")
-    from uavform.scenario import load_scenario
+    from harness.inputs import load_scenario
 
     scenario = load_scenario(ROOT / "scenarios" / "simple.toml")
     plan = api.plan(scenario)

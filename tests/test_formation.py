@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from contract.planning import FormationSpec
 from planner import formation
-from planner.params import FormationSpec
 
 
 def test_herringbone_slots_alternate_arms_at_the_spacing():

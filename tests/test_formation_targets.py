@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from contract.planning import FormationSpec
 from planner import formation, targets
-from planner.params import FormationSpec
 
 
 def test_soft_floor_is_c1_and_exact_outside_its_band():

@@ -7,6 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from harness.inputs import scenario_from_dict
 from harness.metrics import (
     compute_metrics,
     formation_errors,
@@ -16,7 +17,6 @@ from harness.metrics import (
     tracking_errors,
 )
 from harness.pytest_helpers import assert_bounds, assert_metric
-from uavform.scenario import scenario_from_dict
 
 SCEN = {
     "name": "m",

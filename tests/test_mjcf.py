@@ -11,11 +11,12 @@ import mujoco
 import numpy as np
 import pytest
 
+from contract.scenario import UAV, Scenario, ScenarioError, Target
+from contract.world import WorldBox, Zone
 from mjcf.flat import FlatSurface, flat_surface, with_flat_ground
 from mjcf.quadrotor import BUILTINS, airframe, load_spec, quadrotor_path
 from mjcf.scene import build_model, build_spec, hfield_arrays, uav_index
-from terrain.spec import WorldBox, Zone
-from uavform.scenario import UAV, Scenario, ScenarioError, Target
+from terrain.scenario_world import world_of
 
 G = 9.81
 M, L, B, D = 0.65, 0.23, 3.13e-5, 7.5e-7  # Bouabdallah's OS4
@@ -133,7 +134,7 @@ def test_a_model_without_four_site_motors_is_refused(tmp_path):
 
 def test_custom_path_resolves_against_the_scenario(tmp_path):
     write_custom(tmp_path, [(0.2, 0.0), (0.0, 0.2), (-0.2, 0.0), (0.0, -0.2)], name="mine.xml")
-    from harness.params import FlightParams
+    from contract.flight import FlightParams
 
     s = scenario(flight=FlightParams(quadrotor="mine.xml")).replace(base_dir=str(tmp_path))
     s = with_flat_ground(s, flat_surface(s.world, 5.0))
@@ -217,7 +218,7 @@ def test_real_terrain_scene_compiles(capfd):
     pytest.importorskip("terrain.world")
     from pathlib import Path
 
-    from uavform.scenario import load_scenario
+    from harness.inputs import load_scenario
 
     s = load_scenario(Path(__file__).parents[1] / "scenarios" / "complex.toml")
     m = build_model(s)
@@ -229,7 +230,7 @@ def test_real_terrain_scene_compiles(capfd):
     assert "WARNING" not in out + err
     assert d.ncon == 0  # every start is above the terrain
     # The heightfield is at true heights: a ray down hits the surface grid's height.
-    surface = s.world_model.surface
+    surface = world_of(s).surface
     geomid = np.zeros(1, np.int32)
     rng = np.random.default_rng(0)
     for iy, ix in zip(
@@ -250,7 +251,7 @@ def test_a_custom_model_with_welded_parts_and_no_other_joints(tmp_path):
         '<freejoint/><body name="cam" pos="0.1 0 0"><geom size="0.02" mass="0.1"/></body>',
     )
     path.write_text(text)
-    from harness.params import FlightParams
+    from contract.flight import FlightParams
 
     assert airframe(str(path)).mass == pytest.approx(1.3)
     s = scenario(flight=FlightParams(quadrotor=str(path)))

@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from harness.inputs import load_scenario, scenario_from_dict
 from planner import PlanningError, plan
 from planner.api import Plan, formed_times
 from planner.reference import shortest_path
-from uavform.scenario import load_scenario, scenario_from_dict
+from terrain.scenario_world import world_of
 
 ROOT = Path(__file__).resolve().parents[1]
 LIMIT_SLACK = 1e-9  # relative: the limits are enforced exactly, up to float rounding
@@ -152,7 +153,7 @@ def test_complex_leader_reaches_the_target(complex_):
 
 def test_complex_no_uav_in_a_zone_or_under_the_clearance(complex_):
     s, pl = complex_
-    w = s.world_model
+    w = world_of(s)
     pts = pl.p.reshape(-1, 3)
     assert w.height_above_surface(pts).min() >= s.terrain.clearance
     assert w.zone_signed_distance(pts).min() > 0.0
@@ -182,7 +183,7 @@ def test_complex_path_length_against_the_shortest_path_estimate(complex_, h_xy, 
     s, pl = complex_
     length = np.linalg.norm(np.diff(pl.p[0], axis=0), axis=1).sum()
     ref = shortest_path(
-        s.world_model,
+        world_of(s),
         s.world,
         s.terrain.clearance,
         s.starts[0],
@@ -191,7 +192,7 @@ def test_complex_path_length_against_the_shortest_path_estimate(complex_, h_xy, 
         h_z=h_z,
     )
     pts = ref.points
-    assert s.world_model.zone_signed_distance(pts).min() >= -1e-6  # the reference is clear
+    assert world_of(s).zone_signed_distance(pts).min() >= -1e-6  # the reference is clear
     assert ref.straight <= ref.length <= length <= 1.25 * ref.length
 
 

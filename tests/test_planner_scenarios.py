@@ -9,8 +9,10 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
+from contract.errors import ScenarioError
+from harness.inputs import load_scenario, scenario_from_dict
 from planner import plan
-from uavform.scenario import ScenarioError, load_scenario, scenario_from_dict
+from terrain.scenario_world import world_of
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -19,7 +21,7 @@ def _attracted_straight_at_the_target_is_trapped(s) -> bool:
     """The paper's bare APF (attraction at T, repulsion from zones, drag) stalls in the U."""
     from planner.fields import attraction, obstacle_repulsion
 
-    w = s.world_model
+    w = world_of(s)
     p, v = s.starts[0].copy(), np.zeros(3)
     target = np.array(s.target.position)
     k, l, d_safe = s.planner.k_rep, s.planner.l_rep, s.planner.d_safe
@@ -41,7 +43,7 @@ def test_trap_is_escaped():
     s = s.replace(planner=type(s.planner)(**{**s.planner.__dict__, "dt": 0.2}))
     pl = plan(s)
     assert pl.reached
-    w = s.world_model
+    w = world_of(s)
     pts = pl.p.reshape(-1, 3)
     assert w.zone_signed_distance(pts).min() > 0.0
     assert w.height_above_surface(pts).min() >= s.terrain.clearance
@@ -118,7 +120,7 @@ def test_random_small_scenarios_never_enter_a_zone(zones, peaks, n_wing, start_y
         return
     pl = plan(s)
     assert pl.reached
-    w = s.world_model
+    w = world_of(s)
     pts = pl.p.reshape(-1, 3)
     assert np.all(np.isfinite(pts))
     assert w.zone_signed_distance(pts).min() > 0.0

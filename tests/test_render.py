@@ -26,6 +26,7 @@ from harness.render import (
     uav_qpos_addresses,
 )
 from harness.video import camera_track
+from terrain.scenario_world import world_of
 
 W, H = 320, 240
 
@@ -94,7 +95,7 @@ def test_camera_track_keeps_everyone_in_view_and_above_ground(run):
     poses = camera_track(flight, times, scenario, smooth_s=5.0)
     az = np.array([p.azimuth for p in poses])
     assert np.abs(np.diff(az)).max() < 10.0  # smooth: no swings between frames
-    surf = scenario.world_model.surface
+    surf = world_of(scenario).surface
     for t, pose in zip(times, poses, strict=True):
         cam = pose.position
         k = np.searchsorted(flight.t, t)
@@ -182,7 +183,7 @@ def test_each_uav_body_is_placed_from_the_flight(renderer, run):
 @pytest.mark.render
 def test_the_real_scene_places_every_uav():
     pytest.importorskip("terrain.world")  # the scenario loader needs the terrain package
-    from uavform.scenario import load_scenario
+    from harness.inputs import load_scenario
 
     scenario = load_scenario(Path(__file__).parents[1] / "scenarios" / "complex.toml")
     starts = np.array([u.start for u in scenario.uav]) + [0.0, 0.0, 50.0]

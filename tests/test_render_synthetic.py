@@ -14,10 +14,11 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from harness.params import Bounds
-from planner.params import Limits
-from terrain.spec import WorldBox, Zone
-from uavform.scenario import UAV, Target
+from contract.planning import Limits
+from contract.scenario import UAV, Target
+from contract.scoring import Bounds
+from contract.world import WorldBox, Zone
+from terrain.scenario_world import world_of
 
 NAMES = ("lead", "wingman1", "wingman2", "wingman3", "wingman4")
 SLOTS = np.array(
@@ -144,7 +145,7 @@ def make_model(scenario: SynthScenario, sep: str = "/"):
     import mujoco
 
     s = mujoco.MjSpec()
-    surf = scenario.world_model.surface
+    surf = world_of(scenario).surface
     z = np.asarray(surf.z)
     lo, hi = float(z.min()), float(z.max())
     (x0, x1), (y0, y1) = scenario.world.x, scenario.world.y

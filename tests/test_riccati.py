@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from planner.params import PlannerParams
+from contract.planning import PlannerParams
 from planner.riccati import (
     LQ,
     TERMINAL_WEIGHT,

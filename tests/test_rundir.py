@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from contract.atomic import atomic_path, save_json, save_npz
 from harness.rundir import RunDirError, claim_dir, fresh_run_dir
-from uavform._io import atomic_path, save_json, save_npz
 
 
 def test_atomic_write_leaves_nothing_on_failure(tmp_path):

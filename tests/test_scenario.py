@@ -13,8 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from contract.errors import ScenarioError
+from contract.scenario import scenario_to_dict
 from harness.cli import main
-from uavform.scenario import ScenarioError, load_scenario, scenario_from_dict, scenario_to_dict
+from harness.inputs import load_scenario, scenario_from_dict
+from terrain.scenario_world import with_world, world_of
 
 ROOT = Path(__file__).resolve().parents[1]
 SIMPLE = ROOT / "scenarios" / "simple.toml"
@@ -69,16 +72,16 @@ def test_scenario_json_round_trip(tmp_path):
     path.write_text(json.dumps(data))
     again = load_scenario(path)
     assert scenario_to_dict(again) == data
-    np.testing.assert_array_equal(again.world_model.surface.z, s.world_model.surface.z)
+    np.testing.assert_array_equal(world_of(again).surface.z, world_of(s).surface.z)
 
 
 def test_defaults_and_seeded_peaks_are_reproducible(tmp_path):
     text = BASE.replace('kind = "flat"', 'kind = "peaks"\ncount = 4\nheight = [50.0, 150.0]')
     a = load_scenario(write(tmp_path, text, "a.toml"))
     b = load_scenario(write(tmp_path, text, "b.toml"))
-    np.testing.assert_array_equal(a.world_model.surface.z, b.world_model.surface.z)
+    np.testing.assert_array_equal(world_of(a).surface.z, world_of(b).surface.z)
     c = load_scenario(write(tmp_path, text.replace("seed = 3", "seed = 4"), "c.toml"))
-    assert not np.array_equal(a.world_model.surface.z, c.world_model.surface.z)
+    assert not np.array_equal(world_of(a).surface.z, world_of(c).surface.z)
     assert a.terrain.clearance == 30.0 and a.terrain.resolution == 25.0
 
 
@@ -87,7 +90,7 @@ def test_file_terrain_relative_path(tmp_path):
     np.save(tmp_path / "dem.npy", heights)
     text = BASE.replace('kind = "flat"', 'kind = "file"\npath = "dem.npy"')
     s = load_scenario(write(tmp_path, text))
-    assert s.world_model.surface.z.max() == pytest.approx(2.0, abs=1e-6)
+    assert world_of(s).surface.z.max() == pytest.approx(2.0, abs=1e-6)
 
 
 BAD = [
@@ -224,6 +227,6 @@ def test_with_world_keeps_the_terrain_across_seeds(tmp_path):
     text = BASE.replace('kind = "flat"', 'kind = "peaks"\ncount = 4\nheight = [50.0, 150.0]')
     base = load_scenario(write(tmp_path, text))
     rebuilt = base.replace(seed=base.seed + 1)
-    assert not np.array_equal(rebuilt.world_model.surface.z, base.world_model.surface.z)
-    kept = base.replace(seed=base.seed + 1).with_world(base.world_model)
-    assert kept.seed == base.seed + 1 and kept.world_model is base.world_model
+    assert not np.array_equal(world_of(rebuilt).surface.z, world_of(base).surface.z)
+    kept = with_world(base.replace(seed=base.seed + 1), world_of(base))
+    assert kept.seed == base.seed + 1 and world_of(kept) is world_of(base)

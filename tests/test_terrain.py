@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from contract.world import Peak, TerrainSpec, WorldBox, Zone
 from terrain import Heightfield, World, build_world
 from terrain.heightfield import grid_axes
-from terrain.spec import Peak, TerrainSpec, WorldBox, Zone
 
 BOX = WorldBox(x=(1000.0, 3000.0), y=(-500.0, 1500.0), z=(-50.0, 2000.0))
 PEAKS = TerrainSpec(

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import trimesh
 
+from contract.world import TerrainSpec, WorldBox, Zone
 from terrain import build_world, export, export_mesh, hfield_arrays, to_trimesh
 from terrain.export import FLAT_RANGE
-from terrain.spec import TerrainSpec, WorldBox, Zone
 
 BOX = WorldBox(x=(-400.0, 600.0), y=(100.0, 900.0), z=(0.0, 1500.0))
 ZONES = (Zone("radar", (0.0, 500.0), 200.0), Zone("weather", (300.0, 300.0), 100.0, (0.0, 800.0)))

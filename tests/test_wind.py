@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness.wind import MIN_AIRSPEED, gust_start, gust_step
+from flight.wind import MIN_AIRSPEED, gust_start, gust_step
 
 
 def test_gusts_have_the_chosen_rms_and_correlation():

@@ -12,14 +12,14 @@ from typing import Any
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "load_scenario": "uavform.scenario",
-    "Scenario": "uavform.scenario",
-    "ScenarioError": "uavform.scenario",
+    "load_scenario": "harness.inputs",
+    "Scenario": "contract.scenario",
+    "ScenarioError": "contract.errors",
     "plan": "planner.api",
     "Plan": "planner.api",
     "build_model": "mjcf.scene",
-    "fly": "harness.flight",
-    "Flight": "harness.flight",
+    "fly": "flight.loop",
+    "Flight": "flight.loop",
     "run": "harness.run",
     "RunResult": "harness.run",
 }

@@ -14,19 +14,7 @@ import types
 import typing
 from typing import Any, Literal, Union, get_args, get_origin
 
-
-class ScenarioError(ValueError):
-    """Bad scenario input. ``str(err)`` is one line: ``FILE: KEY: problem``."""
-
-    def __init__(self, message: str, *, file: str | None = None, key: str | None = None):
-        self.file = file
-        self.key = key
-        self.problem = message
-        parts = [p for p in (file, key) if p]
-        super().__init__(": ".join([*parts, message]))
-
-    def with_file(self, file: str) -> ScenarioError:
-        return ScenarioError(self.problem, file=file, key=self.key)
+from .errors import ScenarioError
 
 
 def _fmt(value: Any) -> str:

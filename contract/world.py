@@ -1,6 +1,6 @@
 """Parameters of the world: the planning box, the terrain and the no-fly zones.
 
-Pure data, validated once by the scenario loader (``uavform.scenario``). Frame: world ENU,
+Pure data, validated once by the scenario loader (``contract.scenario``). Frame: world ENU,
 metres. Nothing here computes; see ``terrain.heightfield``, ``terrain.zones``, ``terrain.world``.
 """
 

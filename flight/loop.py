@@ -1,4 +1,4 @@
-"""The flight: every UAV of a plan flown in MuJoCo by the cascaded PD of ``harness.control``.
+"""The flight: every UAV of a plan flown in MuJoCo by the cascaded PD of ``flight.control``.
 
 ``fly(scenario, plan)`` builds the scene (``mjcf.scene``), starts each UAV at its plan's first
 position at rest, and steps the physics at ``physics_dt`` with the controller every
@@ -7,7 +7,7 @@ position at rest, and steps the physics at ``physics_dt`` with the controller ev
 Loop, per control tick: ``mj_step1`` (kinematics and contacts of the current state, so the
 controller reads fresh poses), crash checks, the controller writes ``MjData.ctrl``,
 ``mj_step2`` and ``mj_step(nstep - 1)`` finish the control period. The reference (cubic
-Hermite of the plan, ``harness.reference``) and its feed-forward are computed for a chunk of
+Hermite of the plan, ``flight.reference``) and its feed-forward are computed for a chunk of
 ticks at once, outside the per-tick path.
 
 Yaw reference: ``[flight] yaw = "zero"`` (default) holds psi_r = 0, the case Eq. 31 is printed
@@ -21,7 +21,7 @@ and its logged samples after the crash repeat the frozen pose. Contacts are chec
 control tick; flip, non-finite state and the box at every log sample.
 
 Disturbances (``scenario.disturbances``, all zero by default, when the code paths below are
-skipped entirely, so a zero disturbance is bit-identical to none): wind (``harness.wind``) as
+skipped entirely, so a zero disturbance is bit-identical to none): wind (``flight.wind``) as
 ``xfrc_applied`` = K w, mass/inertia/thrust errors scale the true model (the controller keeps
 the nominal values), sensor noise on the position, velocity and attitude the controller reads
 (stream "noise"), start jitter (stream "jitter").
@@ -37,10 +37,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from contract.atomic import save_npz
+from contract.errors import ScenarioError
 from mjcf.quadrotor import airframe
 from mjcf.scene import build_model, uav_index
-from uavform._io import save_npz
-from uavform.scenario import ScenarioError
 
 from .control import FastCascade, make_law
 from .reference import check_plan, heading, hermite

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from uavform._io import atomic_path
+from contract.atomic import atomic_path
 
 STATUS_COLOURS = {
     "ok": "tab:green",
@@ -104,7 +104,7 @@ def error_vs_wind(columns: dict[str, Any], path: Path) -> Path:
 
 
 def draw_campaign_figures(columns: dict[str, Any], folder: Path) -> list[Path]:
-    """Both figures into ``folder``; ``columns`` as ``harness.campaign_table.numeric`` gives."""
+    """Both figures into ``folder``; ``columns`` as ``harness.campaign.table.numeric`` gives."""
     folder = Path(folder)
     return [
         error_distribution(columns, folder / "error_distribution.png"),

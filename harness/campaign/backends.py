@@ -33,6 +33,8 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
+from terrain.scenario_world import with_world
+
 log = logging.getLogger("uavform")
 
 RAY_MISSING = "the ray backend needs Ray: pip install 'uavform[ray]'"
@@ -58,14 +60,8 @@ class RunTask:
     """One run: its index in the campaign, and the scenario it flies (without its world)."""
 
     index: int
-    scenario: Any  # uavform.scenario.Scenario, seed and disturbances of this run
+    scenario: Any  # contract.scenario.Scenario, seed and disturbances of this run
     key: str  # the plan it flies (WorkerContext.plans)
-
-
-def with_world(scenario, world):
-    """``scenario`` flying over ``world``, not rebuilding it from its seed (``Scenario.with_world``):
-    seeded terrain is drawn from ``seed``, and a run's seed differs from the base's."""
-    return scenario.with_world(world)
 
 
 def one_line(err: BaseException) -> str:

@@ -1,15 +1,19 @@
 """The scenario: one mission, read from TOML (or a run's ``scenario.json``), validated once.
 
-``load_scenario(path)`` returns a frozen ``Scenario`` with every default filled in, or raises
+``read_scenario(path)`` returns a frozen ``Scenario`` with every default filled in, or raises
 ``ScenarioError`` whose message is one line naming the file, the key and the problem. The
 field names of ``Scenario`` are the TOML keys, so ``scenario_to_dict`` writes a file that
-``load_scenario`` reads back to the same scenario.
+``read_scenario`` reads back to the same scenario.
+
+This is the schema and the checks that need nothing but the keys (types, ranges, cross-key
+rules). The checks that need the terrain built (a start under the clearance floor, a target
+inside a zone) come after it, in ``harness.inputs.load_scenario``, which is what users call
+(``uavform.load_scenario``). The world a scenario flies over is ``terrain.world_of(scenario)``.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import tomllib
 import typing
@@ -20,13 +24,14 @@ from typing import Any
 
 import numpy as np
 
-from harness.params import Bounds, CampaignParams, Disturbances, FlightParams
-from planner.params import FormationSpec, Limits, PlannerParams
-from terrain.spec import TerrainSpec, WorldBox, Zone
+from .convert import convert, from_table, to_plain
+from .errors import ScenarioError
+from .flight import CampaignParams, Disturbances, FlightParams
+from .planning import FormationSpec, Limits, PlannerParams
+from .scoring import Bounds
+from .world import TerrainSpec, WorldBox, Zone
 
-from ._convert import ScenarioError, convert, from_table, to_plain
-
-__all__ = ["UAV", "Scenario", "ScenarioError", "Target", "load_scenario", "scenario_to_dict"]
+__all__ = ["UAV", "Scenario", "Target", "parse_scenario", "read_scenario", "scenario_to_dict"]
 
 
 @dataclass(frozen=True)
@@ -85,24 +90,6 @@ class Scenario:
         p = Path(path).expanduser()
         return p if p.is_absolute() else Path(self.base_dir) / p
 
-    @functools.cached_property
-    def world_model(self):  # -> terrain.world.World
-        """The terrain surface and the zones' geometry, built once (seeded by ``seed``)."""
-        from terrain.world import build_world
-
-        heights = _load_dem(self) if self.terrain.kind == "file" else None
-        return build_world(
-            self.world, self.terrain, self.zones, self.rng("terrain"), heights=heights
-        )
-
-    def with_world(self, world) -> Scenario:
-        """A copy that flies over ``world`` (a ``terrain.world.World`` already built) instead of
-        rebuilding it from ``seed``: a campaign run keeps its base scenario's seeded terrain
-        while its own seed (and so its disturbances) differ."""
-        out = dataclasses.replace(self)
-        vars(out)["world_model"] = world  # the cached_property's slot
-        return out
-
     def replace(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (validation is the caller's business)."""
         return dataclasses.replace(self, **changes)
@@ -112,8 +99,8 @@ _TABLES = {f.name: f for f in dataclasses.fields(Scenario) if not f.metadata.get
 _HINTS = typing.get_type_hints(Scenario)
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file (TOML, or a run's ``scenario.json``)."""
+def read_scenario(path: str | Path) -> Scenario:
+    """Read a scenario file (TOML, or a run's ``scenario.json``) and check its keys."""
     path = Path(path)
     file = str(path)
     try:
@@ -137,17 +124,17 @@ def load_scenario(path: str | Path) -> Scenario:
         kind = "JSON" if path.suffix == ".json" else "TOML"
         raise ScenarioError(f"not valid {kind}: {err}", file=file) from None
     try:
-        return scenario_from_dict(
+        return parse_scenario(
             data, base_dir=str(path.resolve().parent), source=file, default_name=path.stem
         )
     except ScenarioError as err:
         raise err.with_file(file) from None
 
 
-def scenario_from_dict(
+def parse_scenario(
     data: dict, *, base_dir: str = ".", source: str = "<memory>", default_name: str = "scenario"
 ) -> Scenario:
-    """Validate a parsed scenario (a dict shaped like the TOML file)."""
+    """Check the keys of a parsed scenario (a dict shaped like the TOML file)."""
     if not isinstance(data, dict):
         raise ScenarioError("the file must hold a table of keys at its top level")
     data = dict(data)
@@ -185,7 +172,7 @@ def scenario_from_dict(
         else:
             kwargs[name] = from_table(_HINTS[name], value, f"[{name}]")
     scenario = Scenario(**kwargs, base_dir=base_dir, source=source)
-    _validate(scenario)
+    _check_keys(scenario)
     return scenario
 
 
@@ -201,7 +188,7 @@ def scenario_to_dict(scenario: Scenario) -> dict:
     return out
 
 
-def _validate(s: Scenario) -> None:
+def _check_keys(s: Scenario) -> None:
     """Checks that span several keys (each key's own type and range are checked on reading)."""
     if not s.uav:
         raise ScenarioError("at least one UAV (the leader) is required", key="[[uav]]")
@@ -250,48 +237,3 @@ def _validate(s: Scenario) -> None:
         )
     if s.flight.control_dt < s.flight.physics_dt - 1e-12:
         raise ScenarioError("must be at least physics_dt", key="[flight] control_dt")
-    _validate_points(s)
-
-
-def _validate_points(s: Scenario) -> None:
-    world = s.world_model
-    lo, hi = np.array(s.world.lo), np.array(s.world.hi)
-    points = [(f"[[uav]] #{i + 1} start", np.array(u.start)) for i, u in enumerate(s.uav)]
-    points.append(("[target] position", np.array(s.target.position)))
-    pts = np.array([p for _, p in points])
-    above = world.height_above_surface(pts)
-    inside = world.zone_signed_distance(pts)  # (Z, P), negative inside
-    for j, (key, p) in enumerate(points):
-        where = f"({p[0]:g}, {p[1]:g}, {p[2]:g})"
-        if np.any(p < lo) or np.any(p > hi):
-            raise ScenarioError(f"{where} is outside the [world] box", key=key)
-        if above[j] < s.terrain.clearance:
-            raise ScenarioError(
-                f"{where} is {above[j]:.1f} m above the terrain, under the clearance of "
-                f"{s.terrain.clearance:g} m",
-                key=key,
-            )
-        for zi in range(inside.shape[0]):
-            if inside[zi, j] <= 0.0:
-                raise ScenarioError(
-                    f"{where} is inside zone #{zi + 1} ({s.zones[zi].kind})", key=key
-                )
-
-
-def _load_dem(s: Scenario) -> np.ndarray:
-    """The DEM of kind = "file", checked: a finite 2-D array of at least 2 x 2 heights."""
-    path = s.resolve(s.terrain.path or "")
-    key = "[terrain] path"
-    try:
-        heights = np.load(path, allow_pickle=False)
-    except FileNotFoundError:
-        raise ScenarioError(f"no such file {str(path)!r}", key=key) from None
-    except (OSError, ValueError) as err:
-        raise ScenarioError(f"{str(path)!r} is not a .npy array ({err})", key=key) from None
-    if not isinstance(heights, np.ndarray) or heights.ndim != 2 or min(heights.shape) < 2:
-        raise ScenarioError(
-            f"{str(path)!r} must hold a 2-D array of at least 2 x 2 heights", key=key
-        )
-    if not np.issubdtype(heights.dtype, np.number) or not np.all(np.isfinite(heights)):
-        raise ScenarioError(f"{str(path)!r} must hold finite numbers", key=key)
-    return heights.astype(float)

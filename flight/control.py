@@ -25,7 +25,7 @@ Outer loop, two modes (``FlightParams.controller``):
 
 Inner loop (both modes): attitude PD on the Euler errors with body rates as the derivative,
 tau = I (Kp_att (eta_r - eta) - Kd_att omega) (+ Kd_att psi_r' on yaw), then the Eq. 28 mixer
-(``harness.mixer``). The yaw error in the P term is bounded so that yaw asks for at most half
+(``flight.mixer``). The yaw error in the P term is bounded so that yaw asks for at most half
 of the rotors' yaw authority at hover (``Gains.yaw_share``): the drag torque is weak (d / b =
 0.024 m), and an unbounded yaw demand would clip rotors and steal thrust.
 

@@ -1,6 +1,6 @@
 """Parameters of the planner: the ``[formation]``, ``[limits]`` and ``[planner]`` tables.
 
-Pure data, validated once by the scenario loader (``uavform.scenario``): field metadata states
+Pure data, validated once by the scenario loader (``contract.scenario``): field metadata states
 the range checks ("gt", "ge", "le", "ordered"). The coefficients are those of PAPER.md section 1.
 """
 

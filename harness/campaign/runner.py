@@ -1,12 +1,12 @@
 """Campaigns: many perturbed runs of one scenario, one table (``uavform campaign``).
 
 Seeding. Run i (0 .. N-1) has seed ``scenario.seed + i``. Its ``Disturbances`` are drawn from
-the ``[campaign]`` ranges (``harness.params.CampaignParams``) by generators seeded from that run
+the ``[campaign]`` ranges (``contract.flight.CampaignParams``) by generators seeded from that run
 seed only, one stream per drawn value; the run then flies ``scenario.replace(seed=seed + i,
 disturbances=drawn)``, so the flight's own random draws (gusts, sensor noise, start offsets,
 which derive from ``scenario.seed``) differ from run to run too. The world does not: every run
 flies over the base scenario's terrain (seeded terrain would otherwise change with the seed;
-see ``campaign_backends.with_world``). ``run_scenario(scenario, i)`` is that run's scenario, to
+see ``terrain.with_world``). ``run_scenario(scenario, i)`` is that run's scenario, to
 reproduce one row on its own. A row depends only on the scenario and its index: the same
 seeds give the same rows on either backend and for any number of workers, bit for bit, except
 ``wall_s``.
@@ -43,11 +43,14 @@ from typing import Any
 
 import numpy as np
 
-from uavform._convert import ScenarioError
-from uavform._io import save_json
-from uavform.scenario import Scenario, scenario_to_dict
+from contract.atomic import save_json
+from contract.errors import ScenarioError
+from contract.flight import Disturbances
+from contract.scenario import Scenario, scenario_to_dict
+from harness.rundir import RunDirError, claim_dir, fresh_run_dir
+from terrain.scenario_world import with_world, world_of
 
-from .campaign_backends import (
+from .backends import (
     RAY_MISSING,
     LocalBackend,
     RayBackend,
@@ -57,11 +60,8 @@ from .campaign_backends import (
     failure,
     import_ray,
     one_line,
-    with_world,
 )
-from .campaign_table import classify, columns, make_row, numeric, read_rows, summarise, write_rows
-from .params import Disturbances
-from .rundir import RunDirError, claim_dir, fresh_run_dir
+from .table import classify, columns, make_row, numeric, read_rows, summarise, write_rows
 
 log = logging.getLogger("uavform")
 
@@ -109,7 +109,7 @@ def draw_disturbances(scenario: Scenario, index: int) -> Disturbances:
 
 def run_scenario(scenario: Scenario, index: int) -> Scenario:
     """The scenario run ``index`` flies (over the base scenario's world)."""
-    return with_world(_unpinned(scenario, index), scenario.world_model)
+    return with_world(_unpinned(scenario, index), world_of(scenario))
 
 
 def _unpinned(scenario: Scenario, index: int) -> Scenario:
@@ -136,8 +136,8 @@ def plan_scenario(scenario: Scenario, progress: Callable[[float], None] | None =
 
 def fly_and_score(scenario: Scenario, plan: Any) -> dict[str, Any]:
     """Fly ``plan`` under the scenario's disturbances; the metrics of ``harness.metrics``."""
-    from .flight import fly
-    from .metrics import compute_metrics
+    from flight.loop import fly
+    from harness.metrics import compute_metrics
 
     return compute_metrics(scenario, plan, fly(scenario, plan))
 
@@ -181,7 +181,7 @@ def run_campaign(
     pipeline (``fly_and_score``, ``plan_scenario``) in tests; ``_run_fn`` must be a top-level
     (picklable) function.
     """
-    from .run import as_scenario
+    from harness.run import as_scenario
 
     scenario = as_scenario(scenario)
     if runs < 1:
@@ -212,7 +212,7 @@ def run_campaign(
         if index not in rows:
             run = _unpinned(scenario, index)
             tasks[index] = RunTask(index=index, scenario=run, key=plan_key(run))
-    plans, t_plan = _plan_all(tasks, _plan_fn, scenario.world_model, progress)
+    plans, t_plan = _plan_all(tasks, _plan_fn, world_of(scenario), progress)
     for task in tasks.values():  # the runs of a failed plan are finished already
         if isinstance(plans[task.key], str):
             rows[task.index] = make_row(header, task, failure("error", plans[task.key], 0.0))
@@ -222,7 +222,7 @@ def run_campaign(
     if todo:
         context = WorkerContext(
             run_fn=_run_fn,
-            world=scenario.world_model,
+            world=world_of(scenario),
             timeout=scenario.campaign.timeout,
             plans={k: p for k, p in plans.items() if not isinstance(p, str)},
             classify=classify,
@@ -239,7 +239,7 @@ def run_campaign(
     summary = summarise(rows, backend=backend, workers=slots, out=out)
     summary.update(runs_this_call=len(todo), plan_s=t_plan, wall_s=time.perf_counter() - t_start)
     save_json(out / "summary.json", summary)
-    from .campaign_figures import draw_campaign_figures
+    from .figures import draw_campaign_figures
 
     draw_campaign_figures(numeric(rows), out / "figures")
     return summary

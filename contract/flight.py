@@ -1,12 +1,15 @@
-"""Parameters of the flight and the scoring: the ``[flight]`` and ``[bounds]`` tables.
+"""Parameters of the flight: the ``[flight]``, ``[disturbances]`` and ``[campaign]`` tables.
 
-Pure data, validated once by the scenario loader (``uavform.scenario``).
+Pure data, validated once by the scenario loader (``contract.scenario``). ``[campaign]`` says how
+each run of a campaign draws its ``[disturbances]``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 from typing import Literal
+
+from .errors import ScenarioError
 
 
 @dataclass(frozen=True)
@@ -17,17 +20,9 @@ class FlightParams:
     physics_dt: float = field(default=0.002, metadata={"gt": 0.0})  # s, MuJoCo timestep
     control_dt: float = field(default=0.01, metadata={"gt": 0.0})  # s, controller period (100 Hz)
     log_dt: float = field(default=0.1, metadata={"gt": 0.0})  # s, period of the flight.npz samples
-    controller: Literal["default", "paper"] = "default"  # see harness.control
+    controller: Literal["default", "paper"] = "default"  # see flight.control
     yaw: Literal["zero", "velocity"] = "zero"  # yaw reference: 0, or along the horizontal velocity
     integral: bool = False  # default controller only: add a position integral (anti-windup)
-
-
-@dataclass(frozen=True)
-class Bounds:
-    """``[bounds]``: what the run is scored against; None means "not scored"."""
-
-    tracking_error_max: float | None = field(default=None, metadata={"gt": 0.0})  # m
-    formation_error_max: float | None = field(default=None, metadata={"gt": 0.0})  # m
 
 
 @dataclass(frozen=True)
@@ -81,8 +76,6 @@ class CampaignParams:
     timeout: float = field(default=1800.0, metadata={"gt": 0.0})  # s of wall time per run
 
     def __post_init__(self) -> None:
-        from uavform._convert import ScenarioError
-
         for f in fields(self):
             value = getattr(self, f.name)
             if f.metadata.get("range") and value is not None and not value[0] <= value[1]:

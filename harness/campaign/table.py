@@ -19,10 +19,10 @@ from typing import Any
 
 import numpy as np
 
-from uavform._io import atomic_path
+from contract.atomic import atomic_path
+from contract.flight import Disturbances
 
-from .campaign_backends import RunTask
-from .params import Disturbances
+from .backends import RunTask
 
 STATUSES = ("ok", "bound_failed", "crashed", "error", "timeout")
 METRICS = (

@@ -1,0 +1,8 @@
+"""contract: what every stage of the pipeline shares, below all of them.
+
+The scenario schema (``contract.scenario.Scenario`` and the parameter dataclasses of each
+table: ``world``, ``planning``, ``flight``, ``scoring``), its reader (``read_scenario``, key
+checks only; the complete loader is ``harness.inputs.load_scenario``), the one error for bad
+input (``contract.errors.ScenarioError``) and atomic file writes (``contract.atomic``).
+Standard library and numpy only: every stage may import it, it imports no stage.
+"""
