@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from flight.control import FastCascade, Gains, cascade, euler_from_xmat, make_law
+from flight.cascade import cascade, euler_from_xmat
+from flight.control import Gains, make_law
+from flight.fast_cascade import FastCascade
 from flight.mixer import allocate, mix
 from mjcf.quadrotor import BUILTINS, airframe
 
@@ -132,7 +134,7 @@ def test_tilt_is_limited_in_default_mode_not_in_paper_mode():
     for mode, expect in (("default", Gains().tilt_max), ("paper", math.pi / 2)):
         law = make_law(f, mode=mode)
         force = np.array([[1e3, 0.0, G], [0.0, -1e3, G]])  # far too much horizontal demand
-        from flight.control import tilt_reference
+        from flight.cascade import tilt_reference
 
         att = tilt_reference(law, force, np.zeros(2))
         assert att[0, 1] == pytest.approx(expect) and att[1, 0] == pytest.approx(expect)

@@ -10,12 +10,16 @@ import mujoco
 import numpy as np
 import pytest
 
+from contract.errors import ScenarioError
 from contract.flight import Disturbances, FlightParams
-from contract.scenario import UAV, Scenario, ScenarioError, Target
+from contract.scenario import UAV, Scenario, Target
 from contract.world import WorldBox
-from flight.control import FastCascade, make_law
-from flight.loop import Flight, _Crashes, _fly, _Uavs, fly
+from flight.control import make_law
+from flight.crashes import CrashMonitor
+from flight.fast_cascade import FastCascade
+from flight.loop import Flight, fly
 from flight.reference import SimplePlan, hermite, straight_plan
+from flight.state_views import StateViews
 from mjcf.flat import flat_surface, with_flat_ground
 from mjcf.quadrotor import airframe
 from mjcf.scene import build_model, uav_index
@@ -112,7 +116,7 @@ def test_a_yaw_command_yields_yaw_and_no_roll_or_pitch():
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, 0)
     idx = uav_index(m, s.names, frame)
-    uavs = _Uavs(m, d, idx)
+    uavs = StateViews.of(d, idx)
     fast = FastCascade(
         make_law(frame), qpos=uavs.qpos, qvel=uavs.qvel, xmat=uavs.xmat, out=uavs.ctrl, yaw_ref=True
     )
@@ -177,8 +181,8 @@ def test_flip_and_nan_are_crashes():
     mujoco.mj_resetDataKeyframe(m, d, 0)
     mujoco.mj_forward(m, d)
     idx = uav_index(m, s.names, frame)
-    uavs = _Uavs(m, d, idx)
-    crashes = _Crashes(m, uavs, idx, s.world)
+    uavs = StateViews.of(d, idx)
+    crashes = CrashMonitor(m, uavs, idx, s.world)
     d.xmat[idx.body[0]] = np.diag([1.0, -1.0, -1.0]).ravel()  # upside down: R22 < 0
     uavs.qpos[2, 0] = np.nan
     crashes.check_state(1.5)
@@ -193,7 +197,7 @@ def test_zero_disturbances_are_bit_identical_to_none():
     s = scenario(((20.0, 20.0, 10.0), (60.0, 70.0, 30.0)))
     plan = straight_plan(s.names, s.starts, s.starts + 5.0, duration=8.0, ramp=2.0)
     plain = fly(s, plan)
-    forced = _fly(s, plan, disturbed=True)  # every disturbance code path, with zeros
+    forced = fly(s, plan, disturbed=True)  # every disturbance code path, with zeros
     for name in ("t", "p", "v", "rpy", "rotor_speed", "ref_p", "ref_v", "crash_time"):
         np.testing.assert_array_equal(getattr(plain, name), getattr(forced, name), err_msg=name)
 

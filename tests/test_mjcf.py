@@ -11,7 +11,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from contract.scenario import UAV, Scenario, ScenarioError, Target
+from contract.errors import ScenarioError
+from contract.scenario import UAV, Scenario, Target
 from contract.world import WorldBox, Zone
 from mjcf.flat import FlatSurface, flat_surface, with_flat_ground
 from mjcf.quadrotor import BUILTINS, airframe, load_spec, quadrotor_path

@@ -19,7 +19,7 @@ _EXPORTS = {
     "Plan": "planner.api",
     "build_model": "mjcf.scene",
     "fly": "flight.loop",
-    "Flight": "flight.loop",
+    "Flight": "flight.record",
     "run": "harness.run",
     "RunResult": "harness.run",
 }
