@@ -41,7 +41,7 @@ class _Scalar:
     """``terrain.nearest.TerrainSearch.nearest`` for one point, in plain Python floats."""
 
     def __init__(self, search):
-        from terrain import nearest as tn
+        from terrain import surface_descent as tn
 
         self.s, self.tn = search, tn
         g = search.grid
@@ -95,11 +95,11 @@ class _Scalar:
     def descend(self, q, x, y):
         h = self.height(x, y)
         f = self.f(q, x, y, h)
-        settled = (self.tn._SETTLED * min(self.g.dx, self.g.dy)) ** 2
-        for _ in range(self.tn._DESCENT_STEPS):
+        settled = (self.tn.SETTLED * min(self.g.dx, self.g.dy)) ** 2
+        for _ in range(self.tn.DESCENT_STEPS):
             sx, sy, _ = self.step(q, x, y)
             moved = False
-            for t in self.tn._FRACTIONS:
+            for t in self.tn.FRACTIONS:
                 tx, ty = self.clamp(x + t * sx, y + t * sy)
                 th = self.height(tx, ty)
                 tf = self.f(q, tx, ty, th)
@@ -158,7 +158,7 @@ class _Scalar:
     def interior(self, q, k, ox, oy, u, v):
         dx, dy = self.g.dx, self.g.dy
         a, b, c, e = self.a[k], self.b[k], self.c[k], self.e[k]
-        for _ in range(self.tn._POLISH_STEPS):
+        for _ in range(self.tn.POLISH_STEPS):
             hu, hv = b + e * v, c + e * u
             r = a + b * u + hv * v - q[2]
             su, sv = self.newton(
@@ -170,7 +170,7 @@ class _Scalar:
 
     def polished(self, q, x, y, h, f):
         g = self.g
-        for _ in range(self.tn._POLISH_ROUNDS):
+        for _ in range(self.tn.POLISH_ROUNDS):
             pf, px, py, pz = self.polish(q, x, y, h, f)
             far = abs(px - x) > 0.5 * g.dx or abs(py - y) > 0.5 * g.dy
             x, y, h, f = px, py, pz, pf
@@ -202,7 +202,7 @@ class _Scalar:
             if not dominated:
                 found.append(self.descend(q, xk, yk))
         bx, by, _, bf = min(found, key=lambda r: r[3])  # the first of equals, as argmin
-        margin, frac = self.tn._RIVALS
+        margin, frac = self.tn.RIVALS
         best = None
         for x, y, h, f in found:
             first = (x, y, f) == (bx, by, bf)
