@@ -15,7 +15,7 @@ from pathlib import Path
 EXIT_OK, EXIT_BOUND_FAILED, EXIT_ERROR = 0, 1, 2
 
 
-class _Bars:
+class _StageProgress:
     """Progress of the library's ``progress(stage, fraction)`` calls, on stderr.
 
     A terminal gets one tqdm bar per stage; a log file or CI gets a line every 10 %.
@@ -141,7 +141,7 @@ def _cmd_run(args, bars) -> int:
     scenario = as_scenario(args.scenario)
     result = run(scenario, args.out, video=not args.no_video, video_options=options, progress=bars)
     bars.close()
-    return _finish(result.out, result.metrics)
+    return _print_bounds(result.out, result.metrics)
 
 
 def _cmd_plan(args, bars) -> int:
@@ -181,7 +181,7 @@ def _cmd_fly(args, bars) -> int:
         write_world(scenario, out)
     _, metrics = fly_stage(scenario, plan, out, bars)
     bars.close()
-    return _finish(out, metrics)
+    return _print_bounds(out, metrics)
 
 
 def _load_plan(path: Path, scenario):
@@ -269,7 +269,8 @@ def _cmd_bench(args, bars) -> int:
     return EXIT_OK
 
 
-def _finish(out: Path, metrics: dict) -> int:
+def _print_bounds(out: Path, metrics: dict) -> int:
+    """Print the bounds table and where the run is; the exit code its bounds give."""
     print(f"{'bound':<30} {'value':>12} {'limit':>10}  result")
     for row in metrics["bounds"]:
         value = row["value"]
@@ -305,7 +306,7 @@ def main(argv: list[str] | None = None) -> int:
     # Our own messages at INFO; other libraries' (PyOpenGL, Ray) only from WARNING.
     logging.basicConfig(level=logging.WARNING, format="uavform: %(message)s", stream=sys.stderr)
     logging.getLogger("uavform").setLevel(logging.WARNING if args.quiet else logging.INFO)
-    bars = _Bars(enabled=not args.quiet, tty=sys.stderr.isatty())
+    bars = _StageProgress(enabled=not args.quiet, tty=sys.stderr.isatty())
     try:
         return _COMMANDS[args.command](args, bars)
     except KeyboardInterrupt:
