@@ -126,10 +126,11 @@ def airframe(name: str, *, resolve=None, model: mujoco.MjModel | None = None) ->
             model = spec.compile()
         except Exception as err:
             raise ScenarioError(f"{name!r} does not compile: {err}", key=KEY) from None
-    return _airframe(model, name)
+    return airframe_of_model(model, name)
 
 
-def _airframe(m: mujoco.MjModel, name: str) -> Airframe:
+def airframe_of_model(m: mujoco.MjModel, name: str) -> Airframe:
+    """The ``Airframe`` of a compiled quadrotor model (its free body, rotors and allocation)."""
     free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
     body = int(m.jnt_bodyid[free[0]])
     d = mujoco.MjData(m)

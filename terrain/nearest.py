@@ -104,11 +104,11 @@ class TerrainSearch:
         ``Heightfield.height``). Works in chunks that keep the temporaries in cache."""
         q = np.asarray(q, dtype=float)
         if len(q) <= _CHUNK:
-            return self._nearest(q)
-        parts = [self._nearest(q[s : s + _CHUNK]) for s in range(0, len(q), _CHUNK)]
+            return self._nearest_chunk(q)
+        parts = [self._nearest_chunk(q[s : s + _CHUNK]) for s in range(0, len(q), _CHUNK)]
         return np.concatenate([p for p, _ in parts]), np.concatenate([d for _, d in parts])
 
-    def _nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _nearest_chunk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         qx, qy, qz = (np.ascontiguousarray(q[:, k]) for k in range(3))
         xs, ys, fs, below = self._seeds(q, qx, qy, qz)
         keep = np.flatnonzero(~self._same_basin(xs, ys, fs).ravel())
