@@ -17,7 +17,7 @@ from contract.errors import ScenarioError
 from contract.scenario import scenario_to_dict
 from harness.cli import main
 from harness.inputs import load_scenario, scenario_from_dict
-from terrain.scenario_world import with_world, world_of
+from terrain.scenario_world import WORLD_SLOT, with_world, world_of
 
 ROOT = Path(__file__).resolve().parents[1]
 SIMPLE = ROOT / "scenarios" / "simple.toml"
@@ -230,3 +230,27 @@ def test_with_world_keeps_the_terrain_across_seeds(tmp_path):
     assert not np.array_equal(world_of(rebuilt).surface.z, world_of(base).surface.z)
     kept = with_world(base.replace(seed=base.seed + 1), world_of(base))
     assert kept.seed == base.seed + 1 and world_of(kept) is world_of(base)
+
+
+def test_world_of_builds_once_and_a_copy_builds_its_own(tmp_path):
+    s = load_scenario(write(tmp_path, BASE))
+    assert world_of(s) is world_of(s)  # cached on the instance
+    assert world_of(s.replace()) is not world_of(s)  # derived data: replace() drops it
+
+
+def test_the_key_reader_checks_keys_and_the_loader_checks_the_terrain_too(tmp_path):
+    """contract.read_scenario needs no terrain: a start under the clearance floor passes it;
+    harness.inputs.load_scenario (uavform.load_scenario) builds the world and refuses it."""
+    import uavform
+    from contract.scenario import read_scenario
+
+    path = write(
+        tmp_path, BASE.replace("start = [150.0, 100.0, 300.0]", "start = [150.0, 100.0, 10.0]")
+    )
+    s = read_scenario(path)
+    assert WORLD_SLOT not in vars(s)  # nothing was built
+    with pytest.raises(
+        ScenarioError, match=r"s\.toml: \[\[uav\]\] #2 start: .* under the clearance"
+    ):
+        load_scenario(path)
+    assert uavform.load_scenario is load_scenario
