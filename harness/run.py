@@ -130,7 +130,7 @@ def outputs_stage(
         log.warning("3-D views not rendered: %s", err)
     timings["views"] = time.perf_counter() - t0
     if video:
-        from .video import render_video
+        from .render import render_video
 
         t0 = time.perf_counter()
         options = video_options or VideoOptions()

@@ -67,7 +67,7 @@ def _writer_ms(scenario, model, flight, *, width, height, fps, n) -> float:
     import numpy as np
 
     from harness.render import SceneRenderer
-    from harness.video import PRESET
+    from harness.render.video import PRESET
 
     with SceneRenderer(scenario, model, width=width, height=height) as r:
         frames = [
@@ -98,7 +98,7 @@ def _video_cost(
 ) -> tuple[float, float]:
     """End to end, ``render_video`` (render and encoder sharing the CPU) of two lengths:
     (s of fixed cost: model, renderer, camera track; ms per frame), from the difference."""
-    from harness.video import DEFAULT_FPS, render_video
+    from harness.render.video import DEFAULT_FPS, render_video
 
     fps = kwargs.get("fps", DEFAULT_FPS)
     walls = []
@@ -125,7 +125,7 @@ def measure(
     the video's default size and rate (or the ones given)."""
     from harness.inputs import load_scenario
     from harness.render import RenderStyle
-    from harness.video import DEFAULT_FPS, DEFAULT_HEIGHT, DEFAULT_WIDTH
+    from harness.render.video import DEFAULT_FPS, DEFAULT_HEIGHT, DEFAULT_WIDTH
     from mjcf.scene import build_model
 
     scenario = load_scenario(SCENARIO)

@@ -20,12 +20,15 @@ from harness.figures import uav_color
 from harness.render import (
     CameraPose,
     SceneRenderer,
+    blend,
+    camera_track,
+    legend_overlay,
     quat_from_rpy,
     render_views,
     steady_time,
+    text_overlay,
     uav_qpos_addresses,
 )
-from harness.video import camera_track
 from terrain.scenario_world import world_of
 
 W, H = 320, 240
@@ -87,6 +90,28 @@ def test_a_name_that_prefixes_another_does_not_take_its_body():
     np.testing.assert_array_equal(
         uav_qpos_addresses(model, ("lead", "lead_2", "w10", "w1")), [7, 0, 21, 14]
     )
+
+
+def test_blend_is_alpha_compositing_clipped_to_the_image():
+    img = np.full((10, 20, 3), 100, np.uint8)
+    ov = np.zeros((4, 6, 4), np.uint8)
+    ov[..., :3] = 200
+    ov[:2, :, 3] = 255  # opaque top half, transparent bottom half
+    blend(img, ov, -1, 3)  # 1 px from the right edge
+    assert (img[3:5, 13:19] == 200).all() and (img[5:7, 13:19] == 100).all()
+    assert (img[:, :13] == 100).all() and (img[:, 19:] == 100).all()
+    blend(img, ov, 18, 8)  # half outside: clipped, no error
+    assert (img[8:10, 18:20] == 200).all()
+
+
+def test_overlays_hold_text():
+    clock = text_overlay("t = 12.3 s", 20)
+    assert clock.shape[2] == 4 and clock.shape[0] >= 20 and (clock[..., :3] == 255).any()
+    legend = legend_overlay(["lead", "wingman1"], 16)
+    assert legend.shape[0] > 2 * 16  # two lines
+    assert (
+        np.abs(legend[..., :3].astype(int) - [31, 119, 180]).sum(-1) < 3
+    ).any()  # the lead's swatch
 
 
 def test_camera_track_keeps_everyone_in_view_and_above_ground(run):

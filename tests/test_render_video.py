@@ -1,4 +1,4 @@
-"""harness.video: a short MP4 is whole, readable, of the asked length, and atomic."""
+"""harness.render.video: a short MP4 is whole, readable, of the asked length, and atomic."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from test_render_synthetic import make_flight, make_model, make_plan, make_scenario
 
-from harness.video import blend, legend_overlay, render_video, text_overlay
+from harness.render import render_video
 
 
 @pytest.fixture(scope="module")
@@ -19,28 +19,6 @@ def run():
     scenario = make_scenario()
     plan = make_plan(scenario)
     return scenario, plan, make_flight(plan), make_model(scenario)
-
-
-def test_blend_is_alpha_compositing_clipped_to_the_image():
-    img = np.full((10, 20, 3), 100, np.uint8)
-    ov = np.zeros((4, 6, 4), np.uint8)
-    ov[..., :3] = 200
-    ov[:2, :, 3] = 255  # opaque top half, transparent bottom half
-    blend(img, ov, -1, 3)  # 1 px from the right edge
-    assert (img[3:5, 13:19] == 200).all() and (img[5:7, 13:19] == 100).all()
-    assert (img[:, :13] == 100).all() and (img[:, 19:] == 100).all()
-    blend(img, ov, 18, 8)  # half outside: clipped, no error
-    assert (img[8:10, 18:20] == 200).all()
-
-
-def test_overlays_hold_text():
-    clock = text_overlay("t = 12.3 s", 20)
-    assert clock.shape[2] == 4 and clock.shape[0] >= 20 and (clock[..., :3] == 255).any()
-    legend = legend_overlay(["lead", "wingman1"], 16)
-    assert legend.shape[0] > 2 * 16  # two lines
-    assert (
-        np.abs(legend[..., :3].astype(int) - [31, 119, 180]).sum(-1) < 3
-    ).any()  # the lead's swatch
 
 
 @pytest.mark.render

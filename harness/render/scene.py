@@ -1,10 +1,10 @@
-"""Offscreen MuJoCo renders of a run: camera placement, trails, render-only UAV markers.
+"""The offscreen scene renderer: a ``mujoco.Renderer`` over the run's scene with every UAV placed
+from a flight, render-only markers, trails, planned paths and virtual targets.
 
-EGL: ``MUJOCO_GL`` must name the OpenGL platform before ``import mujoco``; this module sets
-``MUJOCO_GL=egl`` (unless the environment already says otherwise) before importing it, which
-works with a GPU's EGL and with Mesa's llvmpipe on a CPU. If mujoco was imported earlier with
-``MUJOCO_GL`` unset (it then picks GLFW, which needs a display) and there is no display,
-``SceneRenderer`` switches mujoco's offscreen context class to EGL before making its renderer.
+``MUJOCO_GL`` is set by the package (``harness.render``) before this module imports mujoco.
+If mujoco was imported earlier with ``MUJOCO_GL`` unset (it then picks GLFW, which needs a
+display) and there is no display, ``SceneRenderer`` switches mujoco's offscreen context class to
+EGL before making its renderer.
 
 Scale: the scene is kilometres wide and a quadrotor half a metre, so each UAV also gets a
 render-only marker (a sphere of ``RenderStyle.marker_px`` pixels, a heading arrow, its name) in
@@ -19,37 +19,21 @@ too coarse to show anything. The renderer writes ``model.vis`` (offscreen size, 
 from __future__ import annotations
 
 import itertools
-import logging
 import math
 import os
 import platform
 from collections.abc import Sequence
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-os.environ.setdefault("MUJOCO_GL", "egl")
-# PyOpenGL (under mujoco.egl) logs "No OpenGL_accelerate module loaded" at INFO on import: noise
-logging.getLogger("OpenGL.acceleratesupport").setLevel(logging.WARNING)
+import mujoco  # after the package set MUJOCO_GL
+import numpy as np
 
-import mujoco  # noqa: E402  (after MUJOCO_GL, on purpose)
-import numpy as np  # noqa: E402
+from ..figures.style import uav_color
+from .camera import CameraPose, formation_pose, overview_pose
+from .style import RenderStyle
+from .track import Track
 
-from contract.atomic import atomic_path  # noqa: E402
-from terrain.scenario_world import world_of  # noqa: E402
-
-from .figures import _get, formation_error_series, uav_color  # noqa: E402
-
-__all__ = [
-    "CameraPose",
-    "RenderStyle",
-    "SceneRenderer",
-    "formation_pose",
-    "overview_pose",
-    "quat_from_rpy",
-    "render_views",
-    "uav_qpos_addresses",
-]
+__all__ = ["SceneRenderer", "uav_qpos_addresses"]
 
 _LINE = mujoco.mjtGeom.mjGEOM_LINE
 _SPHERE = mujoco.mjtGeom.mjGEOM_SPHERE
@@ -57,58 +41,6 @@ _ARROW = mujoco.mjtGeom.mjGEOM_ARROW
 _LABEL = mujoco.mjtGeom.mjGEOM_LABEL
 _EYE = np.eye(3).ravel()
 _ZERO = np.zeros(3)
-
-
-@dataclass(frozen=True)
-class RenderStyle:
-    """How runs are drawn. Sizes in pixels stay constant on screen whatever the distance."""
-
-    marker_px: float = 7.0  # px, radius of a UAV's marker sphere
-    arrow_px: float = 26.0  # px, length of its heading arrow
-    trail_points: int = 120  # at most this many points per UAV per trail (decimated)
-    flown_px: float = 2.5  # px, width of a flown trail
-    planned_px: float = 1.5  # px, width of a planned path
-    planned_alpha: float = 0.45  # opacity of a planned path
-    labels: bool = True  # UAV names beside the markers
-    shadows: bool = False  # see the module docstring
-    samples: int = 0  # MSAA of the offscreen buffer; MuJoCo's default 4 doubles a llvmpipe frame
-    terrain_clearance: float = 60.0  # m, the follow camera stays this far above the surface
-
-
-@dataclass(frozen=True)
-class CameraPose:
-    """A free camera: it looks at ``lookat`` from ``distance`` along azimuth / elevation."""
-
-    lookat: tuple[float, float, float]  # m, world ENU
-    distance: float  # m
-    azimuth: float  # deg, direction of view in the x-y plane, from +x toward +y
-    elevation: float  # deg, negative looks down
-
-    @property
-    def position(self) -> np.ndarray:
-        """(3,) m, where the camera is."""
-        az, el = math.radians(self.azimuth), math.radians(self.elevation)
-        forward = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
-        return np.asarray(self.lookat, float) - self.distance * forward
-
-
-def quat_from_rpy(rpy: np.ndarray) -> np.ndarray:
-    """(..., 4) unit quaternions (w, x, y, z) of ZYX Euler angles (..., 3) roll, pitch, yaw (rad).
-
-    R = Rz(yaw) Ry(pitch) Rx(roll): body to world, the convention of ``flight.rpy``.
-    """
-    half = 0.5 * np.asarray(rpy, float)
-    cr, cp, cy = np.cos(half[..., 0]), np.cos(half[..., 1]), np.cos(half[..., 2])
-    sr, sp, sy = np.sin(half[..., 0]), np.sin(half[..., 1]), np.sin(half[..., 2])
-    return np.stack(
-        [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ],
-        axis=-1,
-    )
 
 
 def uav_qpos_addresses(model: mujoco.MjModel, names: Sequence[str]) -> np.ndarray:
@@ -150,88 +82,6 @@ def uav_qpos_addresses(model: mujoco.MjModel, names: Sequence[str]) -> np.ndarra
     )
 
 
-def _view_fit(radius: float, fovy: float, aspect: float, margin: float) -> float:
-    half = math.radians(fovy) / 2
-    half = min(half, math.atan(math.tan(half) * aspect))
-    return margin * radius / math.sin(half)
-
-
-def overview_pose(scenario: Any, *, fovy: float = 45.0, aspect: float = 16 / 9) -> CameraPose:
-    """The whole world box, seen from behind the starts toward the target, 40 deg down."""
-    w = scenario.world
-    lo, hi = np.array(w.lo, float), np.array(w.hi, float)
-    surface = _get(world_of(scenario), "surface")
-    ground = float(np.mean(surface.z)) if surface is not None else lo[2]
-    top = float(np.max(surface.z)) if surface is not None else lo[2]
-    centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (ground + top) / 2])
-    radius = 0.5 * math.hypot(hi[0] - lo[0], hi[1] - lo[1])
-    starts = np.array([u.start for u in scenario.uav], float)
-    heading = np.asarray(scenario.target.position, float)[:2] - starts[:, :2].mean(axis=0)
-    azimuth = math.degrees(math.atan2(heading[1], heading[0])) if np.any(heading) else 45.0
-    return CameraPose(tuple(centre), _view_fit(radius, fovy, aspect, 0.95), azimuth, -40.0)
-
-
-def formation_pose(
-    p: np.ndarray,
-    heading: float,
-    *,
-    fovy: float = 45.0,
-    aspect: float = 16 / 9,
-    min_distance: float = 80.0,
-    elevation: float = -50.0,
-    side: float = 20.0,
-    centre: np.ndarray | None = None,
-) -> CameraPose:
-    """A view of all UAVs at positions p (U, 3), from behind their heading (deg) and one side,
-    at the centre of their bounding box (or at ``centre``), far enough to hold them all."""
-    p = np.asarray(p, float)
-    p = p[np.all(np.isfinite(p), axis=1)]
-    if not len(p):
-        raise ValueError("formation_pose needs at least one finite position")
-    centre = 0.5 * (p.min(0) + p.max(0)) if centre is None else np.asarray(centre, float)
-    radius = float(np.linalg.norm(p - centre, axis=1).max()) + 15.0
-    d = max(min_distance, _view_fit(radius, fovy, aspect, 1.1))
-    return CameraPose(tuple(centre), d, heading + side, elevation)
-
-
-class _Track:
-    """Positions over time of a flight (or a plan): states at any time, decimated trails."""
-
-    def __init__(self, source: Any, trail_points: int):
-        self.source = source  # held so that id(source) stays valid while cached
-        self.t = np.asarray(_get(source, "t"), float)
-        self.p = np.asarray(_get(source, "p"), float)
-        rpy = _get(source, "rpy")
-        self.rpy = None if rpy is None else np.asarray(rpy, float)
-        v = _get(source, "v")
-        self.v = np.gradient(self.p, self.t, axis=1) if v is None else np.asarray(v, float)
-        self.stride = max(1, math.ceil(self.p.shape[1] / trail_points))
-
-    def index(self, when: float | int) -> tuple[int, float]:
-        """(k, f): the state at ``when`` is sample k blended with k+1 by f."""
-        if isinstance(when, int | np.integer):
-            return int(np.clip(when, 0, len(self.t) - 1)), 0.0
-        k = int(np.clip(np.searchsorted(self.t, when, side="right") - 1, 0, len(self.t) - 1))
-        if k + 1 >= len(self.t):
-            return k, 0.0
-        return k, float(np.clip((when - self.t[k]) / (self.t[k + 1] - self.t[k]), 0.0, 1.0))
-
-    def state(self, when: float | int) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-        """p (U, 3), quat (U, 4), v (U, 3) at ``when``, and the last sample index before it."""
-        k, f = self.index(when)
-        k1 = min(k + 1, len(self.t) - 1)
-        p = (1 - f) * self.p[:, k] + f * self.p[:, k1]
-        v = (1 - f) * self.v[:, k] + f * self.v[:, k1]
-        rpy = np.zeros_like(p) if self.rpy is None else self.rpy[:, k1 if f > 0.5 else k]
-        return p, quat_from_rpy(rpy), v, k
-
-    def heading(self, when: float | int, fallback: np.ndarray) -> float:
-        """deg: the leader's horizontal velocity direction (else toward ``fallback`` (2,))."""
-        p, _, v, _ = self.state(when)
-        d = v[0, :2] if np.hypot(*v[0, :2]) > 0.5 else fallback - p[0, :2]
-        return math.degrees(math.atan2(d[1], d[0])) if np.all(np.isfinite(d)) else 0.0
-
-
 class SceneRenderer:
     """A ``mujoco.Renderer`` over the run's scene, with the UAVs placed from a flight.
 
@@ -270,7 +120,7 @@ class SceneRenderer:
         self._camera = mujoco.MjvCamera()
         self._camera.type = mujoco.mjtCamera.mjCAMERA_FREE
         self._option = mujoco.MjvOption()
-        self._tracks: dict[int, _Track] = {}
+        self._tracks: dict[int, Track] = {}
         self._planned: dict[int, tuple[Any, list[np.ndarray]]] = {}
         self._hidden = (
             [g for g in range(model.ngeom) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_HFIELD]
@@ -308,13 +158,13 @@ class SceneRenderer:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def track(self, source: Any) -> _Track:
+    def track(self, source: Any) -> Track:
         key = id(source)
         if key not in self._tracks or self._tracks[key].source is not source:
-            self._tracks[key] = _Track(source, self.style.trail_points)
+            self._tracks[key] = Track(source, self.style.trail_points)
         return self._tracks[key]
 
-    def pose_for(self, camera: str | CameraPose, tr: _Track, when: float | int) -> CameraPose:
+    def pose_for(self, camera: str | CameraPose, tr: Track, when: float | int) -> CameraPose:
         """The camera pose of a named view ("overview", "follow") of a track at ``when``."""
         if isinstance(camera, CameraPose):
             return camera
@@ -354,7 +204,7 @@ class SceneRenderer:
         source = flight_or_states
         if isinstance(source, np.ndarray | list | tuple):
             p = np.asarray(source, float).reshape(-1, 1, 3)
-            tr = _Track({"t": np.zeros(1), "p": p, "v": np.zeros_like(p)}, 2)
+            tr = Track({"t": np.zeros(1), "p": p, "v": np.zeros_like(p)}, 2)
             flown, index_or_time = False, 0
         else:
             tr = self.track(source)
@@ -500,69 +350,3 @@ def _ensure_gl() -> None:
         from mujoco.egl import GLContext
 
         gl_context.GLContext = GLContext
-
-
-def steady_time(plan: Any) -> float:
-    """s: the middle of the longest stretch where every wingman is formed and scored."""
-    s = formation_error_series(plan)
-    t = s.t
-    if not len(s.names):
-        return float(t[len(t) // 2])
-    ok = np.concatenate([[False], s.scored.all(axis=0), [False]])
-    edges = np.flatnonzero(np.diff(ok.astype(int)))
-    if not len(edges):
-        return float(t[len(t) // 2])
-    starts, ends = edges[::2], edges[1::2]
-    j = int(np.argmax(ends - starts))
-    return float(t[(starts[j] + ends[j] - 1) // 2])
-
-
-def render_views(
-    scenario: Any,
-    plan: Any,
-    flight: Any,
-    out_dir: str | Path,
-    *,
-    model: mujoco.MjModel | None = None,
-    width: int = 1280,
-    height: int = 720,
-) -> list[Path]:
-    """``overview.png`` (the whole terrain, zones, every planned path, the UAVs mid-flight) and
-    ``formation_close.png`` (the formation in steady flight, flown trails, virtual targets),
-    written into ``out_dir`` (a run's ``figures/``). flight None renders the plan itself.
-    """
-    from .video import blend, legend_overlay, text_overlay
-
-    out = Path(out_dir)
-    source = plan if flight is None else flight
-    when = steady_time(plan)
-    planned = np.asarray(_get(plan, "p"), float)
-    k = int(np.clip(np.searchsorted(np.asarray(_get(plan, "t")), when), 0, planned.shape[1] - 1))
-    targets = np.asarray(_get(plan, "target"), float)[:, k]
-    paths = []
-    with SceneRenderer(
-        scenario, model, width=width, height=height, style=RenderStyle(samples=4)
-    ) as r:
-        legend = legend_overlay(list(scenario.names), size=max(10, height // 45))
-        views = (("overview.png", "overview", False), ("formation_close.png", "follow", True))
-        for name, camera, close in views:
-            img = r.frame(
-                source,
-                when,
-                camera=camera,
-                planned=planned,
-                flown=close,
-                targets=targets if close else None,
-                labels=close,
-            )
-            blend(img, text_overlay(f"t = {when:.1f} s", max(10, height // 32)), 10, 10)
-            paths.append(_write_png(out / name, blend(img, legend, -10, 10)))
-    return paths
-
-
-def _write_png(path: Path, img: np.ndarray) -> Path:
-    import imageio.v3 as iio
-
-    with atomic_path(path) as tmp:
-        iio.imwrite(tmp, img, extension=".png")
-    return path

@@ -1,0 +1,39 @@
+"""The paper's figures of one run (PAPER.md section 4), drawn with matplotlib's Agg backend.
+
+``draw_figures(scenario, plan, flight, metrics, out_dir)`` writes into ``out_dir`` (a run's
+``figures/`` folder) and returns the paths it wrote:
+
+- ``formation_error.png``, ``tracking_error.png``, ``flying_state.png``: the time series
+  (``harness.figures.timeseries``);
+- ``paths_topdown.png``, ``paths_3d.png``: the paths over the terrain (``harness.figures.paths``).
+
+The modules: ``series`` (what is plotted, from the run's arrays, with the definitions of
+``harness.metrics``; ``field_of`` reads a result object or a mapping), ``style`` (the palette
+``uav_color``, shared with the MuJoCo renders and the video of ``harness.render``, the line
+styles, the Agg figure and atomic PNG helpers), ``surface`` (the terrain surface and its
+height), ``timeseries``, ``paths`` and ``draw`` (``draw_figures``).
+"""
+
+from __future__ import annotations
+
+from .draw import draw_figures
+from .series import (
+    FormationSeries,
+    bound_limit,
+    flying_state_series,
+    formation_error_series,
+    tracking_error_series,
+)
+from .style import DPI, PALETTE, uav_color
+
+__all__ = [
+    "DPI",
+    "PALETTE",
+    "FormationSeries",
+    "bound_limit",
+    "draw_figures",
+    "flying_state_series",
+    "formation_error_series",
+    "tracking_error_series",
+    "uav_color",
+]

@@ -1,0 +1,49 @@
+"""Offscreen MuJoCo renders of a run: the still views and the video, through EGL.
+
+EGL: ``MUJOCO_GL`` must name the OpenGL platform before ``import mujoco``; this package sets
+``MUJOCO_GL=egl`` (unless the environment already says otherwise) before any of its modules
+imports it, which works with a GPU's EGL and with Mesa's llvmpipe on a CPU.
+
+The modules, each importing only those above it: ``style`` (``RenderStyle``), ``track`` (a
+flight's positions over time), ``camera`` (camera poses, the video's follow-camera track),
+``overlays`` (clock and legend burned into the images), ``scene`` (``SceneRenderer``),
+``views`` (``render_views``: overview.png, formation_close.png) and ``video``
+(``render_video``: flight.mp4).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+# PyOpenGL (under mujoco.egl) logs "No OpenGL_accelerate module loaded" at INFO on import: noise
+logging.getLogger("OpenGL.acceleratesupport").setLevel(logging.WARNING)
+
+from .camera import CameraPose, camera_track, formation_pose, overview_pose  # noqa: E402
+from .overlays import blend, legend_overlay, text_overlay  # noqa: E402
+from .scene import SceneRenderer, uav_qpos_addresses  # noqa: E402  (imports mujoco)
+from .style import RenderStyle  # noqa: E402
+from .track import quat_from_rpy  # noqa: E402
+from .video import DEFAULT_FPS, DEFAULT_HEIGHT, DEFAULT_WIDTH, render_video  # noqa: E402
+from .views import render_views, steady_time  # noqa: E402
+
+__all__ = [
+    "DEFAULT_FPS",
+    "DEFAULT_HEIGHT",
+    "DEFAULT_WIDTH",
+    "CameraPose",
+    "RenderStyle",
+    "SceneRenderer",
+    "blend",
+    "camera_track",
+    "formation_pose",
+    "legend_overlay",
+    "overview_pose",
+    "quat_from_rpy",
+    "render_video",
+    "render_views",
+    "steady_time",
+    "text_overlay",
+    "uav_qpos_addresses",
+]

@@ -1,0 +1,84 @@
+"""The still views of a run: ``overview.png`` and ``formation_close.png`` at the steady time."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from contract.atomic import atomic_path
+
+from ..figures.series import field_of, formation_error_series
+from .overlays import blend, legend_overlay, text_overlay
+from .scene import SceneRenderer
+from .style import RenderStyle
+from .track import targets_at
+
+if TYPE_CHECKING:
+    import mujoco
+
+__all__ = ["render_views", "steady_time"]
+
+
+def steady_time(plan: Any) -> float:
+    """s: the middle of the longest stretch where every wingman is formed and scored."""
+    s = formation_error_series(plan)
+    t = s.t
+    if not len(s.names):
+        return float(t[len(t) // 2])
+    ok = np.concatenate([[False], s.scored.all(axis=0), [False]])
+    edges = np.flatnonzero(np.diff(ok.astype(int)))
+    if not len(edges):
+        return float(t[len(t) // 2])
+    starts, ends = edges[::2], edges[1::2]
+    j = int(np.argmax(ends - starts))
+    return float(t[(starts[j] + ends[j] - 1) // 2])
+
+
+def render_views(
+    scenario: Any,
+    plan: Any,
+    flight: Any,
+    out_dir: str | Path,
+    *,
+    model: mujoco.MjModel | None = None,
+    width: int = 1280,
+    height: int = 720,
+) -> list[Path]:
+    """``overview.png`` (the whole terrain, zones, every planned path, the UAVs mid-flight) and
+    ``formation_close.png`` (the formation in steady flight, flown trails, virtual targets),
+    written into ``out_dir`` (a run's ``figures/``). flight None renders the plan itself.
+    """
+    out = Path(out_dir)
+    source = plan if flight is None else flight
+    when = steady_time(plan)
+    planned = np.asarray(field_of(plan, "p"), float)
+    targets = targets_at(plan, when)
+    paths = []
+    with SceneRenderer(
+        scenario, model, width=width, height=height, style=RenderStyle(samples=4)
+    ) as r:
+        legend = legend_overlay(list(scenario.names), size=max(10, height // 45))
+        views = (("overview.png", "overview", False), ("formation_close.png", "follow", True))
+        for name, camera, close in views:
+            img = r.frame(
+                source,
+                when,
+                camera=camera,
+                planned=planned,
+                flown=close,
+                targets=targets if close else None,
+                labels=close,
+            )
+            blend(img, text_overlay(f"t = {when:.1f} s", max(10, height // 32)), 10, 10)
+            paths.append(_write_png(out / name, blend(img, legend, -10, 10)))
+    return paths
+
+
+def _write_png(path: Path, img: np.ndarray) -> Path:
+    import imageio.v3 as iio
+
+    with atomic_path(path) as tmp:
+        iio.imwrite(tmp, img, extension=".png")
+    return path
