@@ -32,7 +32,7 @@ FLIGHT_FILES = ("flight.npz", "metrics.json")
 
 @dataclass(frozen=True)
 class VideoOptions:
-    """How ``flight.mp4`` is rendered (see ``harness.video.render_video``)."""
+    """How ``flight.mp4`` is rendered (see ``harness.render.video.render_video``)."""
 
     seconds: float = 60.0  # s, length of the video: the mission is sped up to fit
     fps: int | None = None  # frames per second (None: the video module's default)

@@ -78,7 +78,7 @@ def uav_qpos_addresses(model: mujoco.MjModel, names: Sequence[str]) -> np.ndarra
         return np.asarray([model.jnt_qposadr[j] for j in free], int)
     raise ValueError(
         f"cannot find one free joint per UAV {tuple(names)} among the free bodies "
-        f"{sorted(body.values())}: adapt harness.render.uav_qpos_addresses to mjcf.scene's names"
+        f"{sorted(body.values())}: adapt harness.render.scene.uav_qpos_addresses to mjcf.scene's names"
     )
 
 
