@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from terrain.heightfield import grid_height
 from terrain.scenario_world import world_of
 
 from .quadrotor import Airframe, airframe, load_spec
@@ -50,13 +51,6 @@ def hfield_arrays(surface) -> tuple[int, int, np.ndarray, np.ndarray, np.ndarray
         np.asarray(pos, float),
         np.asarray(data, float).ravel(),
     )
-
-
-def _surface_height(surface, px: float, py: float) -> float:
-    """m, bilinear height of the surface grid at (px, py)."""
-    x, y, z = np.asarray(surface.x), np.asarray(surface.y), np.asarray(surface.z)
-    column = np.array([np.interp(px, x, row) for row in z])
-    return float(np.interp(py, y, column))
 
 
 def _look_quat(pos: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -125,7 +119,7 @@ def _add_zones(spec: mujoco.MjSpec, scenario, surface) -> None:
             density=0.0,
         )
         if zone.kind == "radar":  # a dome on the terrain at its centre (the lower half is buried)
-            base = _surface_height(surface, cx, cy)
+            base = float(grid_height(surface, cx, cy))
             spec.worldbody.add_geom(
                 type=mujoco.mjtGeom.mjGEOM_SPHERE,
                 size=[zone.radius, 0, 0],

@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -143,6 +144,18 @@ class Heightfield:
         g = self.gradient(xy)
         n = np.concatenate([-g, np.ones_like(g[..., :1])], axis=-1)
         return n / np.linalg.norm(n, axis=-1, keepdims=True)
+
+
+def grid_height(surface: Any, x: ArrayLike, y: ArrayLike) -> np.ndarray:
+    """Bilinear height (m) of any surface grid at x, y (broadcast), clamped to the grid outside it.
+
+    surface: a ``Heightfield``, or anything with ``.x (nx,) .y (ny,) .z (ny, nx)`` on an even
+    grid (``mjcf.flat.FlatSurface``, a run's ``terrain.npz``), interpolated as a ``Heightfield``.
+    """
+    if not isinstance(surface, Heightfield):
+        surface = Heightfield(surface.x, surface.y, surface.z)
+    x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+    return surface.height(np.stack([x, y], axis=-1))
 
 
 def grid_axes(box: WorldBox, resolution: float) -> tuple[np.ndarray, np.ndarray]:

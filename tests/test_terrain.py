@@ -259,3 +259,25 @@ def test_terrain_normal_is_the_gradient_of_the_signed_distance(peaks_world):
         fd[:, k] = (w.terrain_nearest(q + e)[1] - w.terrain_nearest(q - e)[1]) / (2 * h)
     np.testing.assert_allclose(fd, normal, atol=1e-4)
     np.testing.assert_allclose(np.linalg.norm(normal, axis=1), 1.0, atol=1e-12)
+
+
+def test_grid_height_of_any_surface_grid_is_the_heightfields_bilinear_height():
+    """One bilinear height for the scene's domes, the figures and the camera (terrain's own)."""
+    from types import SimpleNamespace
+
+    from terrain.heightfield import grid_height
+
+    rng = np.random.default_rng(5)
+    x, y = np.linspace(0.0, 300.0, 7), np.linspace(-100.0, 100.0, 5)
+    z = rng.uniform(0.0, 50.0, (5, 7))
+    grid = SimpleNamespace(x=x, y=y, z=z)  # e.g. a run's terrain.npz
+    qx, qy = rng.uniform(-50.0, 350.0, 40), rng.uniform(-150.0, 150.0, 40)
+    got = grid_height(grid, qx, qy)
+    # The plain reference: interpolate each row along x, then the column along y (clamped).
+    want = [
+        np.interp(b, y, [np.interp(a, x, row) for row in z]) for a, b in zip(qx, qy, strict=True)
+    ]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    hf = Heightfield(x, y, z)
+    np.testing.assert_array_equal(grid_height(hf, qx, qy), hf.height(np.stack([qx, qy], -1)))
+    assert grid_height(grid, 150.0, 0.0).shape == ()

@@ -12,9 +12,11 @@ from typing import Any
 import numpy as np
 from matplotlib.patches import Circle, Rectangle
 
+from terrain.heightfield import grid_height
+
 from .series import field_of
 from .style import TERRAIN_CMAP, new_figure, save_figure, uav_color
-from .surface import surface_height, surface_of
+from .surface import surface_of
 
 __all__ = ["draw_paths_3d", "draw_paths_topdown"]
 
@@ -106,7 +108,7 @@ def draw_paths_3d(
     for zone in field_of(scenario, "zones", ()) or ():
         kind, cx, cy, r = _zone_geometry(zone)
         if kind == "radar":
-            base = float(surface_height(surface, cx, cy)) if surface is not None else 0.0
+            base = float(grid_height(surface, cx, cy)) if surface is not None else 0.0
             u, w = np.meshgrid(ang, np.linspace(0, np.pi / 2, 8))
             ax.plot_wireframe(
                 cx + r * np.cos(u) * np.cos(w),

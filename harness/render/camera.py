@@ -9,8 +9,10 @@ from typing import Any
 
 import numpy as np
 
+from terrain.heightfield import grid_height
+
 from ..figures.series import field_of
-from ..figures.surface import surface_height, surface_of
+from ..figures.surface import surface_of
 from .style import RenderStyle
 from .track import Track
 
@@ -127,9 +129,7 @@ def camera_track(
         back = (d * np.cos(np.radians(el)))[:, None] * np.stack([np.cos(az), np.sin(az)], -1)
         cam_xy = look[:, :2] - back
         rise = (
-            surface_height(surface, cam_xy[:, 0], cam_xy[:, 1])
-            + style.terrain_clearance
-            - look[:, 2]
+            grid_height(surface, cam_xy[:, 0], cam_xy[:, 1]) + style.terrain_clearance - look[:, 2]
         )
         depression = np.maximum(-el, np.degrees(np.arcsin(np.clip(rise / d, -1.0, 0.97))))
         el = -_smooth_above(depression, sigma)
