@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from contract.atomic import atomic_path
+from harness.figures.style import new_figure, save_figure
 
 STATUS_COLOURS = {
     "ok": "tab:green",
@@ -22,6 +22,7 @@ STATUS_COLOURS = {
     "error": "tab:gray",
     "timeout": "tab:purple",
 }
+DPI = 120  # pixels per inch of the campaign's PNGs
 ERRORS = (  # (column, label)
     ("tracking_error_max", "tracking, max"),
     ("tracking_error_rms", "tracking, rms"),
@@ -35,15 +36,6 @@ def _finite(columns: dict[str, Any], name: str) -> np.ndarray:
     return values[np.isfinite(values)]
 
 
-def _save(fig, path: Path) -> Path:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    FigureCanvasAgg(fig)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=120)
-    return path
-
-
 def _hist(ax, values: np.ndarray, label: str) -> None:
     if values.size:
         ax.hist(values, bins=max(5, min(30, values.size)), color="tab:blue", alpha=0.8)
@@ -54,9 +46,7 @@ def _hist(ax, values: np.ndarray, label: str) -> None:
 
 
 def error_distribution(columns: dict[str, Any], path: Path) -> Path:
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(14, 4.2), layout="constrained")
+    fig = new_figure(14, 4.2)
     ax_t, ax_f, ax_b = fig.subplots(1, 3)
     _hist(ax_t, _finite(columns, "tracking_error_max"), "worst tracking error")
     _hist(ax_f, _finite(columns, "formation_error_flown_max"), "worst flown formation error")
@@ -68,13 +58,11 @@ def error_distribution(columns: dict[str, Any], path: Path) -> Path:
     ax_b.set_ylabel("error (m)")
     ax_b.grid(True, axis="y", alpha=0.3)
     fig.suptitle(f"Campaign errors over {len(columns.get('status', ()))} runs")
-    return _save(fig, path)
+    return save_figure(fig, path, dpi=DPI)
 
 
 def error_vs_wind(columns: dict[str, Any], path: Path) -> Path:
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(7, 4.5), layout="constrained")
+    fig = new_figure(7, 4.5)
     ax = fig.subplots()
     wind = np.asarray(columns.get("wind_speed", ()), dtype=float)
     status = np.asarray(columns.get("status", ()), dtype=object)
@@ -100,7 +88,7 @@ def error_vs_wind(columns: dict[str, Any], path: Path) -> Path:
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize="small")
     ax.set_title("Tracking error against wind")
-    return _save(fig, path)
+    return save_figure(fig, path, dpi=DPI)
 
 
 def draw_campaign_figures(columns: dict[str, Any], folder: Path) -> list[Path]:

@@ -64,10 +64,10 @@ def new_figure(width_in: float, height_in: float) -> Figure:
     return fig
 
 
-def save_figure(fig: Figure, path: Path) -> Path:
-    """Write ``fig`` as a PNG at ``path`` (atomically); return the path."""
+def save_figure(fig: Figure, path: Path, *, dpi: int = DPI) -> Path:
+    """Write ``fig`` as a PNG at ``path`` (atomically) at ``dpi`` pixels per inch; return the path."""
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=DPI, format="png")
+        fig.savefig(tmp, dpi=dpi, format="png")
     return path
 
 
