@@ -2,20 +2,21 @@
 
 One step k, for positions p (U, 3) and velocities v (U, 3) (row 0 the leader):
 
-1. References r (U, 3): the leader's is a point running along the guide path (``planner.guide``,
-   the dead-zone remedy); wingman i's is its virtual target T*_i(k) of Eq. 8, moved out of the
-   obstacles and into the box where needed (``planner.targets``, Remark 1). Their
+1. References r (U, 3) (``planner.steering``): the leader's is a point running along the
+   guide path (``planner.guide``, the dead-zone remedy); wingman i's is its virtual target
+   T*_i(k) of Eq. 8, its arm folded out of the weather cylinders and the target moved out of
+   the obstacles and into the box where needed (``planner.targets``, Remark 1). Their
    velocity and acceleration come from finite differences of r (the acceleration low-passed).
 2. At most one nearest-point query of the world, for the UAVs near an obstacle, all at once
    (``planner.proximity``).
-3. The force of Eq. 1: q = repulsion (terrain, zones; other UAVs on wingmen) + attraction
-   toward r, plus the additional control u of the Riccati solution (``planner.riccati``,
-   clipped per Eq. 24) with the reference's acceleration and drag as feed-forward, minus the
-   drag kz v.
+3. The force of Eq. 1 (``planner.dynamics``): q = repulsion (terrain, zones; other UAVs on
+   wingmen) + attraction toward r, plus the additional control u of the Riccati solution
+   (``planner.riccati``, clipped per Eq. 24) with the reference's acceleration and drag as
+   feed-forward, minus the drag kz v.
 4. The hard constraints (``planner.constraints``), then Eq. 1.
 5. The leader's reference advances (slower while the leader lags it, or while a wingman is
    behind its slot: the formation forms before the group cruises), and the slot frame follows
-   the leader's velocity with a bounded rate (``formation.FrameState``).
+   the leader's velocity with a bounded rate (``formation.follow_leader``).
 
 Oscillation remedy: the guide path keeps the leader clear of the repulsion bands; the wingmen's
 targets are moved out of obstacles instead of leaving attraction and repulsion to fight at a
@@ -31,37 +32,33 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from contract.planning import Limits, PlannerParams
+
 from . import fields, formation, targets
-from .constraints import constrain_step, enforce_positions, govern_speed
+from .dynamics import (
+    HardBounds,
+    additional_force,
+    constrained_acceleration,
+    integrate,
+    potential_force,
+)
 from .guide import GuidePath, NoPathError, build_guide
 from .proximity import Proximity
-from .riccati import receding_gains
+from .riccati import Gains, receding_gains
+from .steering import (
+    ArmFold,
+    Arms,
+    LeaderReference,
+    ReferenceHistory,
+    TargetSpace,
+    advance_leader_reference,
+    reference_motion,
+    wingman_targets,
+    wingmen_lag,
+)
+from .trace import Recorder, Trace
 
 __all__ = ["LoopError", "NoPathError", "Trace", "run"]
-
-SPEED_TAU = 1.0  # s, time constant of the approach to a speed limit (constraints.govern_speed)
-FF_TAU = 0.3  # s, low-pass time constant of the references' finite-difference acceleration
-FOLD_OMEGA = 0.5  # rad/s, bandwidth of an arm's fold out of the weather cylinders
-FOLD_SPEED = 4.0  # m/s, the outermost slot's largest speed while folding
-FOLD_ACCEL = 0.5  # m/s^2, and its largest acceleration
-
-
-@dataclass(frozen=True)
-class Trace:
-    """What the loop produced: the arrays of ``planner.api.Plan`` plus diagnostics."""
-
-    t: np.ndarray  # (N,) s
-    p: np.ndarray  # (U, N, 3) m
-    v: np.ndarray  # (U, N, 3) m/s
-    a: np.ndarray  # (U, N, 3) m/s^2
-    target: np.ndarray  # (U, N, 3) m
-    raw_target: np.ndarray  # (U, N, 3) m, T*_i before it was moved out of obstacles
-    influence: np.ndarray  # (U, N) bool
-    reached: bool
-    settled: bool
-    guide: GuidePath
-    hard_events: int  # last-resort position projections (see planner.constraints)
-    queries: int  # world.nearest calls (planner.proximity)
 
 
 class LoopError(RuntimeError):
@@ -72,206 +69,162 @@ class LoopError(RuntimeError):
         self.uav, self.time, self.where = uav, time, where
 
 
-def run(scenario, world, *, progress=None) -> Trace:
-    """Plan the scenario on ``world`` (a ``terrain.world.World``)."""
-    prm, lim = scenario.planner, scenario.limits
-    dt, clearance = prm.dt, scenario.terrain.clearance
-    p = scenario.starts.copy()
-    n_uav = p.shape[0]
-    target = np.asarray(scenario.target.position, float)
-    lo, hi = np.array(scenario.world.lo, float), np.array(scenario.world.hi, float)
-    t_lo, t_hi = lo + prm.box_margin, hi - prm.box_margin
-    cruise_h, cruise_v = (
-        prm.cruise_fraction * lim.v_horizontal,
-        prm.cruise_fraction * lim.v_vertical,
-    )
-    guide = build_guide(
-        world,
-        scenario.world,
-        clearance,
-        p[0],
-        target,
-        h_xy=prm.grid_xy,
-        h_z=prm.grid_z,
-        margin=prm.guide_margin,
-        cruise_h=cruise_h,
-        cruise_v=cruise_v,
-        accel=prm.ref_accel,
-    )
-    slot = formation.slots(scenario.formation, n_uav - 1)
-    rate_max = formation.frame_rate_max(slot, lim.v_horizontal, lim.v_vertical, prm.cruise_fraction)
-    theta_max = math.atan2(lim.v_vertical, lim.v_horizontal)
-    gains = receding_gains(prm)
-    ks_e, ks_w = gains.k_sub
-    l_e, l_w = gains.l
-    floor = 1.0 / math.sqrt(2.0 * prm.l_rep)  # A: the UAVs stay outside it (PAPER.md sec. 1)
+@dataclass(frozen=True)
+class Mission:
+    """What every step reads and none changes: the scenario's mission, prepared once."""
 
-    bounds = targets.ZoneBounds.of(scenario.zones, world.surface_height)
-    groups = targets.arms(slot)
-    arm_len = np.array([max(np.hypot(*slot[g[-1], :2]), 1.0) for g in groups])
-    own_angles = targets.arm_angles(slot, groups)
+    params: PlannerParams
+    limits: Limits
+    target: np.ndarray  # (3,) m, the mission target T
+    guide: GuidePath  # the leader's global path (the dead-zone remedy)
+    arms: Arms  # the slots and the arms of the V
+    space: TargetSpace  # where the wingmen's targets may lie
+    gains: Gains  # the receding-horizon Riccati feedback, per axis
+    frame: formation.FrameLimits  # how the slot frame may turn
+    hard: HardBounds  # where the hard constraints stand
 
-    s_ref, sdot = 0.0, 0.0
-    _, tan0, _ = guide.at(0.0)
-    frame = formation.FrameState(*formation.angles_of(tan0, theta_max))
-    fold = fold_rate = None
-    prox = Proximity(world, clearance, n_uav, 1 + len(scenario.zones), prm.d_safe)
-    n_max = math.ceil(prm.t_max / dt) + 1
-    out_p = np.empty((n_max, n_uav, 3))
-    out_v, out_a = np.empty_like(out_p), np.empty_like(out_p)
-    out_r, out_raw = np.empty_like(out_p), np.empty_like(out_p)
-    out_inf = np.zeros((n_max, n_uav), bool)
-    v = np.zeros_like(p)
-    hist1 = hist2 = None
-    acc_ff = np.zeros_like(p)
-    a_prev = np.zeros_like(p)  # the UAVs start at rest, with no acceleration
-    events = 0
-    every = max(1, n_max // 200)
-    blend = dt / (FF_TAU + dt)
-    reached = settled = False
-    k = 0
-    for k in range(n_max):
-        r_lead, _tan_lead, _ = guide.at(s_ref)
-        rot = formation.rotation(frame.psi, frame.theta)
-        if fold is None:
-            fold, fold_rate = own_angles.copy(), np.zeros_like(own_angles)
-        want = targets.fold_arms(bounds, p[0], rot, slot, groups, prm.target_margin, fold)
-        # second-order follower: the arm folds with bounded speed and acceleration of its tip
-        acc = np.clip(
-            FOLD_OMEGA**2 * (want - fold) - 2.0 * FOLD_OMEGA * fold_rate,
-            -FOLD_ACCEL / arm_len,
-            FOLD_ACCEL / arm_len,
+    @classmethod
+    def of(cls, scenario, world) -> Mission:
+        """The guide path, the slots, the gains and the bounds of ``scenario`` on ``world``."""
+        prm, lim, clearance = scenario.planner, scenario.limits, scenario.terrain.clearance
+        target = np.asarray(scenario.target.position, float)
+        lo, hi = np.array(scenario.world.lo, float), np.array(scenario.world.hi, float)
+        guide = build_guide(
+            world,
+            scenario.world,
+            clearance,
+            scenario.starts[0],
+            target,
+            h_xy=prm.grid_xy,
+            h_z=prm.grid_z,
+            margin=prm.guide_margin,
+            cruise_h=prm.cruise_fraction * lim.v_horizontal,
+            cruise_v=prm.cruise_fraction * lim.v_vertical,
+            accel=prm.ref_accel,
         )
-        fold_rate = np.clip(fold_rate + dt * acc, -FOLD_SPEED / arm_len, FOLD_SPEED / arm_len)
-        fold = fold + dt * fold_rate
-        if (
-            np.array_equal(want, own_angles)
-            and np.all(np.abs(fold - own_angles) < 1e-6)
-            and np.all(np.abs(fold_rate) < 1e-6)
-        ):
-            fold, fold_rate = own_angles.copy(), np.zeros_like(fold)  # unfolded: exactly
-        raw = p[0] + slot @ rot.T  # T*_i of Eq. 8
-        ref, moved = targets.place_targets(
-            p[0],
-            targets.folded_slots(slot, groups, fold) @ rot.T,
-            raw,
-            bounds=bounds,
+        slot = formation.slots(scenario.formation, scenario.starts.shape[0] - 1)
+        space = TargetSpace(
+            bounds=targets.ZoneBounds.of(scenario.zones, world.surface_height),
             surface_height=world.surface_height,
             clearance=clearance,
             margin=prm.target_margin,
-            lo=t_lo,
-            hi=t_hi,
+            lo=lo + prm.box_margin,
+            hi=hi - prm.box_margin,
         )
-        ref = np.vstack([r_lead, ref])
-        gaps, normals, fresh = prox.update(p)  # at most one nearest query, all UAVs at once
-        if hist1 is None:
-            hist1 = hist2 = ref
-        acc_fd = (ref - 2.0 * hist1 + hist2) / (dt * dt)
-        acc_ff = acc_ff + blend * (acc_fd - acc_ff)
-        v_ref = (ref - hist1) / dt + 0.5 * dt * acc_ff
+        floor = 1.0 / math.sqrt(2.0 * prm.l_rep)  # A: the UAVs stay outside it (PAPER.md 1)
+        return cls(
+            params=prm,
+            limits=lim,
+            target=target,
+            guide=guide,
+            arms=Arms.of(slot),
+            space=space,
+            gains=receding_gains(prm),
+            frame=formation.FrameLimits.of(slot, lim, prm),
+            hard=HardBounds(world=world, clearance=clearance, floor=floor, lo=lo, hi=hi),
+        )
 
-        e = p - ref
-        e_s = fields.saturate(e, prm.d_att)
-        w = v - v_ref
-        q = (
-            fields.obstacle_repulsion(gaps, normals, prm.k_rep, prm.l_rep, prm.d_safe)
-            if fresh.any()
-            else 0.0
-        )
-        f_uav, nearest_uav = fields.uav_repulsion(
-            p,
-            separation=lim.separation,
-            k=prm.k_rep_uav,
-            l=prm.l_rep_uav,
-            d_safe=prm.d_safe_uav,
-            fallback=ref - p,
-        )
-        q = q + f_uav + gains.g * e_s  # attraction: G e_sat (Eq. 11)
-        u_sub = np.clip(-(ks_e * e_s + ks_w * w), -prm.u_max, prm.u_max)  # Eqs. 24-25
-        u = u_sub - (l_e * e_s + l_w * w) + acc_ff + prm.kz * v_ref  # Eq. 22, feed-forward
-        a_cmd = govern_speed(q + u - prm.kz * v, v, lim, SPEED_TAU)
-        # jerk bound on the command (the hard constraints below still act at once)
-        a_cmd = a_prev + np.clip(a_cmd - a_prev, -prm.jerk_max * dt, prm.jerk_max * dt)
-        a = constrain_step(
-            a_cmd, v, p, dt=dt, limits=lim, gaps=gaps, normals=normals, floor=floor, lo=lo, hi=hi
-        )
-        a_prev = a
 
-        infl = (gaps < prm.d_safe).any(axis=0)
-        infl[1:] |= (nearest_uav[1:] - lim.separation < prm.d_safe_uav) | moved
-        out_p[k], out_v[k], out_a[k], out_r[k], out_inf[k] = p, v, a, ref, infl
-        out_raw[k] = np.vstack([r_lead, raw])
-        if not np.all(np.isfinite(a)):
-            i = int(np.flatnonzero(~np.isfinite(a).all(axis=1))[0])
-            raise LoopError("non-finite acceleration", i, k * dt, p[i])
+@dataclass(frozen=True)
+class LoopState:
+    """What one step hands the next."""
 
-        at_end = s_ref >= guide.length - 1e-9
-        reached = bool(np.linalg.norm(p[0] - target) <= prm.arrive_tol)
-        if at_end and reached and np.all(np.linalg.norm(v, axis=1) < prm.settle_speed):
-            settled = True
+    p: np.ndarray  # (U, 3) m
+    v: np.ndarray  # (U, 3) m/s
+    a: np.ndarray  # (U, 3) m/s^2, applied the step before (the jerk bound's reference)
+    lead: LeaderReference  # the leader's reference on the guide path
+    frame: formation.FrameState  # the slot frame (virtual velocity rigid body, Eqs. 5-7)
+    fold: ArmFold  # the arms' fold out of the weather cylinders
+    history: ReferenceHistory  # the last references (their finite differences)
+
+    @classmethod
+    def start(cls, mission: Mission, starts: np.ndarray) -> LoopState:
+        """At rest at the starts (U, 3) m, the frame along the guide path's first tangent."""
+        lead = LeaderReference.start(mission.guide)
+        frame = formation.FrameState(*formation.angles_of(lead.tangent, mission.frame.theta_max))
+        p = starts.copy()
+        zero = np.zeros_like(p)  # the UAVs start at rest, with no acceleration
+        fold, history = ArmFold.unfolded(mission.arms), ReferenceHistory.at_rest(p.shape[0])
+        return cls(p, zero, zero.copy(), lead, frame, fold, history)
+
+
+def run(scenario, world, *, progress=None) -> Trace:
+    """Plan the scenario on ``world`` (a ``terrain.world.World``)."""
+    m = Mission.of(scenario, world)
+    prm, dt, n_uav = m.params, m.params.dt, scenario.starts.shape[0]
+    s = LoopState.start(m, scenario.starts)
+    prox = Proximity(world, m.hard.clearance, n_uav, 1 + len(scenario.zones), prm.d_safe)
+    n_max = math.ceil(prm.t_max / dt) + 1
+    rec, every, events = Recorder(n_max, n_uav), max(1, n_max // 200), 0
+    for k in range(n_max):
+        wing = wingman_targets(s.p[0], s.frame, s.fold, m.arms, m.space, dt)
+        ref = np.vstack([s.lead.point, wing.target])
+        near = prox.update(s.p)  # at most one nearest query, all UAVs at once
+        motion = reference_motion(s.history, ref, dt)
+        e = s.p - ref
+        e_sat = fields.saturate(e, prm.d_att)
+        q, nearest_uav = potential_force(s.p, ref, e_sat, near, m.gains.g, prm, m.limits)
+        w = s.v - motion.velocity
+        u = additional_force(e_sat, w, motion.velocity, motion.acceleration, m.gains, prm)
+        a = constrained_acceleration(q, u, s.p, s.v, s.a, near, prm, m.limits, m.hard)
+        infl = under_influence(near.gaps, nearest_uav, wing.moved, prm, m.limits)
+        rec.record(k, s.p, s.v, a, ref, np.vstack([s.lead.point, wing.raw]), infl)
+        check_finite(a, s.p, k * dt)
+        reached = leader_arrived(s.p[0], m.target, prm.arrive_tol)
+        settled = mission_complete(s.lead, m.guide, reached, s.v, prm.settle_speed)
+        if settled or k == n_max - 1:
             break
-        if k == n_max - 1:
-            break
-
-        p_new = p + dt * v + 0.5 * dt * dt * a
-        v_new = v + dt * a
-        step = p_new - p
-        predicted = np.where(
-            fresh,
-            gaps + np.einsum("kui,ui->ku", normals, step),
-            gaps - np.sqrt(np.sum(step * step, axis=1)),
-        )
-        p_new, v_new, n_ev = enforce_positions(
-            p_new, v_new, world, predicted, clearance=clearance, floor=floor, lo=lo, hi=hi
-        )
-        events += n_ev
-
-        # The leader's reference: cruise, slowed by the leader's own lag and the wingmen's.
-        fwd = formation.rotation(frame.psi, 0.0)[:, 0]
-        lag = (ref[1:] - p[1:]) @ fwd
-        lag = np.where(moved, 0.0, lag)
-        wait = _ramp(float(lag.max()) if lag.size else 0.0, prm.wait_lag)
-        leash = _ramp(float(np.linalg.norm(e[0])), prm.leash)
-        s_next = min(s_ref + sdot * dt, guide.length)
-        _, tan_next, cap = guide.at(s_next)
-        sdot = min(
-            cap, max(sdot - prm.ref_accel * dt, min(sdot + prm.ref_accel * dt, cap * wait * leash))
-        )
-        s_ref = s_next
-        if s_ref >= guide.length - 1e-9:
-            sdot = 0.0
-
-        direction = formation.frame_direction(v_new[0], tan_next, prm.frame_speed_min)
-        psi_d, theta_d = formation.angles_of(direction, theta_max)
-        frame = frame.follow(psi_d, theta_d, dt=dt, rate_max=rate_max, accel_max=prm.frame_accel)
-        hist2, hist1 = hist1, ref
-        p, v = p_new, v_new
+        p, v, n_events = integrate(s.p, s.v, a, near, dt, m.hard)
+        events += n_events
+        lag = wingmen_lag(ref, s.p, s.frame, wing.moved)
+        lead = advance_leader_reference(s.lead, m.guide, dt, lag, float(np.linalg.norm(e[0])), prm)
+        frame = formation.follow_leader(s.frame, v[0], lead.tangent, m.frame, dt)
+        s = LoopState(p, v, a, lead, frame, wing.fold, motion.history)
         if progress is not None and k % every == 0:
-            progress(min(1.0, s_ref / max(guide.length, 1e-9)))
-
-    n = k + 1
+            progress(min(1.0, lead.s / max(m.guide.length, 1e-9)))
     if progress is not None:
         progress(1.0)
-    return Trace(
-        t=np.arange(n) * dt,
-        p=_uav_first(out_p[:n]),
-        v=_uav_first(out_v[:n]),
-        a=_uav_first(out_a[:n]),
-        target=_uav_first(out_r[:n]),
-        raw_target=_uav_first(out_raw[:n]),
-        influence=out_inf[:n].T.copy(),
+    return rec.trace(
+        k + 1,
+        dt,
         reached=reached,
         settled=settled,
-        guide=guide,
+        guide=m.guide,
         hard_events=events,
         queries=prox.queries,
     )
 
 
-def _ramp(x: float, x0: float) -> float:
-    """1 for x <= x0/2, falling linearly to 0 at x = x0."""
-    return min(1.0, max(0.0, 2.0 - 2.0 * x / x0))
+def under_influence(
+    gaps: np.ndarray,
+    nearest_uav: np.ndarray,
+    moved: np.ndarray,
+    params: PlannerParams,
+    limits: Limits,
+) -> np.ndarray:
+    """(U,) bool: within d_safe of an obstacle (gaps (K, U) m); a wingman also within
+    d_safe_uav of another UAV's separation (nearest_uav (U,) m, the distance to the nearest
+    other UAV), or with its target moved out of an obstacle (moved (W,) bool)."""
+    infl = (gaps < params.d_safe).any(axis=0)
+    infl[1:] |= (nearest_uav[1:] - limits.separation < params.d_safe_uav) | moved
+    return infl
 
 
-def _uav_first(a: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(np.swapaxes(a, 0, 1))
+def check_finite(a: np.ndarray, p: np.ndarray, time: float) -> None:
+    """Raise ``LoopError`` for the first UAV whose acceleration a (U, 3) is not finite."""
+    if not np.all(np.isfinite(a)):
+        i = int(np.flatnonzero(~np.isfinite(a).all(axis=1))[0])
+        raise LoopError("non-finite acceleration", i, time, p[i])
+
+
+def leader_arrived(p_lead: np.ndarray, target: np.ndarray, tol: float) -> bool:
+    """Whether the leader at p_lead (3,) m is within ``tol`` m of the mission target (3,)."""
+    return bool(np.linalg.norm(p_lead - target) <= tol)
+
+
+def mission_complete(
+    lead: LeaderReference, guide: GuidePath, reached: bool, v: np.ndarray, settle_speed: float
+) -> bool:
+    """The stop test: the leader's reference at the end of the guide path, the leader at the
+    target (``reached``) and every UAV slower than ``settle_speed`` m/s (v (U, 3))."""
+    return lead.at_end(guide) and reached and bool(np.all(np.linalg.norm(v, axis=1) < settle_speed))

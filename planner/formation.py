@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from contract.planning import FormationSpec
+from contract.planning import FormationSpec, Limits, PlannerParams
 
 
 def slots(spec: FormationSpec, n_wingmen: int) -> np.ndarray:
@@ -105,6 +105,44 @@ class FrameState:
 
 
 _TAU = 20.0  # s, time constant of the frame's final approach to the desired angles
+
+
+@dataclass(frozen=True)
+class FrameLimits:
+    """How the slot frame may move (``follow_leader``)."""
+
+    rate_max: float  # rad/s, of each angle (``frame_rate_max``)
+    accel_max: float  # rad/s^2, of each angle
+    theta_max: float  # rad, the largest inclination (that of the limits' v_v / v_h)
+    speed_min: float  # m/s, below it the guide path's tangent blends into the direction
+
+    @classmethod
+    def of(cls, slot: np.ndarray, limits: Limits, params: PlannerParams) -> FrameLimits:
+        """For slots (W, 3) m under the scenario's ``[limits]`` and ``[planner]``."""
+        v_h, v_v = limits.v_horizontal, limits.v_vertical
+        return cls(
+            rate_max=frame_rate_max(slot, v_h, v_v, params.cruise_fraction),
+            accel_max=params.frame_accel,
+            theta_max=math.atan2(v_v, v_h),
+            speed_min=params.frame_speed_min,
+        )
+
+
+def follow_leader(
+    frame: FrameState, v_lead: np.ndarray, tangent: np.ndarray, limits: FrameLimits, dt: float
+) -> FrameState:
+    """One step of the slot frame toward the leader's direction of flight.
+
+    The direction is ``frame_direction(v_lead, tangent, speed_min)``: the leader's velocity
+    (3,) m/s, blended at low speed with the guide path's ``tangent`` (3,) at the leader's
+    reference; its inclination is clipped to +-theta_max, and the frame follows it with
+    ``FrameState.follow`` at the limits' rate and angular acceleration.
+    """
+    direction = frame_direction(v_lead, tangent, limits.speed_min)
+    psi_des, theta_des = angles_of(direction, limits.theta_max)
+    return frame.follow(
+        psi_des, theta_des, dt=dt, rate_max=limits.rate_max, accel_max=limits.accel_max
+    )
 
 
 def frame_rate_max(slot: np.ndarray, v_h: float, v_v: float, cruise_fraction: float) -> float:

@@ -12,7 +12,17 @@ obstacle (the simple scenario) that is almost never; near the terrain it is ever
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
+
+
+class Nearby(NamedTuple):
+    """The obstacles at the UAVs for one step (K = 1 + Z obstacles, terrain first)."""
+
+    gaps: np.ndarray  # (K, U) m, to each obstacle (the terrain's less the clearance)
+    normals: np.ndarray  # (K, U, 3) outward unit normals at the nearest points
+    fresh: np.ndarray  # (U,) bool, queried now (else each gap is a lower bound >= reach)
 
 
 class Proximity:
@@ -31,7 +41,7 @@ class Proximity:
         self.queries = 0  # number of world.nearest calls
         self.points = 0  # number of points queried in all
 
-    def update(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def update(self, p: np.ndarray) -> Nearby:
         """Gaps (K, U) m and normals (K, U, 3) at positions p (U, 3), and which UAVs were
         queried now (U,) bool. For the others the gap returned is its lower bound (>= reach)."""
         moved = np.sqrt(np.sum((p - self.at) ** 2, axis=1))
@@ -48,4 +58,4 @@ class Proximity:
             gaps[:, idx] = fresh
             self.queries += 1
             self.points += idx.size
-        return gaps, self.normal, due
+        return Nearby(gaps, self.normal, due)

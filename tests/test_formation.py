@@ -93,3 +93,31 @@ def test_frame_turns_with_bounded_rate_and_angular_acceleration():
     for _ in range(2000):
         g = g.follow(-3.1, 0.0, dt=0.1, rate_max=0.01, accel_max=2e-4)
     assert abs((g.psi + 3.1 + math.pi) % (2 * math.pi) - math.pi) < 1e-3
+
+
+def test_frame_limits_of_the_default_formation():
+    from contract.planning import Limits, PlannerParams
+
+    s = formation.slots(FormationSpec(), 4)  # the outermost slots 400 m from the leader
+    lim, prm = Limits(), PlannerParams()
+    f = formation.FrameLimits.of(s, lim, prm)
+    # half the margin between the cruise speed (half the limits) and the limits, at 400 m
+    assert f.rate_max == pytest.approx(0.5 * 0.5 * 5.0 / 400.0)
+    assert f.theta_max == pytest.approx(math.atan(5.0 / 10.0))
+    assert f.accel_max == prm.frame_accel and f.speed_min == prm.frame_speed_min
+
+
+def test_follow_leader_turns_the_frame_toward_the_leader_velocity():
+    limits = formation.FrameLimits(rate_max=0.01, accel_max=2e-4, theta_max=0.3, speed_min=1.0)
+    f = formation.FrameState(0.0, 0.0)
+    north, east = np.array([0.0, 8.0, 8.0]), np.array([1.0, 0.0, 0.0])
+    one = formation.follow_leader(f, north, east, limits, 0.1)
+    # one step of FrameState.follow toward the velocity's direction, inclination clipped
+    assert one == f.follow(math.pi / 2, 0.3, dt=0.1, rate_max=0.01, accel_max=2e-4)
+    for _ in range(6000):
+        f = formation.follow_leader(f, north, east, limits, 0.1)
+    assert f.psi == pytest.approx(math.pi / 2, abs=1e-3) and f.theta == pytest.approx(0.3)
+    # at rest the frame turns to the guide path's tangent instead
+    for _ in range(6000):
+        f = formation.follow_leader(f, np.zeros(3), east, limits, 0.1)
+    assert f.psi == pytest.approx(0.0, abs=1e-3) and f.theta == pytest.approx(0.0, abs=1e-3)

@@ -138,3 +138,62 @@ def test_dome_push_is_continuous():
     assert np.all(np.linalg.norm(out, axis=1) >= 300.0 + 30.0 - 1e-9)
     assert np.abs(np.diff(out, axis=0)).max() < 5.0  # 0.5 m apart in, a few metres out
     assert pytest.approx(out[0]) == pts[0]
+
+
+def test_follow_fold_bounds_the_tip_and_unfolds_exactly():
+    from planner.steering import FOLD_ACCEL, FOLD_SPEED, ArmFold, Arms, follow_fold
+
+    arms = Arms.of(formation.slots(FormationSpec(), 4))
+    assert np.allclose(arms.length, 400.0) and np.allclose(arms.own, math.radians(60.0))
+    fold, dt = ArmFold.unfolded(arms), 0.1
+    # one step by hand: the critically damped pull 0.25 * -0.1 rad/s^2 exceeds the tip's
+    # 0.5 m/s^2 at 400 m (1.25e-3 rad/s^2), so it is clipped there
+    one = follow_fold(fold, arms.own - 0.1, arms, dt)
+    assert np.allclose(one.rate, -dt * FOLD_ACCEL / 400.0)
+    assert np.allclose(one.angle, arms.own - dt * dt * FOLD_ACCEL / 400.0)
+    folds = [fold]
+    for _ in range(3000):
+        folds.append(follow_fold(folds[-1], arms.own - np.array([0.0, 1.0]), arms, dt))
+    for _ in range(6000):
+        folds.append(follow_fold(folds[-1], arms.own, arms, dt))
+    rate = np.array([f.rate for f in folds])
+    assert np.abs(rate * arms.length).max() <= FOLD_SPEED + 1e-12
+    assert np.abs(np.diff(rate, axis=0) / dt * arms.length).max() <= FOLD_ACCEL + 1e-9
+    assert np.array_equal(rate[:, 0], np.zeros(len(folds)))  # the right arm was never asked
+    assert min(f.angle[1] for f in folds) < arms.own[1] - 0.9  # the left one folded
+    assert np.array_equal(folds[-1].angle, arms.own) and np.array_equal(folds[-1].rate, [0, 0])
+
+
+def test_wingman_targets_in_free_space_are_eq8():
+    from planner.steering import ArmFold, Arms, TargetSpace, wingman_targets
+
+    arms = Arms.of(formation.slots(FormationSpec(), 4))
+    space = TargetSpace(
+        bounds=targets.ZoneBounds.of((), None),
+        surface_height=lambda xy: np.zeros(np.shape(xy)[:-1]),
+        clearance=30.0,
+        margin=100.0,
+        lo=np.full(3, -1e4),
+        hi=np.full(3, 1e4),
+    )
+    lead, frame = np.array([100.0, 200.0, 500.0]), formation.FrameState(0.7, 0.1)
+    out = wingman_targets(lead, frame, ArmFold.unfolded(arms), arms, space, 0.1)
+    assert np.array_equal(out.raw, formation.virtual_targets(lead, frame, arms.slot))
+    assert np.allclose(out.target, out.raw, atol=1e-9) and not out.moved.any()
+    assert np.array_equal(out.fold.angle, arms.own) and np.array_equal(out.fold.rate, [0, 0])
+    # over a cylinder beside the left arm, the arm starts folding and its targets follow it
+    cyl = targets.ZoneBounds(
+        np.array([[-100.0, 380.0]]), np.array([100.0]), np.array([[0.0, 1000.0]]), np.array([False])
+    )
+    space = TargetSpace(cyl, space.surface_height, 30.0, 20.0, space.lo, space.hi)
+    lead, frame = np.zeros(3) + [0.0, 0.0, 500.0], formation.FrameState(0.0, 0.0)
+    out = wingman_targets(lead, frame, ArmFold.unfolded(arms), arms, space, 0.1)
+    assert out.fold.rate[1] < 0.0 and out.fold.angle[1] < arms.own[1]
+    assert abs(out.fold.rate[0]) < 1e-12
+    for _ in range(300):
+        out = wingman_targets(lead, frame, out.fold, arms, space, 0.1)
+    folded = lead + targets.folded_slots(arms.slot, arms.groups, out.fold.angle)
+    assert np.allclose(out.target, folded, atol=1e-9)
+    assert out.fold.angle[1] < arms.own[1] - 0.02  # a few degrees: the tip 5 m from the wall
+    assert out.moved[[1, 3]].all() and not out.moved[[0, 2]].any()  # the left arm's
+    assert cyl.cylinder_distance(out.target).min() >= 20.0  # the margin (the arm is clear)

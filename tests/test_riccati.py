@@ -165,3 +165,26 @@ def test_receding_gain_regulates_and_approaches_at_the_stated_speed():
         e, w = e + prm.dt * w + 0.5 * prm.dt**2 * acc, w + prm.dt * acc
         peak = min(peak, e)
     assert abs(e) < 1e-3 and peak > -0.05 * 5.0
+
+
+def test_additional_force_is_the_clipped_eq25_control_plus_feed_forward():
+    from planner.dynamics import additional_force
+
+    prm = PlannerParams()
+    gains = receding_gains(prm)
+    (ks_e, ks_w), (l_e, l_w) = gains.k_sub, gains.l
+    e = np.array([[1.0, 0.0, -2.0], [300.0, 0.0, 0.0]])  # the second one's u' saturates
+    w = np.array([[0.5, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    v_ref = np.array([[3.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    a_ref = np.array([[0.0, 0.1, 0.0], [0.0, 0.0, 0.0]])
+    u = additional_force(e, w, v_ref, a_ref, gains, prm)
+    # by hand, per axis: u' = -(k_sub . [e, w]) clipped to +-u_max, u = u' - L . [e, w] + ff
+    for i in range(2):
+        for ax in range(3):
+            sub = -(ks_e * e[i, ax] + ks_w * w[i, ax])
+            sub = min(prm.u_max, max(-prm.u_max, sub))
+            want = sub - (l_e * e[i, ax] + l_w * w[i, ax]) + a_ref[i, ax] + prm.kz * v_ref[i, ax]
+            assert u[i, ax] == pytest.approx(want, rel=1e-12, abs=1e-15)
+    assert -(ks_e * 300.0) < -prm.u_max  # the clipping did act on the far one
+    # unclipped, the force is the plain linear feedback u = -k x (k = k_sub + L)
+    assert u[0, 0] == pytest.approx(-(gains.k[0] * 1.0 + gains.k[1] * 0.5) + prm.kz * 3.0)

@@ -1,0 +1,163 @@
+"""One step of the point-mass model of Eq. 1 for all UAVs at once: force, constraints, motion.
+
+    a(k) = q(k) + u(k) - kz v(k),   q = repulsion + attraction,   u = the additional control
+
+- ``potential_force``: q, the repulsion of the terrain and the zones (and, on the wingmen, of
+  the other UAVs; paper Sec. 2.1, 3.3) plus the attraction G e_sat toward the reference (Eq. 11,
+  ``planner.fields``).
+- ``additional_force``: u, the receding-horizon Riccati feedback (``planner.riccati``): the
+  substituted control u' of Eq. 25 clipped per axis to u_max (Eq. 24), mapped back through
+  Eq. 22, plus the reference's acceleration and the drag at its velocity as feed-forward.
+- ``constrained_acceleration``: the speed governor, the jerk bound on the command, and the
+  hard constraints of ``planner.constraints.constrain_step``.
+- ``integrate``: Eq. 1, then the last-resort position enforcement.
+
+Shapes: p, v, a (U, 3) with row 0 the leader; gaps (K, U) and normals (K, U, 3) for K = 1 + Z
+obstacles (terrain first, ``planner.proximity``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from contract.planning import Limits, PlannerParams
+
+from . import fields
+from .constraints import constrain_step, enforce_positions, govern_speed
+from .proximity import Nearby
+from .riccati import Gains
+
+SPEED_TAU = 1.0  # s, time constant of the approach to a speed limit (constraints.govern_speed)
+
+
+@dataclass(frozen=True)
+class HardBounds:
+    """Where the hard constraints stand (``planner.constraints``)."""
+
+    world: object  # terrain.world.World, for the exact checks of the last resort
+    clearance: float  # m, above the terrain
+    floor: float  # m, the least gap to an obstacle: A = 1/sqrt(2 l_rep) (PAPER.md sec. 1)
+    lo: np.ndarray  # (3,) m, the world box
+    hi: np.ndarray  # (3,) m
+
+
+def potential_force(
+    p: np.ndarray,
+    ref: np.ndarray,
+    e_sat: np.ndarray,
+    near: Nearby,
+    g: float,
+    params: PlannerParams,
+    limits: Limits,
+) -> tuple[np.ndarray, np.ndarray]:
+    """q (U, 3) m/s^2: repulsion (obstacles; other UAVs on the wingmen) + attraction G e_sat.
+
+    ref (U, 3) m: the references; e_sat (U, 3) m: the error p - ref saturated at d_att
+    (``fields.saturate``); g 1/s^2: the frozen attraction G = g I. When no UAV was queried
+    this step (``near.fresh``), every gap is a lower bound beyond d_safe and no obstacle
+    pushes. Also returns each UAV's distance to its nearest other UAV (U,) m.
+    """
+    q = (
+        fields.obstacle_repulsion(
+            near.gaps, near.normals, params.k_rep, params.l_rep, params.d_safe
+        )
+        if near.fresh.any()
+        else 0.0
+    )
+    f_uav, nearest_uav = fields.uav_repulsion(
+        p,
+        separation=limits.separation,
+        k=params.k_rep_uav,
+        l=params.l_rep_uav,
+        d_safe=params.d_safe_uav,
+        fallback=ref - p,
+    )
+    return q + f_uav + g * e_sat, nearest_uav  # attraction: G e_sat (Eq. 11)
+
+
+def additional_force(
+    e_sat: np.ndarray,
+    w: np.ndarray,
+    ref_velocity: np.ndarray,
+    ref_acceleration: np.ndarray,
+    gains: Gains,
+    params: PlannerParams,
+) -> np.ndarray:
+    """u (U, 3) m/s^2: the optimal additional force with its feed-forward.
+
+    x = [e_sat, w] per axis (e_sat (U, 3) m, the relative velocity w = v - v_ref (U, 3) m/s):
+    u' = clip(-k_sub x, +-u_max) (Eqs. 24-25), u = u' - L x (Eq. 22), plus the reference's
+    acceleration and kz v_ref, so that the drag and the target's motion are compensated.
+    """
+    ks_e, ks_w = gains.k_sub
+    l_e, l_w = gains.l
+    u_sub = np.clip(-(ks_e * e_sat + ks_w * w), -params.u_max, params.u_max)  # Eqs. 24-25
+    return u_sub - (l_e * e_sat + l_w * w) + ref_acceleration + params.kz * ref_velocity
+
+
+def constrained_acceleration(
+    q: np.ndarray,
+    u: np.ndarray,
+    p: np.ndarray,
+    v: np.ndarray,
+    a_prev: np.ndarray,
+    near: Nearby,
+    params: PlannerParams,
+    limits: Limits,
+    hard: HardBounds,
+) -> np.ndarray:
+    """The acceleration (U, 3) m/s^2 applied from (p, v): a = q + u - kz v, constrained.
+
+    In order: the speed governor (``govern_speed``, time constant SPEED_TAU); the jerk bound
+    |a - a_prev| <= jerk_max dt per axis on the command (a_prev: the acceleration applied the
+    step before); the hard constraints of ``constrain_step`` (overload, braking envelopes of
+    the obstacles at the floor gap and of the box, speed limits), which act at once.
+    """
+    dt = params.dt
+    a_cmd = govern_speed(q + u - params.kz * v, v, limits, SPEED_TAU)
+    # jerk bound on the command (the hard constraints below still act at once)
+    a_cmd = a_prev + np.clip(a_cmd - a_prev, -params.jerk_max * dt, params.jerk_max * dt)
+    return constrain_step(
+        a_cmd,
+        v,
+        p,
+        dt=dt,
+        limits=limits,
+        gaps=near.gaps,
+        normals=near.normals,
+        floor=hard.floor,
+        lo=hard.lo,
+        hi=hard.hi,
+    )
+
+
+def integrate(
+    p: np.ndarray, v: np.ndarray, a: np.ndarray, near: Nearby, dt: float, hard: HardBounds
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Eq. 1 from (p, v) under a for dt, then ``enforce_positions`` (the last resort).
+
+    The gaps at the new positions are predicted to first order for the UAVs queried this step
+    (along each obstacle's normal) and as a lower bound (gap - |step|) for the others, so that
+    only the UAVs that may have come near a floor are checked exactly. Returns the new
+    positions (U, 3) m, velocities (U, 3) m/s and the number of projections made.
+    """
+    p_new = p + dt * v + 0.5 * dt * dt * a
+    v_new = v + dt * a
+    step = p_new - p
+    predicted = np.where(
+        near.fresh,
+        near.gaps + np.einsum("kui,ui->ku", near.normals, step),
+        near.gaps - np.sqrt(np.sum(step * step, axis=1)),
+    )
+    return enforce_positions(
+        p_new,
+        v_new,
+        hard.world,
+        predicted,
+        clearance=hard.clearance,
+        floor=hard.floor,
+        lo=hard.lo,
+        hi=hard.hi,
+    )
