@@ -25,14 +25,18 @@ Choices the paper leaves open, made here:
   by < 1e-9 relative for a 10x larger weight, see the tests).
 - **Horizon**: receding, n = horizon / dt steps, the same every step: each step applies the first
   gain of an n-step problem whose target is the current (moving) target, so one gain serves all
-  steps and all UAVs. The horizon must be finite: without the terminal condition the cost asks
-  only for a short path, and the infinite-horizon answer (``scipy.linalg.solve_discrete_are``,
-  to which the recursion converges) merely softens the APF spring; it is the terminal condition
-  over a finite horizon that makes the optimal force bring the UAV to its target within about
+  steps and all UAVs. That gain is written as in Eq. 25, with P^-1(1): P(1) is invertible for
+  n >= 2 (only P(n), the terminal weight, is singular: v(n) is free), and it equals the
+  recursion's own K(0) to float rounding (a relative 4e-16 for the defaults, see the tests).
+  The horizon must be finite: without the terminal condition the cost asks only for a short
+  path, and the infinite-horizon answer (``scipy.linalg.solve_discrete_are``, to which the
+  recursion converges) merely softens the APF spring; it is the terminal condition over a
+  finite horizon that makes the optimal force bring the UAV to its target within about
   ``horizon`` seconds along a straight relative path.
 - **Moving targets** (the wingmen's T*_i, the leader's reference on its guide path): X is taken
   relative to the target's own motion, so the same Riccati solution applies; the target's
-  acceleration and the drag at its velocity are added as a feed-forward (``planner.step``).
+  acceleration and the drag at its velocity are added as a feed-forward
+  (``planner.dynamics.additional_force``).
 
 The clipping of Eq. 24 acts on the substituted control u' of Eq. 22, which is then mapped back:
 u = u' - R2^-1 S2' X.
@@ -161,21 +165,18 @@ def approach_speed(k: np.ndarray, g: float, kz: float, d_att: float) -> float:
 
 
 def receding_gains(params: PlannerParams) -> Gains:
-    """The per-axis gain applied every step (first gain of the n-step problem, n = horizon/dt)."""
-    return _gains(
-        params.dt, params.kz, params.k_att, params.d_att, params.alpha, params.beta, params.horizon
-    )
-
-
-def _gains(dt, kz, k_att, d_att, alpha, beta, horizon) -> Gains:
-    g = -2.0 * k_att
-    lq = paper_lq(dt, kz, g, alpha, beta)
-    sub, l_map = remove_cross_term(lq)
-    n = max(1, round(horizon / dt))
-    p = terminal_weight(alpha)
-    k_sub = np.zeros((1, 2))
-    for _ in range(n):
-        p, k_sub = riccati_step(sub, p)
-    k_sub, l_row = k_sub[0], l_map[0]
+    """The per-axis gain applied every step: the first gain of the n-step problem (n =
+    horizon / dt) with the terminal condition p(n) = T (``terminal_weight``), G frozen at the
+    quadratic attraction (Eq. 11).
+    """
+    g = -2.0 * params.k_att
+    sub, l_map = remove_cross_term(paper_lq(params.dt, params.kz, g, params.alpha, params.beta))
+    n = max(1, round(params.horizon / params.dt))
+    ps, ks = riccati_recursion(sub, terminal_weight(params.alpha), n)
+    # Eq. 25 needs P(1) invertible: true for n >= 2; for n = 1, P(1) = P(n) is singular
+    k_sub = gain_eq25(sub, ps[1])[0] if n > 1 else ks[0, 0]
+    l_row = l_map[0]
     k = k_sub + l_row
-    return Gains(k_sub=k_sub, l=l_row, k=k, g=g, approach=approach_speed(k, g, kz, d_att))
+    return Gains(
+        k_sub=k_sub, l=l_row, k=k, g=g, approach=approach_speed(k, g, params.kz, params.d_att)
+    )

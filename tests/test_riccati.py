@@ -10,7 +10,6 @@ from contract.planning import PlannerParams
 from planner.riccati import (
     LQ,
     TERMINAL_WEIGHT,
-    _gains,
     approach_speed,
     gain_eq25,
     paper_lq,
@@ -96,6 +95,26 @@ def test_eq25_is_the_same_gain():
     assert np.allclose(gain_eq25(sub, p_next), k, rtol=1e-9, atol=1e-12)
 
 
+@pytest.mark.parametrize(
+    ("dt", "horizon"), [(0.1, 10.0), (0.25, 10.0), (0.05, 2.0), (0.1, 0.2), (0.1, 0.1)]
+)
+def test_the_planner_gain_is_eq25_from_p1_and_equals_the_recursion(dt, horizon):
+    # receding_gains writes the first gain as Eq. 25 with P^-1(1); it is the recursion's K(0)
+    prm = PlannerParams(dt=dt, horizon=horizon)
+    gains = receding_gains(prm)
+    sub, l_map = remove_cross_term(paper_lq(dt, prm.kz, -2.0 * prm.k_att, prm.alpha, prm.beta))
+    n = max(1, round(horizon / dt))
+    ps, ks = riccati_recursion(sub, terminal_weight(prm.alpha), n)
+    assert np.allclose(gains.k_sub, ks[0, 0], rtol=1e-12, atol=0.0)
+    assert np.array_equal(gains.l, l_map[0]) and np.array_equal(gains.k, gains.k_sub + gains.l)
+    if n > 1:
+        assert np.array_equal(gains.k_sub, gain_eq25(sub, ps[1])[0])
+        assert np.linalg.cond(ps[1]) < 1e6  # P(1) invertible: Eq. 25 is well defined
+    else:  # P(1) = P(n), the terminal weight, is singular: the recursion's form
+        assert np.array_equal(gains.k_sub, ks[0, 0])
+        assert np.linalg.matrix_rank(ps[1]) == 1
+
+
 def test_cross_term_substitution_preserves_the_cost():
     # Eq. 22: with u' = u + R^-1 S' X the stage cost and the dynamics are unchanged.
     lq = paper_lq(dt=0.1, kz=0.02, g=-0.004, alpha=1.0, beta=0.05)
@@ -123,7 +142,9 @@ def test_the_paper_cost_is_the_path_and_energy_of_eq3():
 
 
 def test_terminal_weight_is_hard():
-    base = _gains(0.1, 0.02, 2e-3, 80.0, 1.0, 0.05, 10.0)
+    base = receding_gains(
+        PlannerParams(dt=0.1, kz=0.02, k_att=2e-3, d_att=80.0, alpha=1.0, beta=0.05, horizon=10.0)
+    )
     lq = paper_lq(0.1, 0.02, -4e-3, 1.0, 0.05)
     sub, l_map = remove_cross_term(lq)
     p = 10.0 * terminal_weight(1.0)
