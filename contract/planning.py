@@ -41,9 +41,12 @@ class PlannerParams:
     """``[planner]``: time step and the field and cost coefficients (PAPER.md section 1).
 
     Groups: the point-mass model (Eq. 1), the potential fields (Sec. 2.1), the cost and the
-    Riccati horizon (Eqs. 3, 9-26), the mission logic (cruise, waiting for the wingmen, the
-    virtual velocity frame of Eqs. 5-8) and the global guide path (our dead-zone remedy, see
-    ``planner.guide``). Every default is tuned on the paper's two scenarios.
+    Riccati horizon (Eqs. 3, 9-26), the smoothness of the command, the mission logic (cruise,
+    waiting for the wingmen, the virtual velocity frame of Eqs. 5-8), the folding of the V's
+    arms out of weather cylinders (Remark 1) and the global guide path (our dead-zone remedy,
+    see ``planner.guide``). Every default is tuned on the paper's two scenarios. The numerical
+    internals of the methods (search resolutions, tolerances) are module constants of
+    ``planner``, each with the reason for its value.
     """
 
     dt: float = field(default=0.1, metadata={"gt": 0.0})  # s, planner time step
@@ -78,7 +81,14 @@ class PlannerParams:
     beta: float = field(default=0.05, metadata={"gt": 0.0})  # s^4/m^2, weight of |u(k)|^2
     horizon: float = field(default=10.0, metadata={"gt": 0.0})  # s, Riccati horizon n dt
     u_max: float = field(default=2.5, metadata={"gt": 0.0})  # m/s^2, per-axis bound (Eq. 24)
+
+    # Smoothness of the command (planner.dynamics) and of the references' feed-forward
+    # (planner.steering.reference_motion): the speed approaches a limit exponentially instead
+    # of hitting the hard clip; the finite-difference acceleration of the references is
+    # low-passed (0: not filtered).
     jerk_max: float = field(default=5.0, metadata={"gt": 0.0})  # m/s^3, per axis, on the command
+    speed_tau: float = field(default=1.0, metadata={"gt": 0.0})  # s, approach to a speed limit
+    ff_tau: float = field(default=0.3, metadata={"ge": 0.0})  # s, low-pass of the references' acc.
 
     # Mission logic: the leader's reference runs along the guide path at a fraction of the
     # limits, slows while it lags or while a wingman is behind its slot, and stops at T.
@@ -88,16 +98,31 @@ class PlannerParams:
     wait_lag: float = field(default=150.0, metadata={"gt": 0.0})  # m, wingman lag that halts it
     frame_speed_min: float = field(default=1.0, metadata={"gt": 0.0})  # m/s, at-rest blend speed
     frame_accel: float = field(default=2.0e-4, metadata={"gt": 0.0})  # rad/s^2, frame ang. accel
+    # rad/s, the frame's rate never exceeds this (a small formation's bound; a large one's is
+    # set by its slots' extra speed, planner.formation.frame_rate_max)
+    frame_rate_cap: float = field(default=0.2, metadata={"gt": 0.0})
+    frame_tau: float = field(default=20.0, metadata={"gt": 0.0})  # s, frame's final approach
     # m, how far moved virtual targets keep from zones and above terrain + clearance: d_safe +
     # the 20 m of planner.targets.soft_floor, so a wingman at its target feels no repulsion
     target_margin: float = field(default=100.0, metadata={"ge": 0.0})
     box_margin: float = field(default=10.0, metadata={"ge": 0.0})  # m, targets inside the box
+
+    # Arm folding (planner.targets.fold_arms, Remark 1): an arm of the V that would cut into a
+    # weather cylinder folds back toward the leader's wake, at most to fold_min_deg from the
+    # backward axis (negative: past it, onto the other side; the default is 30 deg short of
+    # the herringbone's other arm), following with a critically damped second-order response
+    # of bandwidth fold_omega whose outermost slot moves with at most fold_speed, fold_accel.
+    fold_omega: float = field(default=0.5, metadata={"gt": 0.0})  # rad/s
+    fold_speed: float = field(default=4.0, metadata={"gt": 0.0})  # m/s
+    fold_accel: float = field(default=0.5, metadata={"gt": 0.0})  # m/s^2
+    fold_min_deg: float = field(default=-30.0, metadata={"ge": -90.0, "lt": 90.0})  # deg
 
     # Global guide path (planner.guide): Dijkstra on a 3-D grid, then string pulling; the
     # margin is halved until a path exists (narrow passages).
     grid_xy: float = field(default=50.0, metadata={"gt": 0.0})  # m, horizontal cell
     grid_z: float = field(default=25.0, metadata={"gt": 0.0})  # m, vertical cell
     guide_margin: float = field(default=80.0, metadata={"ge": 0.0})  # m, its gap to obstacles
+    guide_radius: float = field(default=300.0, metadata={"gt": 0.0})  # m, arcs at its corners
 
     # Ends of the mission.
     settle_speed: float = field(default=0.05, metadata={"gt": 0.0})  # m/s, "at rest"

@@ -98,6 +98,7 @@ class Mission:
             h_xy=prm.grid_xy,
             h_z=prm.grid_z,
             margin=prm.guide_margin,
+            radius=prm.guide_radius,
             cruise_h=prm.cruise_fraction * lim.v_horizontal,
             cruise_v=prm.cruise_fraction * lim.v_vertical,
             accel=prm.ref_accel,
@@ -117,7 +118,7 @@ class Mission:
             limits=lim,
             target=target,
             guide=guide,
-            arms=Arms.of(slot),
+            arms=Arms.of(slot, prm),
             space=space,
             gains=receding_gains(prm),
             frame=formation.FrameLimits.of(slot, lim, prm),
@@ -160,7 +161,7 @@ def run(scenario, world, *, progress=None) -> Trace:
         wing = wingman_targets(s.p[0], s.frame, s.fold, m.arms, m.space, dt)
         ref = np.vstack([s.lead.point, wing.target])
         near = prox.update(s.p)  # at most one nearest query, all UAVs at once
-        motion = reference_motion(s.history, ref, dt)
+        motion = reference_motion(s.history, ref, dt, prm.ff_tau)
         e = s.p - ref
         e_sat = fields.saturate(e, prm.d_att)
         q, nearest_uav = potential_force(s.p, ref, e_sat, near, m.gains.g, prm, m.limits)

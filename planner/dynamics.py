@@ -29,8 +29,6 @@ from .constraints import constrain_step, enforce_positions, govern_speed
 from .proximity import Nearby
 from .riccati import Gains
 
-SPEED_TAU = 1.0  # s, time constant of the approach to a speed limit (constraints.govern_speed)
-
 
 @dataclass(frozen=True)
 class HardBounds:
@@ -110,13 +108,13 @@ def constrained_acceleration(
 ) -> np.ndarray:
     """The acceleration (U, 3) m/s^2 applied from (p, v): a = q + u - kz v, constrained.
 
-    In order: the speed governor (``govern_speed``, time constant SPEED_TAU); the jerk bound
+    In order: the speed governor (``govern_speed``, time constant speed_tau); the jerk bound
     |a - a_prev| <= jerk_max dt per axis on the command (a_prev: the acceleration applied the
     step before); the hard constraints of ``constrain_step`` (overload, braking envelopes of
     the obstacles at the floor gap and of the box, speed limits), which act at once.
     """
     dt = params.dt
-    a_cmd = govern_speed(q + u - params.kz * v, v, limits, SPEED_TAU)
+    a_cmd = govern_speed(q + u - params.kz * v, v, limits, params.speed_tau)
     # jerk bound on the command (the hard constraints below still act at once)
     a_cmd = a_prev + np.clip(a_cmd - a_prev, -params.jerk_max * dt, params.jerk_max * dt)
     return constrain_step(

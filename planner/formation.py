@@ -81,12 +81,20 @@ class FrameState:
     theta_rate: float = 0.0
 
     def follow(
-        self, psi_des: float, theta_des: float, *, dt: float, rate_max: float, accel_max: float
+        self,
+        psi_des: float,
+        theta_des: float,
+        *,
+        dt: float,
+        rate_max: float,
+        accel_max: float,
+        tau: float,
     ) -> FrameState:
         """One step toward (psi_des, theta_des): |rate| <= rate_max, |d rate/dt| <= accel_max.
 
-        The commanded rate is the braking curve sqrt(2 a |d|) (so the frame stops on the
-        desired angle without overshoot), capped by rate_max and by |d| / TAU near the end.
+        The commanded rate is BRAKING_SHARE of the braking curve sqrt(2 a |d|) (so the frame
+        stops on the desired angle without overshoot), capped by rate_max and by |d| / tau
+        (tau s, the time constant of the final approach).
         """
         out = []
         for ang, rate, des, wrap in (
@@ -95,7 +103,7 @@ class FrameState:
         ):
             d = _wrap(des - ang) if wrap else des - ang
             cmd = math.copysign(
-                min(rate_max, 0.8 * math.sqrt(2.0 * accel_max * abs(d)), abs(d) / _TAU), d
+                min(rate_max, BRAKING_SHARE * math.sqrt(2.0 * accel_max * abs(d)), abs(d) / tau), d
             )
             rate = rate + max(-accel_max * dt, min(accel_max * dt, cmd - rate))
             rate = max(-rate_max, min(rate_max, rate))
@@ -104,7 +112,14 @@ class FrameState:
         return FrameState(out[0][0], out[1][0], out[0][1], out[1][1])
 
 
-_TAU = 20.0  # s, time constant of the frame's final approach to the desired angles
+# The share of the braking curve the commanded rate follows: the rate reaches the curve only
+# in steps of accel_max dt, so a command on the curve itself would brake a step late and
+# overshoot; 0.8 leaves a fifth of the rate as headroom (a numerical margin, not a tuning).
+BRAKING_SHARE = 0.8
+# The share of the margin between the cruise speed and the speed limit that a slot's extra
+# speed r * rate may use when the frame turns; the other half is the wingman's own, to close
+# in on its target and to react to the fields.
+TURN_MARGIN_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -113,6 +128,7 @@ class FrameLimits:
 
     rate_max: float  # rad/s, of each angle (``frame_rate_max``)
     accel_max: float  # rad/s^2, of each angle
+    tau: float  # s, time constant of the final approach to the desired angles
     theta_max: float  # rad, the largest inclination (that of the limits' v_v / v_h)
     speed_min: float  # m/s, below it the guide path's tangent blends into the direction
 
@@ -121,8 +137,11 @@ class FrameLimits:
         """For slots (W, 3) m under the scenario's ``[limits]`` and ``[planner]``."""
         v_h, v_v = limits.v_horizontal, limits.v_vertical
         return cls(
-            rate_max=frame_rate_max(slot, v_h, v_v, params.cruise_fraction),
+            rate_max=frame_rate_max(
+                slot, v_h, v_v, params.cruise_fraction, cap=params.frame_rate_cap
+            ),
             accel_max=params.frame_accel,
+            tau=params.frame_tau,
             theta_max=math.atan2(v_v, v_h),
             speed_min=params.frame_speed_min,
         )
@@ -141,16 +160,24 @@ def follow_leader(
     direction = frame_direction(v_lead, tangent, limits.speed_min)
     psi_des, theta_des = angles_of(direction, limits.theta_max)
     return frame.follow(
-        psi_des, theta_des, dt=dt, rate_max=limits.rate_max, accel_max=limits.accel_max
+        psi_des,
+        theta_des,
+        dt=dt,
+        rate_max=limits.rate_max,
+        accel_max=limits.accel_max,
+        tau=limits.tau,
     )
 
 
-def frame_rate_max(slot: np.ndarray, v_h: float, v_v: float, cruise_fraction: float) -> float:
-    """rad/s, the frame's rate bound: a slot's extra speed r * rate stays within half of the
-    margin between the cruise speed and the limit (horizontal and vertical alike)."""
+def frame_rate_max(
+    slot: np.ndarray, v_h: float, v_v: float, cruise_fraction: float, *, cap: float
+) -> float:
+    """rad/s, the frame's rate bound: a slot's extra speed r * rate stays within
+    TURN_MARGIN_SHARE of the margin between the cruise speed and the limit (horizontal and
+    vertical alike), and the rate within ``cap`` rad/s (``[planner] frame_rate_cap``)."""
     r = float(np.max(np.linalg.norm(slot, axis=-1))) if len(slot) else 0.0
-    margin = 0.5 * (1.0 - cruise_fraction) * min(v_h, v_v)
-    return min(0.2, margin / max(r, 1.0))
+    margin = TURN_MARGIN_SHARE * (1.0 - cruise_fraction) * min(v_h, v_v)
+    return min(cap, margin / max(r, 1.0))
 
 
 def virtual_targets(p_lead: np.ndarray, frame: FrameState, slot: np.ndarray) -> np.ndarray:

@@ -25,8 +25,27 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-GUIDE_RADIUS = 300.0  # m, radius of the arcs that round the guide path's corners
-SAMPLE = 2.0  # m, spacing of the resampled guide path
+# Numerical choices of the path's construction (the tunings are [planner] grid_xy, grid_z,
+# guide_margin and guide_radius):
+# m, spacing of the resampled path: the reference interpolates linearly between samples, and a
+# 2 m chord of a 300 m arc (the default guide_radius) lies 1.7 mm off it (s^2 / 8 r), so the
+# reference's direction turns in steps of 7 mrad and its speed cap is resolved finely.
+SAMPLE = 2.0
+# The shortened path's segments and arcs keep CHECK_SHARE of the grid's margin: the grid path
+# keeps the margin only at its cell centres, and a line of sight between them may cut into
+# that band, here by at most a quarter of it.
+CHECK_SHARE = 0.75
+# Those segments are checked (exact geometry) at points CHECK_STEP_SHARE of the smaller grid
+# cell apart: finer than the grid the path came from, at a cost linear in its length.
+CHECK_STEP_SHARE = 0.5
+ARC_TRIES = 8  # a corner's arc radius is halved at most this often to fit (300 m -> 2.3 m)
+STRAIGHT = 1e-3  # rad: a corner turning less is left as it is (an arc would be too flat)
+MARGIN_FLOOR = 1.0  # m: the grid margin, halved while no path exists, drops to 0 below this
+# The free cells nearest to the start (target) tried as its entry into the grid: the block of
+# 26 neighbours and a few more, enough to find one in line of sight; the segment to it is
+# checked every ENTRY_STEP m.
+ENTRY_CANDIDATES = 32
+ENTRY_STEP = 5.0
 
 
 class NoPathError(RuntimeError):
@@ -145,9 +164,9 @@ def round_corners(world, clearance, poly: np.ndarray, radius: float, margin: flo
         u, w = u / lu, w / lw
         phi = float(np.arccos(np.clip(u @ w, -1.0, 1.0)))
         arc = None
-        if phi > 1e-3:
+        if phi > STRAIGHT:
             r = radius
-            for _ in range(8):
+            for _ in range(ARC_TRIES):
                 t = r * np.tan(phi / 2.0)
                 t = min(t, 0.5 * lu, 0.5 * lw)
                 r_fit = t / np.tan(phi / 2.0)
@@ -165,13 +184,14 @@ def round_corners(world, clearance, poly: np.ndarray, radius: float, margin: flo
 
 
 def build_guide(
-    world, box, clearance, start, target, *, h_xy, h_z, margin, cruise_h, cruise_v, accel
+    world, box, clearance, start, target, *, h_xy, h_z, margin, radius, cruise_h, cruise_v, accel
 ) -> GuidePath:
     """The guide path from start to target with its speed cap (see the module docstring).
 
-    The grid margin is halved until a path exists (narrow passages), down to 0.
-    cruise_h, cruise_v m/s: the reference's horizontal and vertical cruise limits; accel
-    m/s^2: its acceleration, used to brake to rest at the target.
+    h_xy, h_z m: the grid's cells; margin m: the grid path's gap to the obstacles, halved
+    until a path exists (narrow passages), down to 0; radius m: the largest radius of the
+    arcs that round the corners. cruise_h, cruise_v m/s: the reference's horizontal and
+    vertical cruise limits; accel m/s^2: its acceleration, used to brake to rest at the target.
     """
     start, target = np.asarray(start, float), np.asarray(target, float)
     m = margin
@@ -182,11 +202,11 @@ def build_guide(
         except NoPathError:
             if m <= 0.0:
                 raise
-            m = 0.0 if m < 1.0 else m / 2.0
-    check = 0.75 * m
-    step = 0.5 * min(h_xy, h_z)
+            m = 0.0 if m < MARGIN_FLOOR else m / 2.0
+    check = CHECK_SHARE * m
+    step = CHECK_STEP_SHARE * min(h_xy, h_z)
     poly = string_pull(world, clearance, poly, check, step)
-    dense = round_corners(world, clearance, poly, GUIDE_RADIUS, check)
+    dense = round_corners(world, clearance, poly, radius, check)
     return _with_profile(dense, cruise_h, cruise_v, accel)
 
 
@@ -233,10 +253,11 @@ def _slices(off, shape, sign):
 
 
 def _entry_cell(world, clearance, fpts: np.ndarray, p: np.ndarray) -> int:
-    """The nearest free cell to p whose segment to p is clear (of the 32 nearest)."""
+    """The nearest free cell to p whose segment to p is clear (of the ENTRY_CANDIDATES
+    nearest; the nearest if none is)."""
     d = np.linalg.norm(fpts - p, axis=1)
-    order = np.argsort(d)[:32]
-    ok = _segments_clear(world, clearance, p, fpts[order], np.full(len(order), -1e-6), 5.0)
+    order = np.argsort(d)[:ENTRY_CANDIDATES]
+    ok = _segments_clear(world, clearance, p, fpts[order], np.full(len(order), -1e-6), ENTRY_STEP)
     return int(order[np.argmax(ok)]) if ok.any() else int(order[0])
 
 

@@ -6,16 +6,19 @@
   cruises (``advance_leader_reference``).
 - The wingmen's references (``wingman_targets``): the virtual targets T*_i of Eq. 8 on the
   slot frame, their arm folded out of the weather cylinders by a second-order follower with
-  bounded speed and acceleration of its tip (``follow_fold``), then moved out of the domes,
+  bounded speed and acceleration of its tip (``follow_fold``; ``[planner] fold_*``), then
+  moved out of the domes,
   above the terrain and into the box (``planner.targets``, Remark 1).
 - The references' velocity and acceleration (``reference_motion``): finite differences of the
-  reference, the acceleration low-passed; the additional force's feed-forward.
+  reference, the acceleration low-passed (``[planner] ff_tau``); the additional force's
+  feed-forward.
 
 Frame: world ENU, metres; arrays with the UAV axis first (row 0 the leader).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -25,11 +28,6 @@ from contract.planning import PlannerParams
 
 from . import formation, targets
 from .guide import GuidePath
-
-FF_TAU = 0.3  # s, low-pass time constant of the references' finite-difference acceleration
-FOLD_OMEGA = 0.5  # rad/s, bandwidth of an arm's fold out of the weather cylinders
-FOLD_SPEED = 4.0  # m/s, the outermost slot's largest speed while folding
-FOLD_ACCEL = 0.5  # m/s^2, and its largest acceleration
 
 
 @dataclass(frozen=True)
@@ -97,18 +95,33 @@ def advance_leader_reference(
 
 @dataclass(frozen=True)
 class Arms:
-    """The arms of the V (``targets.arms``): which wingmen lie on one ray from the leader."""
+    """The arms of the V (``targets.arms``: the wingmen on one ray from the leader) and how
+    they fold out of the weather cylinders (``[planner] fold_*``)."""
 
     slot: np.ndarray  # (W, 3) m, the slots in the slot frame (``formation.slots``)
     groups: list[np.ndarray]  # A arrays of wingman indices, each from the leader outward
     length: np.ndarray  # (A,) m, horizontal distance of each arm's outermost slot (>= 1)
     own: np.ndarray  # (A,) rad, each arm's unfolded half-angle from the backward axis
+    fold_min: float  # rad, the farthest an arm folds (from the backward axis; < 0: past it)
+    omega: float  # rad/s, bandwidth of the fold's follower
+    tip_speed: float  # m/s, the outermost slot's largest speed while folding
+    tip_accel: float  # m/s^2, and its largest acceleration
 
     @classmethod
-    def of(cls, slot: np.ndarray) -> Arms:
+    def of(cls, slot: np.ndarray, params: PlannerParams) -> Arms:
+        """For slots (W, 3) m, with the fold of the scenario's ``[planner]``."""
         groups = targets.arms(slot)
         length = np.array([max(np.hypot(*slot[g[-1], :2]), 1.0) for g in groups])
-        return cls(slot, groups, length, targets.arm_angles(slot, groups))
+        return cls(
+            slot,
+            groups,
+            length,
+            targets.arm_angles(slot, groups),
+            fold_min=math.radians(params.fold_min_deg),
+            omega=params.fold_omega,
+            tip_speed=params.fold_speed,
+            tip_accel=params.fold_accel,
+        )
 
 
 @dataclass(frozen=True)
@@ -126,16 +139,18 @@ class ArmFold:
 def follow_fold(fold: ArmFold, want: np.ndarray, arms: Arms, dt: float) -> ArmFold:
     """One step of the second-order follower of the fold toward the wanted angles (A,) rad.
 
-    Bandwidth FOLD_OMEGA, critically damped; the tip of each arm (at ``arms.length``) moves
-    with at most FOLD_SPEED and FOLD_ACCEL. Once the arms want their own angles and have
-    settled within 1e-6 rad (and rad/s) of them, they are set to them exactly (unfolded).
+    Bandwidth ``arms.omega``, critically damped; the tip of each arm (at ``arms.length``)
+    moves with at most ``arms.tip_speed`` and ``arms.tip_accel``. Once the arms want their
+    own angles and have settled within 1e-6 rad (and rad/s) of them, they are set to them
+    exactly (unfolded).
     """
+    omega, tip_accel, tip_speed = arms.omega, arms.tip_accel, arms.tip_speed
     acc = np.clip(
-        FOLD_OMEGA**2 * (want - fold.angle) - 2.0 * FOLD_OMEGA * fold.rate,
-        -FOLD_ACCEL / arms.length,
-        FOLD_ACCEL / arms.length,
+        omega**2 * (want - fold.angle) - 2.0 * omega * fold.rate,
+        -tip_accel / arms.length,
+        tip_accel / arms.length,
     )
-    rate = np.clip(fold.rate + dt * acc, -FOLD_SPEED / arms.length, FOLD_SPEED / arms.length)
+    rate = np.clip(fold.rate + dt * acc, -tip_speed / arms.length, tip_speed / arms.length)
     angle = fold.angle + dt * rate
     if (
         np.array_equal(want, arms.own)
@@ -185,7 +200,14 @@ def wingman_targets(
     """
     rot = formation.rotation(frame.psi, frame.theta)
     want = targets.fold_arms(
-        space.bounds, p_lead, rot, arms.slot, arms.groups, space.margin, fold.angle
+        space.bounds,
+        p_lead,
+        rot,
+        arms.slot,
+        arms.groups,
+        space.margin,
+        fold.angle,
+        fold_min=arms.fold_min,
     )
     fold = follow_fold(fold, want, arms, dt)
     raw = formation.virtual_targets(p_lead, frame, arms.slot)  # T*_i of Eq. 8
@@ -226,16 +248,18 @@ class ReferenceMotion:
     history: ReferenceHistory  # to hand to the next step
 
 
-def reference_motion(history: ReferenceHistory, ref: np.ndarray, dt: float) -> ReferenceMotion:
+def reference_motion(
+    history: ReferenceHistory, ref: np.ndarray, dt: float, tau: float
+) -> ReferenceMotion:
     """Velocity and acceleration of the references ref (U, 3) m from finite differences.
 
     The second difference (r(k) - 2 r(k-1) + r(k-2)) / dt^2 is low-passed with time constant
-    FF_TAU (a first-order filter, blend dt / (FF_TAU + dt)); the velocity is the backward
+    tau s (a first-order filter, blend dt / (tau + dt)); the velocity is the backward
     difference plus dt/2 of that acceleration (the velocity at the step's middle carried on).
     """
     last = ref if history.last is None else history.last
     before = ref if history.before is None else history.before
-    blend = dt / (FF_TAU + dt)
+    blend = dt / (tau + dt)
     acc_fd = (ref - 2.0 * last + before) / (dt * dt)
     acc = history.acceleration + blend * (acc_fd - history.acceleration)
     velocity = (ref - last) / dt + 0.5 * dt * acc

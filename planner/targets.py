@@ -103,13 +103,18 @@ class ZoneBounds:
         return out
 
 
-FOLD_STEPS = 18  # candidate fold angles between the arm's own and FOLD_MIN
+# The fold search (``fold_arms``) is a numerical method, not a tuning: it tests FOLD_STEPS + 1
+# candidate angles from the farthest fold to the arm's own (5 deg apart for the default
+# herringbone's 90 deg range) and interpolates the clearance between them, so the answer moves
+# continuously however coarse the candidates; each candidate arm is sampled at FOLD_SAMPLES
+# points (17 m apart on a 400 m arm), well under the 100 m of the default target margin, so a
+# sampled arm cannot pass a cylinder unseen. 19 x 24 points a step keep the search cheap.
+FOLD_STEPS = 18  # candidate fold angles between the arm's own and the farthest fold
 FOLD_SAMPLES = 24  # samples along each candidate arm
-# rad, the farthest an arm folds: 30 deg past the backward axis, onto the other side (30 deg
-# short of the herringbone's other arm). An arm passing a cylinder folds behind the leader;
-# as the cylinder recedes toward the leader's wake, the arm can keep clear of it by swinging
-# past the wake instead of sweeping its wingmen back through the cylinder.
-FOLD_MIN = math.radians(-30.0)
+# An arm starts at the leader, so near a cylinder it can never keep more than the leader's own
+# gap: it is clear at LEADER_GAP_SHARE of that gap when this is less than the margin (below 1,
+# so that the arm's points next to the leader, whose gaps are about the leader's, stay clear).
+LEADER_GAP_SHARE = 0.9
 
 
 def arms(slot: np.ndarray) -> list[np.ndarray]:
@@ -157,16 +162,19 @@ def fold_arms(
     groups: list[np.ndarray],
     margin: float,
     current: np.ndarray,
+    *,
+    fold_min: float,
 ) -> np.ndarray:
     """(A,) rad, the half-angle each arm should fold to, from its ``current`` one.
 
     An arm (the segment from the leader to its outermost slot, rot (3, 3) = R(psi, theta)) is
-    clear at a half-angle when it keeps ``margin`` (or 0.9 of the leader's own gap, if smaller)
-    from every weather cylinder. A clear arm opens up to the top of its clear interval (at most
-    its own angle); a blocked one folds to the nearest clear angle below (at least FOLD_MIN),
-    or above if there is none below. The arm never jumps over a blocked interval while it is
-    clear, so it does not sweep its wingmen through a cylinder. Crossings are interpolated on
-    the gap between candidate angles, so the answer moves continuously with the leader.
+    clear at a half-angle when it keeps ``margin`` (or LEADER_GAP_SHARE of the leader's own gap,
+    if smaller) from every weather cylinder. A clear arm opens up to the top of its clear
+    interval (at most its own angle); a blocked one folds to the nearest clear angle below (at
+    least ``fold_min`` rad, ``[planner] fold_min_deg``), or above if there is none below. The
+    arm never jumps over a blocked interval while it is clear, so it does not sweep its
+    wingmen through a cylinder. Crossings are interpolated on the gap between candidate
+    angles, so the answer moves continuously with the leader.
     """
     own = arm_angles(slot, groups)
     ends = p_lead + slot[[g[-1] for g in groups]] @ rot.T
@@ -174,7 +182,7 @@ def fold_arms(
         return own
     n_arm = len(groups)
     frac = np.linspace(0.0, 1.0, FOLD_STEPS + 1)
-    low = np.minimum(FOLD_MIN, own)  # (A,), rad
+    low = np.minimum(fold_min, own)  # (A,), rad
     cand = low[:, None] + frac[None, :] * (own - low)[:, None]  # ascending, (A, J+1)
     out_slot = slot[[g[-1] for g in groups]]
     r = np.hypot(out_slot[:, 0], out_slot[:, 1])[:, None]
@@ -186,7 +194,7 @@ def fold_arms(
     f = np.linspace(0.0, 1.0, FOLD_SAMPLES + 1)[1:]
     pts = p_lead + f[None, None, :, None] * (arm @ rot.T)[:, :, None, :]  # (A, J+1, M, 3)
     dist = bounds.cylinder_distance(np.vstack([pts.reshape(-1, 3), p_lead]))
-    thr = min(margin, 0.9 * dist[:, -1].min())
+    thr = min(margin, LEADER_GAP_SHARE * dist[:, -1].min())
     gap = dist[:, :-1].min(axis=0).reshape(n_arm, FOLD_STEPS + 1, FOLD_SAMPLES).min(axis=2)
     return np.array([_fold_one(cand[a], gap[a] - thr, float(current[a])) for a in range(n_arm)])
 
@@ -256,8 +264,14 @@ def place_targets(
     return out, moved
 
 
-MOVED_TOL = 0.01  # m: a target moved by less is not counted as moved (float noise)
-SOFT_WIDTH = 20.0  # m, half-width of the rounded corner of soft_floor
+# m: a target moved by less is not counted as moved: float noise of the placement, and a tenth
+# of the 0.1 m of the default formed_tol, so an unmoved wingman's score is unaffected
+MOVED_TOL = 0.01
+# m, half-width of the rounded corner of soft_floor: a numerical smoothing, not a tuning (the
+# distance the targets keep is target_margin). Its curvature 1/(2 SOFT_WIDTH) gives a target
+# sliding through the corner at the cruise speed of 5 m/s an acceleration of v^2/(2 w) = 0.6
+# m/s^2, small against the limits, so the wingman's feed-forward stays smooth.
+SOFT_WIDTH = 20.0
 
 
 def soft_floor(x, floor, width: float):

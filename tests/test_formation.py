@@ -74,7 +74,7 @@ def test_frame_is_defined_at_rest_and_holds_its_heading():
     assert formation.angles_of(fast, 0.4)[0] == pytest.approx(-math.pi / 2)
     f = formation.FrameState(psi, theta)
     for _ in range(1000):
-        f = f.follow(psi, theta, dt=0.1, rate_max=0.01, accel_max=1e-3)
+        f = f.follow(psi, theta, dt=0.1, rate_max=0.01, accel_max=1e-3, tau=20.0)
     assert f.psi == pytest.approx(psi) and f.psi_rate == pytest.approx(0.0)
 
 
@@ -82,7 +82,7 @@ def test_frame_turns_with_bounded_rate_and_angular_acceleration():
     f = formation.FrameState(0.0, 0.0)
     rates = []
     for _ in range(4000):
-        f = f.follow(2.0, 0.2, dt=0.1, rate_max=0.01, accel_max=2e-4)
+        f = f.follow(2.0, 0.2, dt=0.1, rate_max=0.01, accel_max=2e-4, tau=20.0)
         rates.append((f.psi_rate, f.theta_rate))
     rates = np.array(rates)
     assert np.abs(rates).max() <= 0.01 + 1e-12
@@ -91,7 +91,7 @@ def test_frame_turns_with_bounded_rate_and_angular_acceleration():
     # the wrap-around takes the short way
     g = formation.FrameState(3.1, 0.0)
     for _ in range(2000):
-        g = g.follow(-3.1, 0.0, dt=0.1, rate_max=0.01, accel_max=2e-4)
+        g = g.follow(-3.1, 0.0, dt=0.1, rate_max=0.01, accel_max=2e-4, tau=20.0)
     assert abs((g.psi + 3.1 + math.pi) % (2 * math.pi) - math.pi) < 1e-3
 
 
@@ -105,15 +105,21 @@ def test_frame_limits_of_the_default_formation():
     assert f.rate_max == pytest.approx(0.5 * 0.5 * 5.0 / 400.0)
     assert f.theta_max == pytest.approx(math.atan(5.0 / 10.0))
     assert f.accel_max == prm.frame_accel and f.speed_min == prm.frame_speed_min
+    assert f.tau == prm.frame_tau == 20.0
+    # a small formation's rate is capped (frame_rate_cap), not set by its slots' speed
+    tiny = formation.FrameLimits.of(s / 100.0, lim, prm)
+    assert tiny.rate_max == prm.frame_rate_cap == 0.2 < 1.25 / 4.0
 
 
 def test_follow_leader_turns_the_frame_toward_the_leader_velocity():
-    limits = formation.FrameLimits(rate_max=0.01, accel_max=2e-4, theta_max=0.3, speed_min=1.0)
+    limits = formation.FrameLimits(
+        rate_max=0.01, accel_max=2e-4, tau=20.0, theta_max=0.3, speed_min=1.0
+    )
     f = formation.FrameState(0.0, 0.0)
     north, east = np.array([0.0, 8.0, 8.0]), np.array([1.0, 0.0, 0.0])
     one = formation.follow_leader(f, north, east, limits, 0.1)
     # one step of FrameState.follow toward the velocity's direction, inclination clipped
-    assert one == f.follow(math.pi / 2, 0.3, dt=0.1, rate_max=0.01, accel_max=2e-4)
+    assert one == f.follow(math.pi / 2, 0.3, dt=0.1, rate_max=0.01, accel_max=2e-4, tau=20.0)
     for _ in range(6000):
         f = formation.follow_leader(f, north, east, limits, 0.1)
     assert f.psi == pytest.approx(math.pi / 2, abs=1e-3) and f.theta == pytest.approx(0.3)

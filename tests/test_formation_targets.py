@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from contract.planning import FormationSpec
+from contract.planning import FormationSpec, PlannerParams
 from planner import formation, targets
 
 
@@ -61,10 +61,11 @@ def test_fold_clears_the_cylinder_and_moves_continuously():
     groups = targets.arms(slot)
     rot = formation.rotation(0.0, 0.0)
     own = targets.arm_angles(slot, groups)
+    fold_min = math.radians(PlannerParams().fold_min_deg)
     phi, angles, clear, jumps = own.copy(), [], [], []
     for x in np.linspace(-600.0, 900.0, 1501):  # 1 m steps
         lead = np.array([x, -150.0, 500.0])
-        want = targets.fold_arms(CYL, lead, rot, slot, groups, 20.0, phi)
+        want = targets.fold_arms(CYL, lead, rot, slot, groups, 20.0, phi, fold_min=fold_min)
         jumps.append(np.abs(want - phi).max())
         phi = phi + np.clip(want - phi, -0.02, 0.02)  # the planner's rate-limited follower
         angles.append(phi)
@@ -74,7 +75,7 @@ def test_fold_clears_the_cylinder_and_moves_continuously():
     assert np.allclose(angles[0], own) and np.allclose(angles[-1], own)
     assert angles[:, 1].min() < own[1] - 0.5  # the left arm folded behind the leader
     assert np.allclose(angles[:, 0], own[0])  # the right arm never had to
-    assert angles.min() >= targets.FOLD_MIN - 1e-12
+    assert angles.min() >= fold_min - 1e-12
     assert min(clear) > 0.0  # no wingman target inside the cylinder
     # up to the deepest fold (the cylinder beside the arm) the wanted angle moves in small
     # steps; after it, it may open at once, the whole sweep being clear
@@ -141,24 +142,28 @@ def test_dome_push_is_continuous():
 
 
 def test_follow_fold_bounds_the_tip_and_unfolds_exactly():
-    from planner.steering import FOLD_ACCEL, FOLD_SPEED, ArmFold, Arms, follow_fold
+    from planner.steering import ArmFold, Arms, follow_fold
 
-    arms = Arms.of(formation.slots(FormationSpec(), 4))
+    prm = PlannerParams()
+    arms = Arms.of(formation.slots(FormationSpec(), 4), prm)
+    assert (arms.omega, arms.tip_speed, arms.tip_accel) == (0.5, 4.0, 0.5)
+    assert arms.fold_min == math.radians(-30.0)
     assert np.allclose(arms.length, 400.0) and np.allclose(arms.own, math.radians(60.0))
     fold, dt = ArmFold.unfolded(arms), 0.1
     # one step by hand: the critically damped pull 0.25 * -0.1 rad/s^2 exceeds the tip's
     # 0.5 m/s^2 at 400 m (1.25e-3 rad/s^2), so it is clipped there
     one = follow_fold(fold, arms.own - 0.1, arms, dt)
-    assert np.allclose(one.rate, -dt * FOLD_ACCEL / 400.0)
-    assert np.allclose(one.angle, arms.own - dt * dt * FOLD_ACCEL / 400.0)
+    assert np.allclose(one.rate, -dt * prm.fold_accel / 400.0)
+    assert np.allclose(one.angle, arms.own - dt * dt * prm.fold_accel / 400.0)
     folds = [fold]
     for _ in range(3000):
         folds.append(follow_fold(folds[-1], arms.own - np.array([0.0, 1.0]), arms, dt))
     for _ in range(6000):
         folds.append(follow_fold(folds[-1], arms.own, arms, dt))
     rate = np.array([f.rate for f in folds])
-    assert np.abs(rate * arms.length).max() <= FOLD_SPEED + 1e-12
-    assert np.abs(np.diff(rate, axis=0) / dt * arms.length).max() <= FOLD_ACCEL + 1e-9
+    assert np.abs(rate * arms.length).max() <= prm.fold_speed + 1e-12
+    assert np.abs(rate * arms.length).max() == pytest.approx(prm.fold_speed)  # it was reached
+    assert np.abs(np.diff(rate, axis=0) / dt * arms.length).max() <= prm.fold_accel + 1e-9
     assert np.array_equal(rate[:, 0], np.zeros(len(folds)))  # the right arm was never asked
     assert min(f.angle[1] for f in folds) < arms.own[1] - 0.9  # the left one folded
     assert np.array_equal(folds[-1].angle, arms.own) and np.array_equal(folds[-1].rate, [0, 0])
@@ -167,7 +172,7 @@ def test_follow_fold_bounds_the_tip_and_unfolds_exactly():
 def test_wingman_targets_in_free_space_are_eq8():
     from planner.steering import ArmFold, Arms, TargetSpace, wingman_targets
 
-    arms = Arms.of(formation.slots(FormationSpec(), 4))
+    arms = Arms.of(formation.slots(FormationSpec(), 4), PlannerParams())
     space = TargetSpace(
         bounds=targets.ZoneBounds.of((), None),
         surface_height=lambda xy: np.zeros(np.shape(xy)[:-1]),

@@ -264,25 +264,26 @@ def _far_from_every_obstacle(n: int):
 
 
 def test_reference_motion_differentiates_a_parabola():
-    from planner.steering import FF_TAU, ReferenceHistory, reference_motion
+    from planner.steering import ReferenceHistory, reference_motion
 
     dt, acc = 0.1, np.array([[0.2, -0.1, 0.05]])
     r0, v0 = np.array([[10.0, 20.0, 30.0]]), np.array([[1.0, 2.0, -0.5]])
-    first = reference_motion(ReferenceHistory.at_rest(1), r0, dt)
+    tau = PlannerParams().ff_tau
+    first = reference_motion(ReferenceHistory.at_rest(1), r0, dt, tau)
     # the first reference counts as having been there at rest
     assert np.array_equal(first.velocity, np.zeros((1, 3)))
     assert np.array_equal(first.acceleration, np.zeros((1, 3)))
     # step 1: the second difference sees a jump from rest, (r1 - r0) / dt^2, low-passed once
     r1 = r0 + v0 * dt + 0.5 * acc * dt * dt
-    blend = dt / (FF_TAU + dt)
-    m = reference_motion(first.history, r1, dt)
+    blend = dt / (tau + dt)
+    m = reference_motion(first.history, r1, dt, tau)
     acc1 = blend * (r1 - r0) / dt**2
     assert np.allclose(m.acceleration, acc1, rtol=1e-12)
     assert np.allclose(m.velocity, (r1 - r0) / dt + 0.5 * dt * acc1, rtol=1e-12)
     assert m.history.last is r1 and m.history.before is r0
     for k in range(2, 200):
         t = k * dt
-        m = reference_motion(m.history, r0 + v0 * t + 0.5 * acc * t * t, dt)
+        m = reference_motion(m.history, r0 + v0 * t + 0.5 * acc * t * t, dt, tau)
     # after 20 s (66 time constants) the filter has forgotten the jump: exact derivatives
     assert np.allclose(m.acceleration, acc, rtol=1e-9, atol=1e-12)
     assert np.allclose(m.velocity, v0 + acc * t, rtol=1e-9)
@@ -309,7 +310,7 @@ def test_potential_force_far_from_everything_is_the_attraction():
 
 
 def test_constrained_acceleration_bounds_the_jerk_and_governs_the_speed():
-    from planner.dynamics import SPEED_TAU, HardBounds, constrained_acceleration
+    from planner.dynamics import HardBounds, constrained_acceleration
 
     prm, lim = PlannerParams(), Limits()
     hard = HardBounds(None, 30.0, 20.0, np.full(3, -1e5), np.full(3, 1e5))
@@ -337,7 +338,7 @@ def test_constrained_acceleration_bounds_the_jerk_and_governs_the_speed():
         lim,
         hard,
     )
-    assert a[0, 0] == pytest.approx(0.01 / SPEED_TAU, rel=1e-9)
+    assert a[0, 0] == pytest.approx(0.01 / prm.speed_tau, rel=1e-9)
 
 
 def test_integrate_is_eq1_in_free_space_and_keeps_the_box():
@@ -414,3 +415,41 @@ def test_the_stop_test_needs_the_path_end_the_target_and_rest():
     assert not mission_complete(before, guide, True, rest, 0.05)
     assert not mission_complete(end, guide, False, rest, 0.05)
     assert not mission_complete(end, guide, True, moving, 0.05)
+
+
+def test_the_tuning_fields_come_from_the_planner_table():
+    from contract.errors import ScenarioError
+    from planner.core import Mission
+
+    base = {
+        "name": "tuned",
+        "world": {"x": [0.0, 1500.0], "y": [0.0, 1000.0], "z": [0.0, 500.0]},
+        "uav": [
+            {"name": "lead", "start": [100.0, 500.0, 200.0]},
+            {"name": "w1", "start": [50.0, 400.0, 200.0]},
+        ],
+        "target": {"position": [1400.0, 500.0, 250.0]},
+        "formation": {"spacing": 50.0},
+    }
+    tuned = {
+        "speed_tau": 2.0,
+        "ff_tau": 0.0,
+        "fold_omega": 0.25,
+        "fold_speed": 3.0,
+        "fold_accel": 0.4,
+        "fold_min_deg": 10.0,
+        "frame_rate_cap": 0.1,
+        "frame_tau": 5.0,
+        "guide_radius": 100.0,
+    }
+    s = scenario_from_dict({**base, "planner": tuned})
+    assert all(getattr(s.planner, k) == v for k, v in tuned.items())
+    m = Mission.of(s, world_of(s))
+    assert (m.arms.omega, m.arms.tip_speed, m.arms.tip_accel) == (0.25, 3.0, 0.4)
+    assert m.arms.fold_min == pytest.approx(math.radians(10.0))
+    assert m.frame.tau == 5.0 and m.frame.rate_max <= 0.1
+    defaults = PlannerParams()
+    assert (defaults.speed_tau, defaults.ff_tau, defaults.guide_radius) == (1.0, 0.3, 300.0)
+    for key, bad in (("speed_tau", 0.0), ("ff_tau", -0.1), ("fold_min_deg", -91.0)):
+        with pytest.raises(ScenarioError, match=rf"\[planner\] {key}"):
+            scenario_from_dict({**base, "planner": {key: bad}})
