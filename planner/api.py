@@ -103,12 +103,12 @@ def plan(scenario, *, progress=None, world=None) -> Plan:
     try:
         trace = core.run(scenario, world, progress=progress)
     except core.LoopError as err:
-        raise PlanningError(_where(names[err.uav], err.time, err.where, str(err))) from None
+        raise PlanningError(_message_at(names[err.uav], err.time, err.where, str(err))) from None
     except core.NoPathError as err:
         raise PlanningError(f"{names[0]}: no collision-free path to the target ({err})") from None
     if not trace.reached:
         raise PlanningError(
-            _where(
+            _message_at(
                 names[0],
                 trace.t[-1],
                 trace.p[0, -1],
@@ -120,7 +120,7 @@ def plan(scenario, *, progress=None, world=None) -> Plan:
     outside = np.any((trace.p < lo - 1e-9) | (trace.p > hi + 1e-9), axis=-1)
     if outside.any():
         i, k = np.argwhere(outside)[0]
-        raise PlanningError(_where(names[i], trace.t[k], trace.p[i, k], "left the world box"))
+        raise PlanningError(_message_at(names[i], trace.t[k], trace.p[i, k], "left the world box"))
     target = np.array(trace.target, dtype=float)
     guide = target[0].copy()
     target[0] = np.asarray(scenario.target.position, dtype=float)  # SPEC.md: T for the leader
@@ -169,5 +169,5 @@ def formed_times(
     return out
 
 
-def _where(name: str, time: float, p: np.ndarray, what: str) -> str:
+def _message_at(name: str, time: float, p: np.ndarray, what: str) -> str:
     return f"{name} at t = {time:.1f} s, ({p[0]:.1f}, {p[1]:.1f}, {p[2]:.1f}): {what}"

@@ -67,7 +67,7 @@ def angles_of(direction: np.ndarray, theta_max: float) -> tuple[float, float]:
     return psi, max(-theta_max, min(theta_max, theta))
 
 
-def _wrap(a: float) -> float:
+def _wrap_angle(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
@@ -101,14 +101,14 @@ class FrameState:
             (self.psi, self.psi_rate, psi_des, True),
             (self.theta, self.theta_rate, theta_des, False),
         ):
-            d = _wrap(des - ang) if wrap else des - ang
+            d = _wrap_angle(des - ang) if wrap else des - ang
             cmd = math.copysign(
                 min(rate_max, BRAKING_SHARE * math.sqrt(2.0 * accel_max * abs(d)), abs(d) / tau), d
             )
             rate = rate + max(-accel_max * dt, min(accel_max * dt, cmd - rate))
             rate = max(-rate_max, min(rate_max, rate))
             ang = ang + rate * dt
-            out.append((_wrap(ang) if wrap else ang, rate))
+            out.append((_wrap_angle(ang) if wrap else ang, rate))
         return FrameState(out[0][0], out[1][0], out[0][1], out[1][1])
 
 

@@ -96,7 +96,7 @@ def grid_path(world, box, clearance, start, target, *, h_xy, h_z, margin) -> np.
     Returns the polyline (M, 3): start, the cell centres, target. Raises NoPathError.
     """
     lo, hi = np.array(box.lo, float), np.array(box.hi, float)
-    axes = [_axis(lo[i], hi[i], h) for i, h in enumerate((h_xy, h_xy, h_z))]
+    axes = [_cell_centres(lo[i], hi[i], h) for i, h in enumerate((h_xy, h_xy, h_z))]
     shape = tuple(len(a) for a in axes)
     pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     free = constraint_gap(world, pts, clearance) >= margin
@@ -108,8 +108,8 @@ def grid_path(world, box, clearance, start, target, *, h_xy, h_z, margin) -> np.
         raise NoPathError(f"no free cell at a margin of {margin:g} m")
     rows, cols, weights = [], [], []
     for off in _HALF_OFFSETS:
-        a = idx[_slices(off, shape, +1)]
-        b = idx[_slices(off, shape, -1)]
+        a = idx[_shifted_slices(off, shape, +1)]
+        b = idx[_shifted_slices(off, shape, -1)]
         ok = (a >= 0) & (b >= 0)
         rows.append(a[ok])
         cols.append(b[ok])
@@ -140,7 +140,7 @@ def string_pull(world, clearance, poly: np.ndarray, margin: float, step: float) 
     i, m = 0, len(poly)
     while i < m - 1:
         cand = np.arange(m - 1, i, -1)
-        ok = _segments_clear(
+        ok = segments_clear(
             world, clearance, poly[i], poly[cand], np.minimum(gaps[i], gaps[cand]) - 1e-6, step
         )
         j = int(cand[np.argmax(ok)]) if ok.any() else i + 1
@@ -154,7 +154,7 @@ def round_corners(world, clearance, poly: np.ndarray, radius: float, margin: flo
     ``SAMPLE`` m) of the largest radius <= ``radius`` that fits the neighbouring segments and
     keeps a gap of min(margin, the corner's own gap). Returns the dense polyline (K, 3)."""
     if len(poly) < 3:
-        return _densify(poly)
+        return densify(poly, SAMPLE)
     gaps = np.minimum(constraint_gap(world, poly, clearance), margin)
     out = [poly[:1]]
     for k in range(1, len(poly) - 1):
@@ -170,14 +170,14 @@ def round_corners(world, clearance, poly: np.ndarray, radius: float, margin: flo
                 t = r * np.tan(phi / 2.0)
                 t = min(t, 0.5 * lu, 0.5 * lw)
                 r_fit = t / np.tan(phi / 2.0)
-                cand = _arc(b, u, w, r_fit, phi)
+                cand = _corner_arc(b, u, w, r_fit, phi)
                 if constraint_gap(world, cand, clearance).min() >= gaps[k] - 1e-6:
                     arc = cand
                     break
                 r *= 0.5
-        out.append(_densify(np.vstack([out[-1][-1:], arc[0] if arc is not None else b]))[1:])
+        out.append(densify(np.vstack([out[-1][-1:], arc[0] if arc is not None else b]), SAMPLE)[1:])
         out.append(arc if arc is not None else b[None])
-    out.append(_densify(np.vstack([out[-1][-1:], poly[-1]]))[1:])
+    out.append(densify(np.vstack([out[-1][-1:], poly[-1]]), SAMPLE)[1:])
     dense = np.vstack(out)
     keep = np.concatenate([[True], np.linalg.norm(np.diff(dense, axis=0), axis=1) > 1e-9])
     return dense[keep]
@@ -207,10 +207,10 @@ def build_guide(
     step = CHECK_STEP_SHARE * min(h_xy, h_z)
     poly = string_pull(world, clearance, poly, check, step)
     dense = round_corners(world, clearance, poly, radius, check)
-    return _with_profile(dense, cruise_h, cruise_v, accel)
+    return _with_speed_cap(dense, cruise_h, cruise_v, accel)
 
 
-def _with_profile(dense: np.ndarray, cruise_h: float, cruise_v: float, accel: float) -> GuidePath:
+def _with_speed_cap(dense: np.ndarray, cruise_h: float, cruise_v: float, accel: float) -> GuidePath:
     seg = np.diff(dense, axis=0)
     length = np.linalg.norm(seg, axis=1)
     s = np.concatenate([[0.0], np.cumsum(length)])
@@ -228,7 +228,7 @@ def _with_profile(dense: np.ndarray, cruise_h: float, cruise_v: float, accel: fl
     return GuidePath(dense, s, tangent, cap)
 
 
-def _axis(lo: float, hi: float, h: float) -> np.ndarray:
+def _cell_centres(lo: float, hi: float, h: float) -> np.ndarray:
     n = max(int(np.floor((hi - lo) / h)), 1)
     return lo + (np.arange(n) + 0.5) * (hi - lo) / n
 
@@ -240,7 +240,7 @@ _HALF_OFFSETS = [  # 13 of the 26 neighbour offsets: one of each +-pair (the gra
 ]
 
 
-def _slices(off, shape, sign):
+def _shifted_slices(off, shape, sign):
     out = []
     for o, n in zip(off, shape, strict=True):
         if o == 0:
@@ -257,11 +257,11 @@ def _entry_cell(world, clearance, fpts: np.ndarray, p: np.ndarray) -> int:
     nearest; the nearest if none is)."""
     d = np.linalg.norm(fpts - p, axis=1)
     order = np.argsort(d)[:ENTRY_CANDIDATES]
-    ok = _segments_clear(world, clearance, p, fpts[order], np.full(len(order), -1e-6), ENTRY_STEP)
+    ok = segments_clear(world, clearance, p, fpts[order], np.full(len(order), -1e-6), ENTRY_STEP)
     return int(order[np.argmax(ok)]) if ok.any() else int(order[0])
 
 
-def _segments_clear(world, clearance, a, bs, thresholds, step) -> np.ndarray:
+def segments_clear(world, clearance, a, bs, thresholds, step) -> np.ndarray:
     """(J,) bool: each segment a -> bs[j] keeps the gap >= thresholds[j] at all its samples."""
     lengths = np.linalg.norm(bs - a, axis=1)
     counts = np.maximum(2, np.ceil(lengths / step).astype(int) + 1)
@@ -274,7 +274,7 @@ def _segments_clear(world, clearance, a, bs, thresholds, step) -> np.ndarray:
     return ~np.bincount(seg, weights=bad, minlength=len(bs)).astype(bool)
 
 
-def _arc(b, u, w, r, phi) -> np.ndarray:
+def _corner_arc(b, u, w, r, phi) -> np.ndarray:
     """Samples of the arc of radius r tangent to the lines into and out of corner b."""
     t = r * np.tan(phi / 2.0)
     p0, p1 = b - t * u, b + t * w
@@ -288,9 +288,10 @@ def _arc(b, u, w, r, phi) -> np.ndarray:
     return centre + (np.sin(phi - ang) * x0 + np.sin(ang) * x1) / np.sin(phi)
 
 
-def _densify(poly: np.ndarray) -> np.ndarray:
+def densify(poly: np.ndarray, spacing: float) -> np.ndarray:
+    """The polyline (M, 3) with each segment split evenly into pieces at most ``spacing`` m."""
     out = [poly[:1]]
     for a, b in itertools.pairwise(poly):
-        n = max(1, int(np.ceil(np.linalg.norm(b - a) / SAMPLE)))
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing)))
         out.append(a + np.linspace(0.0, 1.0, n + 1)[1:, None] * (b - a))
     return np.vstack(out)

@@ -11,12 +11,11 @@ homotopy); the straight segment start-target is a lower bound. Both are reported
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 
 import numpy as np
 
-from .guide import _segments_clear, grid_path, string_pull
+from .guide import densify, grid_path, segments_clear, string_pull
 
 SAMPLE_STEP = 5.0  # m, spacing of the clearance checks along a segment
 
@@ -45,31 +44,22 @@ def shortest_path(
     start, target = np.asarray(start, float), np.asarray(target, float)
     poly = grid_path(world, box, clearance, start, target, h_xy=h_xy, h_z=h_z, margin=0.0)
     poly = string_pull(world, clearance, poly, 0.0, SAMPLE_STEP)
-    poly = _densify_long(poly, 4.0 * h_xy)
-    best = _length(poly)
+    poly = densify(poly, 4.0 * h_xy)  # vertices for the band to move
+    best = _polyline_length(poly)
     for _ in range(sweeps):
         poly = _band_sweep(world, clearance, poly)
-        length = _length(poly)
+        length = _polyline_length(poly)
         if best - length < 1e-4 * best:
             best = min(best, length)
             break
         best = length
     return Reference(
-        points=poly, length=_length(poly), straight=float(np.linalg.norm(target - start))
+        points=poly, length=_polyline_length(poly), straight=float(np.linalg.norm(target - start))
     )
 
 
-def _length(poly: np.ndarray) -> float:
+def _polyline_length(poly: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(poly, axis=0), axis=1).sum())
-
-
-def _densify_long(poly: np.ndarray, longest: float) -> np.ndarray:
-    """Split segments longer than ``longest`` so the band has vertices to move."""
-    out = [poly[:1]]
-    for a, b in itertools.pairwise(poly):
-        n = max(1, int(np.ceil(np.linalg.norm(b - a) / longest)))
-        out.append(a + np.linspace(0.0, 1.0, n + 1)[1:, None] * (b - a))
-    return np.vstack(out)
 
 
 def _band_sweep(world, clearance: float, poly: np.ndarray) -> np.ndarray:
@@ -83,8 +73,8 @@ def _band_sweep(world, clearance: float, poly: np.ndarray) -> np.ndarray:
         for f in (1.0, 0.5, 0.25, 0.125):
             cand = poly[i] + f * step
             ends = np.vstack([cand, c])
-            ok_a = _segments_clear(world, clearance, a, cand[None], np.array([-1e-6]), SAMPLE_STEP)
-            ok_c = _segments_clear(world, clearance, cand, ends[1:], np.array([-1e-6]), SAMPLE_STEP)
+            ok_a = segments_clear(world, clearance, a, cand[None], np.array([-1e-6]), SAMPLE_STEP)
+            ok_c = segments_clear(world, clearance, cand, ends[1:], np.array([-1e-6]), SAMPLE_STEP)
             if ok_a[0] and ok_c[0]:
                 poly[i] = cand
                 break

@@ -50,7 +50,7 @@ class LeaderReference:
         return self.s >= guide.length - 1e-9
 
 
-def ramp(x: float, x0: float) -> float:
+def ramp_down(x: float, x0: float) -> float:
     """1 for x <= x0/2, falling linearly to 0 at x = x0."""
     return min(1.0, max(0.0, 2.0 - 2.0 * x / x0))
 
@@ -78,12 +78,12 @@ def advance_leader_reference(
     """One step of the leader's reference along the guide path.
 
     It moves by speed dt (not past the end); its speed then changes by at most ref_accel dt
-    toward the path's cap times ``ramp(wingman_lag, wait_lag)`` (the formation forms before
-    the group cruises) times ``ramp(leader_error, leash)`` (the leader's own lag |p_0 - r_0|
+    toward the path's cap times ``ramp_down(wingman_lag, wait_lag)`` (the formation forms before
+    the group cruises) times ``ramp_down(leader_error, leash)`` (the leader's own lag |p_0 - r_0|
     m), never above the cap; at the end of the path it stops.
     """
-    wait = ramp(wingman_lag, params.wait_lag)
-    leash = ramp(leader_error, params.leash)
+    wait = ramp_down(wingman_lag, params.wait_lag)
+    leash = ramp_down(leader_error, params.leash)
     s_next = min(lead.s + lead.speed * dt, guide.length)
     point, tangent, cap = guide.at(s_next)
     speed, dv = lead.speed, params.ref_accel * dt

@@ -196,10 +196,10 @@ def fold_arms(
     dist = bounds.cylinder_distance(np.vstack([pts.reshape(-1, 3), p_lead]))
     thr = min(margin, LEADER_GAP_SHARE * dist[:, -1].min())
     gap = dist[:, :-1].min(axis=0).reshape(n_arm, FOLD_STEPS + 1, FOLD_SAMPLES).min(axis=2)
-    return np.array([_fold_one(cand[a], gap[a] - thr, float(current[a])) for a in range(n_arm)])
+    return np.array([_fold_one_arm(cand[a], gap[a] - thr, float(current[a])) for a in range(n_arm)])
 
 
-def _fold_one(cand: np.ndarray, margin: np.ndarray, now: float) -> float:
+def _fold_one_arm(cand: np.ndarray, margin: np.ndarray, now: float) -> float:
     """The fold of one arm: candidates ascending (J+1,), their clearance margin (>= 0 clear)."""
     now = min(max(now, cand[0]), cand[-1])
     m_now = float(np.interp(now, cand, margin))
@@ -210,21 +210,21 @@ def _fold_one(cand: np.ndarray, margin: np.ndarray, now: float) -> float:
             return float(cand[-1])
         k = j + int(above[0])  # first blocked candidate above; its predecessor (or now) clear
         lo_a, lo_m = (cand[k - 1], margin[k - 1]) if k - 1 >= j else (now, m_now)
-        return _crossing(lo_a, lo_m, cand[k], margin[k])
+        return _zero_crossing(lo_a, lo_m, cand[k], margin[k])
     below = np.flatnonzero(margin[:j] >= 0.0)
     if below.size:  # blocked: fold to the nearest clear angle below
         k = int(below[-1])
         hi_a, hi_m = (cand[k + 1], margin[k + 1]) if k + 1 < j else (now, m_now)
-        return _crossing(cand[k], margin[k], hi_a, hi_m)
+        return _zero_crossing(cand[k], margin[k], hi_a, hi_m)
     above = np.flatnonzero(margin[j:] >= 0.0)
     if above.size:  # nothing clear below: the nearest clear angle above
         k = j + int(above[0])
         lo_a, lo_m = (cand[k - 1], margin[k - 1]) if k - 1 >= j else (now, m_now)
-        return _crossing(lo_a, lo_m, cand[k], margin[k])
+        return _zero_crossing(lo_a, lo_m, cand[k], margin[k])
     return float(cand[0])
 
 
-def _crossing(a0: float, m0: float, a1: float, m1: float) -> float:
+def _zero_crossing(a0: float, m0: float, a1: float, m1: float) -> float:
     """The angle between a0 and a1 where the margin, linear between m0 and m1, is 0."""
     if m0 == m1:
         return a0 if m0 >= 0.0 else a1

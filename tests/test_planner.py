@@ -358,9 +358,9 @@ def test_integrate_is_eq1_in_free_space_and_keeps_the_box():
 
 def test_leader_reference_cruises_waits_and_stops_at_the_end():
     from planner.guide import GuidePath
-    from planner.steering import LeaderReference, advance_leader_reference, ramp
+    from planner.steering import LeaderReference, advance_leader_reference, ramp_down
 
-    assert [ramp(x, 10.0) for x in (0.0, 5.0, 7.5, 10.0, 20.0)] == [1.0, 1.0, 0.5, 0.0, 0.0]
+    assert [ramp_down(x, 10.0) for x in (0.0, 5.0, 7.5, 10.0, 20.0)] == [1.0, 1.0, 0.5, 0.0, 0.0]
     prm = PlannerParams()
     s = np.array([0.0, 50.0, 99.0, 100.0])  # a cap of 2 m/s braking to 0 over the last metre
     guide = GuidePath(
