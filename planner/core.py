@@ -105,7 +105,7 @@ class Mission:
         )
         slot = formation.slots(scenario.formation, scenario.starts.shape[0] - 1)
         space = TargetSpace(
-            bounds=targets.ZoneBounds.of(scenario.zones, world.surface_height),
+            zones=targets.ZoneSolids.of(world.zones),
             surface_height=world.surface_height,
             clearance=clearance,
             margin=prm.target_margin,

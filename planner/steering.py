@@ -165,7 +165,7 @@ def follow_fold(fold: ArmFold, want: np.ndarray, arms: Arms, dt: float) -> ArmFo
 class TargetSpace:
     """Where the wingmen's targets may lie (``targets.place_targets``)."""
 
-    bounds: targets.ZoneBounds  # the zones
+    zones: targets.ZoneSolids  # the world's zones
     surface_height: Callable[[np.ndarray], np.ndarray]  # (..., 2) m -> (...,) m, the terrain
     clearance: float  # m, above the terrain
     margin: float  # m, kept from the zones and above terrain + clearance (target_margin)
@@ -200,7 +200,7 @@ def wingman_targets(
     """
     rot = formation.rotation(frame.psi, frame.theta)
     want = targets.fold_arms(
-        space.bounds,
+        space.zones,
         p_lead,
         rot,
         arms.slot,
@@ -215,7 +215,7 @@ def wingman_targets(
         p_lead,
         targets.folded_slots(arms.slot, arms.groups, fold.angle) @ rot.T,
         raw,
-        bounds=space.bounds,
+        zones=space.zones,
         surface_height=space.surface_height,
         clearance=space.clearance,
         margin=space.margin,

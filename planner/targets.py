@@ -9,7 +9,7 @@ stay bounded), and flag the wingman as under influence while its target is moved
   toward the leader's wake, about the leader's vertical axis (``fold_arms``), like a goose
   closing a wing: the wingmen keep their distances to the leader along the arm and pass the
   cylinder in a narrower V; the fold angle follows with bounded rate and acceleration.
-- radar domes: the target is pushed radially out of the dome (``ZoneBounds.push_out_of_domes``)
+- radar domes: the target is pushed radially out of the dome (``ZoneSolids.push_out_of_domes``)
   which, over a dome, mostly lifts it (folding would not help against a dome the leader flies
   over).
 - terrain: the target is lifted to terrain + clearance + margin.
@@ -20,87 +20,84 @@ The last three use ``soft_floor`` (a C1 max). Frame: world ENU, metres.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from terrain.zones import Cylinder, Dome
+
 
 @dataclass(frozen=True)
-class ZoneBounds:
-    """Vertical cylinders that contain the zones, for a cheap first test (Z zones)."""
+class ZoneSolids:
+    """The zones as the targets see them: the world's own solids (``terrain.zones``), by kind.
 
-    center: np.ndarray  # (Z, 2) m
-    radius: np.ndarray  # (Z,) m
-    z: np.ndarray  # (Z, 2) m, bottom and top (a dome: its base and its top)
-    dome: np.ndarray  # (Z,) bool, radar dome (else weather cylinder)
+    Every distance is the solid's own (``Dome``, ``Cylinder``): the planner keeps no copy of
+    the zones' geometry.
+    """
+
+    domes: tuple[Dome, ...]  # radar zones
+    cylinders: tuple[Cylinder, ...]  # weather zones
 
     @classmethod
-    def of(cls, zones, surface_height) -> ZoneBounds:
-        """From the scenario's zones; a dome stands on the terrain height at its centre."""
-        if not zones:
-            return cls(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)), np.zeros(0, bool))
-        center = np.array([z.center for z in zones], float)
-        radius = np.array([z.radius for z in zones], float)
-        base = np.asarray(surface_height(center), float)
-        z = np.array(
-            [
-                (b, b + zn.radius) if zn.kind == "radar" else zn.z
-                for zn, b in zip(zones, base, strict=True)
-            ],
-            float,
+    def of(cls, solids) -> ZoneSolids:
+        """From the world's zone solids (``World.zones``, in scenario order)."""
+        return cls(
+            tuple(z for z in solids if isinstance(z, Dome)),
+            tuple(z for z in solids if isinstance(z, Cylinder)),
         )
-        return cls(center, radius, z, np.array([zn.kind == "radar" for zn in zones]))
+
+    @functools.cached_property
+    def _cylinder_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The cylinders' axes (C, 2) m, radii (C,) m and bottoms and tops (C, 2) m."""
+        return (
+            np.array([c.center for c in self.cylinders], float).reshape(-1, 2),
+            np.array([c.radius for c in self.cylinders], float),
+            np.array([c.z for c in self.cylinders], float).reshape(-1, 2),
+        )
 
     def may_cross(self, a: np.ndarray, b: np.ndarray, margin: float) -> np.ndarray:
-        """(W,) bool: segment a (3,) -> b[i] (W, 3) may pass within ``margin`` of a cylinder."""
-        if not np.any(~self.dome):
+        """(W,) bool: segment a (3,) -> b[i] (W, 3) may pass within ``margin`` of a cylinder
+        (a cheap conservative test: its horizontal projection within radius + margin of the
+        axis, and its height range within the cylinder's widened by ``margin``)."""
+        if not self.cylinders:
             return np.zeros(len(b), bool)
+        center, radius, z = self._cylinder_arrays
         d = b[:, None, :2] - a[:2]  # (W, 1, 2)
-        c = self.center[None] - a[:2]  # (1, Z, 2)
+        c = center[None] - a[:2]  # (1, C, 2)
         f = np.clip(np.sum(c * d, -1) / np.maximum(np.sum(d * d, -1), 1e-12), 0.0, 1.0)
-        horiz = np.linalg.norm(c - f[..., None] * d, axis=-1) < self.radius + margin
+        horiz = np.linalg.norm(c - f[..., None] * d, axis=-1) < radius + margin
         zlo = np.minimum(a[2], b[:, 2])[:, None]
         zhi = np.maximum(a[2], b[:, 2])[:, None]
-        vert = (zhi > self.z[:, 0] - margin) & (zlo < self.z[:, 1] + margin)
-        return np.any(horiz & vert & ~self.dome, axis=1)
+        vert = (zhi > z[:, 0] - margin) & (zlo < z[:, 1] + margin)
+        return np.any(horiz & vert, axis=1)
 
     def cylinder_distance(self, pts: np.ndarray) -> np.ndarray:
         """(C, ...) m, the signed distance of pts (..., 3) to each weather cylinder (negative
-        inside), in closed form: the same solid as ``terrain.zones.Cylinder``, computed here
-        without the world so that the arm-folding search (many points a step) stays cheap."""
-        cyl = np.flatnonzero(~self.dome)
-        c, r, z = self.center[cyl], self.radius[cyl], self.z[cyl]
-        shape = (len(cyl),) + (1,) * (pts.ndim - 1)
-        rho = np.hypot(pts[..., 0] - c[:, 0].reshape(shape), pts[..., 1] - c[:, 1].reshape(shape))
-        dr = rho - r.reshape(shape)
-        dz = np.maximum(z[:, 0].reshape(shape) - pts[..., 2], pts[..., 2] - z[:, 1].reshape(shape))
-        outside = np.hypot(np.maximum(dr, 0.0), np.maximum(dz, 0.0))
-        return np.where((dr > 0.0) | (dz > 0.0), outside, np.maximum(dr, dz))
+        inside): ``Cylinder.signed_distance``, the distance alone, cheap for the many points
+        of the arm-folding search."""
+        if not self.cylinders:
+            return np.zeros((0, *np.shape(pts)[:-1]))
+        return np.stack([c.signed_distance(pts) for c in self.cylinders])
 
     def push_out_of_domes(self, pts: np.ndarray, margin: float) -> np.ndarray:
         """Targets pts (W, 3) pushed radially out of each dome to a gap of ``margin``.
 
-        The dome is a half ball on the terrain at its centre (``terrain.zones.Dome``); above
-        its base its outward normal is radial from the centre, so the push is continuous
-        (``soft_floor`` on the gap). Used for targets only; the UAVs' safety is the repulsion's
-        and the hard constraints'.
+        The gap and the direction are ``Dome.radial``'s: the distance to the dome's sphere
+        and the direction from its centre, which above the base are the dome's own signed
+        distance and outward normal, so the push (``soft_floor`` on the gap) is continuous.
+        Used for targets only; the UAVs' safety is the repulsion's and the hard constraints'.
         """
-        domes = np.flatnonzero(self.dome)
-        if not domes.size:
+        if not self.domes:
             return pts
-        c = np.concatenate([self.center[domes], self.z[domes, :1]], axis=1)  # (D, 3)
-        d = pts[:, None, :] - c[None]  # (W, D, 3)
-        dist = np.sqrt(np.sum(d * d, axis=-1))
-        gap = dist - self.radius[domes]
+        radial = [d.radial(pts) for d in self.domes]
+        gap = np.stack([g for g, _ in radial], axis=1)  # (W, D)
         if np.all(gap >= margin + SOFT_WIDTH):
             return pts
+        unit = np.stack([u for _, u in radial], axis=1)  # (W, D, 3)
         lift = soft_floor(gap, margin, SOFT_WIDTH) - gap  # (W, D), 0 where clear
-        unit = np.where(
-            dist[..., None] > 1e-9, d / np.maximum(dist, 1e-9)[..., None], np.array([0.0, 0.0, 1.0])
-        )
-        out = pts + np.sum(lift[..., None] * unit, axis=1)
-        return out
+        return pts + np.sum(lift[..., None] * unit, axis=1)
 
 
 # The fold search (``fold_arms``) is a numerical method, not a tuning: it tests FOLD_STEPS + 1
@@ -155,7 +152,7 @@ def folded_slots(slot: np.ndarray, groups: list[np.ndarray], angle: np.ndarray) 
 
 
 def fold_arms(
-    bounds: ZoneBounds,
+    zones: ZoneSolids,
     p_lead: np.ndarray,
     rot: np.ndarray,
     slot: np.ndarray,
@@ -178,7 +175,7 @@ def fold_arms(
     """
     own = arm_angles(slot, groups)
     ends = p_lead + slot[[g[-1] for g in groups]] @ rot.T
-    if np.array_equal(current, own) and not bounds.may_cross(p_lead, ends, margin).any():
+    if np.array_equal(current, own) and not zones.may_cross(p_lead, ends, margin).any():
         return own
     n_arm = len(groups)
     frac = np.linspace(0.0, 1.0, FOLD_STEPS + 1)
@@ -193,7 +190,7 @@ def fold_arms(
     )  # (A, J+1, 3)
     f = np.linspace(0.0, 1.0, FOLD_SAMPLES + 1)[1:]
     pts = p_lead + f[None, None, :, None] * (arm @ rot.T)[:, :, None, :]  # (A, J+1, M, 3)
-    dist = bounds.cylinder_distance(np.vstack([pts.reshape(-1, 3), p_lead]))
+    dist = zones.cylinder_distance(np.vstack([pts.reshape(-1, 3), p_lead]))
     thr = min(margin, LEADER_GAP_SHARE * dist[:, -1].min())
     gap = dist[:, :-1].min(axis=0).reshape(n_arm, FOLD_STEPS + 1, FOLD_SAMPLES).min(axis=2)
     return np.array([_fold_one_arm(cand[a], gap[a] - thr, float(current[a])) for a in range(n_arm)])
@@ -237,7 +234,7 @@ def place_targets(
     offset: np.ndarray,
     raw: np.ndarray,
     *,
-    bounds: ZoneBounds,
+    zones: ZoneSolids,
     surface_height,
     clearance: float,
     margin: float,
@@ -249,12 +246,12 @@ def place_targets(
     offset (W, 3) m = R(psi, theta) S_i with the arms folded out of the weather cylinders
     (``fold_arms``, smoothed by the caller), raw (W, 3) the unfolded T*_i. The target is then
     pushed out of the domes
-    (``ZoneBounds.push_out_of_domes``), its height raised to terrain +
+    (``ZoneSolids.push_out_of_domes``), its height raised to terrain +
     clearance + margin where lower, and each coordinate brought into [lo, hi] (the box less
     its margin), both with ``soft_floor`` so the target and its velocity stay continuous.
     Returns the targets (W, 3) and whether each differs from T*_i by more than MOVED_TOL (W,).
     """
-    out = bounds.push_out_of_domes(p_lead + offset, margin)
+    out = zones.push_out_of_domes(p_lead + offset, margin)
     ground = surface_height(out[:, :2]) + clearance + margin
     if np.any(out[:, 2] - ground < SOFT_WIDTH):
         out[:, 2] = ground + soft_floor(out[:, 2] - ground, 0.0, SOFT_WIDTH)

@@ -9,6 +9,9 @@ the nearest point of the boundary (..., 3), the signed distance to it (...,), ne
 and the unit gradient of the signed distance (..., 3), which points out of the solid. Where
 the nearest boundary point is not unique (a point on the axis, at the centre, or equidistant
 from two faces inside), a fixed choice is made, stated in each class; never NaN.
+``signed_distance(points)`` is the distance alone, the same arithmetic without the point and
+the normal (cheaper, for many points). ``Dome.radial`` is the distance to the dome's whole
+sphere and the radial direction, continuous everywhere (to push points out of a dome).
 """
 
 from __future__ import annotations
@@ -54,9 +57,9 @@ class Dome:
     center: tuple[float, float, float]  # m, centre of the base disc (x, y, terrain height there)
     radius: float  # m
 
-    def nearest(self, points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Nearest boundary point (..., 3), signed distance (...,) m, outward normal (..., 3)."""
-        q = _points(points)
+    def _regions(self, q: np.ndarray):
+        """The offsets from the centre (wx, wy, h), the distances to the axis (rho) and to the
+        centre (dist), and where the hemisphere (sphere) or the rim circle (rim) is nearest."""
         cx, cy, cz = self.center
         r = float(self.radius)
         wx, wy, h = q[..., 0] - cx, q[..., 1] - cy, q[..., 2] - cz
@@ -67,10 +70,18 @@ class Dome:
         sphere = up & ~on_disc  # above the base plane, outside or nearer the hemisphere
         rim = ~up & (rho > r)  # below the base plane and beyond it: the rim circle
         # Otherwise (below, within the radius): the disc straight above.
+        return wx, wy, h, rho, dist, sphere, rim
+
+    def nearest(self, points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Nearest boundary point (..., 3), signed distance (...,) m, outward normal (..., 3)."""
+        q = _points(points)
+        cx, cy, cz = self.center
+        r = float(self.radius)
+        wx, wy, h, rho, dist, sphere, rim = self._regions(q)
         with np.errstate(divide="ignore", invalid="ignore"):
             k = np.where(sphere, r / dist, np.where(rim, r / rho, 1.0))  # horizontal scale
         point = np.stack([cx + k * wx, cy + k * wy, cz + np.where(sphere, k * h, 0.0)], axis=-1)
-        distance = np.where(sphere, dist - r, np.where(rim, np.sqrt((rho - r) ** 2 + h * h), -h))
+        distance = _dome_distance(r, h, rho, dist, sphere, rim)
 
         def face() -> np.ndarray:  # on the boundary: the hemisphere's radial or the disc's down
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -80,8 +91,32 @@ class Dome:
         return point, distance, _normal(q, point, distance, r, face)
 
     def signed_distance(self, points: ArrayLike) -> np.ndarray:
-        """(..., 3) -> (...,) m, negative inside."""
-        return self.nearest(points)[1]
+        """(..., 3) -> (...,) m, negative inside: ``nearest``'s distance alone."""
+        _, _, h, rho, dist, sphere, rim = self._regions(_points(points))
+        return _dome_distance(float(self.radius), h, rho, dist, sphere, rim)
+
+    def radial(self, points: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """The signed distance to the dome's whole sphere, |p - centre| - radius (...,) m, and
+        the unit direction from the centre (..., 3) (straight up at the centre itself).
+
+        Above the base plane, where the hemisphere is the nearer face, they are the dome's
+        signed distance and outward normal; unlike those they are continuous everywhere, so a
+        point pushed along them leaves the dome smoothly (below its base too).
+        """
+        q = _points(points)
+        r = float(self.radius)
+        wx, wy, h, _, dist, _, _ = self._regions(q)
+        offset = np.stack([wx, wy, h], axis=-1)
+        away = dist > _ON_BOUNDARY * r
+        up = np.array([0.0, 0.0, 1.0])
+        unit = np.where(away[..., None], offset / np.where(away, dist, 1.0)[..., None], up)
+        return dist - r, unit
+
+
+def _dome_distance(r, h, rho, dist, sphere, rim) -> np.ndarray:
+    """The dome's signed distance from its regions (``Dome._regions``): to the hemisphere, to
+    the rim circle, or (elsewhere) to the disc, -h."""
+    return np.where(sphere, dist - r, np.where(rim, np.sqrt((rho - r) ** 2 + h * h), -h))
 
 
 @dataclass(frozen=True)
@@ -96,9 +131,9 @@ class Cylinder:
     radius: float  # m
     z: tuple[float, float]  # m, bottom and top
 
-    def nearest(self, points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Nearest boundary point (..., 3), signed distance (...,) m, outward normal (..., 3)."""
-        q = _points(points)
+    def _gaps(self, q: np.ndarray):
+        """The offsets from the axis (wx, wy) and from the mid-height (t), the distance to the
+        axis (rho), the gaps beyond the side wall (dr) and beyond the nearer cap (dz)."""
         cx, cy = self.center
         r = float(self.radius)
         mid, half = 0.5 * (self.z[0] + self.z[1]), 0.5 * (self.z[1] - self.z[0])
@@ -106,6 +141,15 @@ class Cylinder:
         rho = np.sqrt(wx * wx + wy * wy)
         dr = rho - r  # > 0 outside the side wall
         dz = np.abs(t) - half  # > 0 beyond the nearer cap (the top one when equally near)
+        return wx, wy, t, rho, dr, dz
+
+    def nearest(self, points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Nearest boundary point (..., 3), signed distance (...,) m, outward normal (..., 3)."""
+        q = _points(points)
+        cx, cy = self.center
+        r = float(self.radius)
+        mid, half = 0.5 * (self.z[0] + self.z[1]), 0.5 * (self.z[1] - self.z[0])
+        wx, wy, t, rho, dr, dz = self._gaps(q)
         inside = (dr <= 0.0) & (dz <= 0.0)
         side = np.where(inside, dr >= dz, dz <= 0.0)  # outside: dr > 0 then
         cap = np.where(inside, dr < dz, dr <= 0.0)  # outside: dz > 0 then
@@ -118,9 +162,7 @@ class Cylinder:
             px, py = np.where(axis, cx + r, px), np.where(axis, cy, py)
         pz = np.where(side, q[..., 2], mid + np.copysign(half, t))
         point = np.stack([px, py, pz], axis=-1)
-        distance = np.where(
-            inside, np.maximum(dr, dz), np.sqrt(np.maximum(dr, 0.0) ** 2 + np.maximum(dz, 0.0) ** 2)
-        )
+        distance = _solid_distance(dr, dz)
 
         def face() -> np.ndarray:  # on the boundary: the wall's radial or the cap's up/down
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -132,8 +174,17 @@ class Cylinder:
         return point, distance, _normal(q, point, distance, r, face)
 
     def signed_distance(self, points: ArrayLike) -> np.ndarray:
-        """(..., 3) -> (...,) m, negative inside."""
-        return self.nearest(points)[1]
+        """(..., 3) -> (...,) m, negative inside: ``nearest``'s distance alone."""
+        _, _, _, _, dr, dz = self._gaps(_points(points))
+        return _solid_distance(dr, dz)
+
+
+def _solid_distance(dr: np.ndarray, dz: np.ndarray) -> np.ndarray:
+    """The cylinder's signed distance from its gaps beyond the wall (dr) and the cap (dz)."""
+    inside = (dr <= 0.0) & (dz <= 0.0)
+    return np.where(
+        inside, np.maximum(dr, dz), np.sqrt(np.maximum(dr, 0.0) ** 2 + np.maximum(dz, 0.0) ** 2)
+    )
 
 
 def zone_geometry(zone: Zone, base_height: float) -> Dome | Cylinder:

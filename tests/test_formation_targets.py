@@ -9,6 +9,7 @@ import pytest
 
 from contract.planning import FormationSpec, PlannerParams
 from planner import formation, targets
+from terrain.zones import Cylinder, Dome
 
 
 def test_soft_floor_is_c1_and_exact_outside_its_band():
@@ -29,9 +30,8 @@ class _Cylinder:
         return (np.linalg.norm(pts[..., :2], axis=-1) - 100.0)[None]
 
 
-CYL = targets.ZoneBounds(
-    np.zeros((1, 2)), np.array([100.0]), np.array([[0.0, 1000.0]]), np.array([False])
-)
+CYL = targets.ZoneSolids.of((Cylinder((0.0, 0.0), 100.0, (0.0, 1000.0)),))
+DOME = targets.ZoneSolids.of((Dome((0.0, 0.0, 0.0), 300.0),))
 
 
 def test_arms_group_the_herringbone_rays():
@@ -84,27 +84,40 @@ def test_fold_clears_the_cylinder_and_moves_continuously():
 
 
 def test_cylinder_distance_matches_the_terrain_solid():
-    from terrain.zones import Cylinder
-
     solid = Cylinder((100.0, -50.0), 80.0, (10.0, 300.0))
-    bounds = targets.ZoneBounds(
-        np.array([[100.0, -50.0]]), np.array([80.0]), np.array([[10.0, 300.0]]), np.array([False])
-    )
+    zones = targets.ZoneSolids.of((Dome((0.0, 0.0, 0.0), 50.0), solid))
+    assert zones.cylinders == (solid,) and len(zones.domes) == 1
     pts = np.random.default_rng(0).uniform([-100, -250, -100], [300, 150, 450], (2000, 3))
-    assert np.allclose(bounds.cylinder_distance(pts)[0], solid.signed_distance(pts), atol=1e-9)
+    # the planner keeps no copy of the geometry: it is the solid's own distance, exactly
+    assert np.array_equal(zones.cylinder_distance(pts)[0], solid.signed_distance(pts))
+    assert np.allclose(zones.cylinder_distance(pts)[0], solid.nearest(pts)[1], atol=1e-9)
+    assert zones.cylinder_distance(pts).shape == (1, 2000)
+    assert targets.ZoneSolids.of(()).cylinder_distance(pts).shape == (0, 2000)
+
+
+def test_may_cross_never_misses_a_segment_near_a_cylinder():
+    # conservative: every segment whose dense samples come within the margin is flagged
+    rng = np.random.default_rng(4)
+    zones = targets.ZoneSolids.of((Cylinder((0.0, 0.0), 100.0, (0.0, 300.0)),))
+    a = np.array([-250.0, 30.0, 150.0])
+    b = rng.uniform([-400, -400, -200], [400, 400, 600], (3000, 3))
+    f = np.linspace(0.0, 1.0, 401)
+    near = zones.cylinder_distance(a + f[None, :, None] * (b - a)[:, None, :])[0].min(axis=1)
+    flagged = zones.may_cross(a, b, 20.0)
+    assert np.all(flagged[near < 20.0])
+    assert flagged.mean() < 0.9 and (~flagged).any()  # and it does rule some out
+    assert not targets.ZoneSolids.of(()).may_cross(a, b, 20.0).any()
 
 
 def test_place_targets_lifts_clamps_and_pushes_out_of_domes():
-    dome = targets.ZoneBounds(
-        np.array([[0.0, 0.0]]), np.array([300.0]), np.array([[0.0, 300.0]]), np.array([True])
-    )
+    dome = DOME
     lead = np.array([0.0, -500.0, 200.0])
     offset = np.array([[0.0, 400.0, 0.0], [0.0, 0.0, -190.0], [5000.0, 0.0, 0.0]])
     out, moved = targets.place_targets(
         lead,
         offset,
         lead + offset,
-        bounds=dome,
+        zones=dome,
         surface_height=lambda xy: np.zeros(xy.shape[:-1]),
         clearance=30.0,
         margin=50.0,
@@ -119,7 +132,7 @@ def test_place_targets_lifts_clamps_and_pushes_out_of_domes():
         lead,
         np.array([[0.0, -300.0, 0.0]]),
         lead + np.array([[0.0, -300.0, 0.0]]),
-        bounds=dome,
+        zones=dome,
         surface_height=lambda xy: np.zeros(xy.shape[:-1]),
         clearance=30.0,
         margin=50.0,
@@ -130,9 +143,7 @@ def test_place_targets_lifts_clamps_and_pushes_out_of_domes():
 
 
 def test_dome_push_is_continuous():
-    dome = targets.ZoneBounds(
-        np.array([[0.0, 0.0]]), np.array([300.0]), np.array([[0.0, 300.0]]), np.array([True])
-    )
+    dome = DOME
     xs = np.linspace(-600.0, 600.0, 2401)
     pts = np.stack([xs, np.zeros_like(xs), np.full_like(xs, 250.0)], axis=1)
     out = dome.push_out_of_domes(pts, 50.0)
@@ -174,7 +185,7 @@ def test_wingman_targets_in_free_space_are_eq8():
 
     arms = Arms.of(formation.slots(FormationSpec(), 4), PlannerParams())
     space = TargetSpace(
-        bounds=targets.ZoneBounds.of((), None),
+        zones=targets.ZoneSolids.of(()),
         surface_height=lambda xy: np.zeros(np.shape(xy)[:-1]),
         clearance=30.0,
         margin=100.0,
@@ -187,9 +198,7 @@ def test_wingman_targets_in_free_space_are_eq8():
     assert np.allclose(out.target, out.raw, atol=1e-9) and not out.moved.any()
     assert np.array_equal(out.fold.angle, arms.own) and np.array_equal(out.fold.rate, [0, 0])
     # over a cylinder beside the left arm, the arm starts folding and its targets follow it
-    cyl = targets.ZoneBounds(
-        np.array([[-100.0, 380.0]]), np.array([100.0]), np.array([[0.0, 1000.0]]), np.array([False])
-    )
+    cyl = targets.ZoneSolids.of((Cylinder((-100.0, 380.0), 100.0, (0.0, 1000.0)),))
     space = TargetSpace(cyl, space.surface_height, 30.0, 20.0, space.lo, space.hi)
     lead, frame = np.zeros(3) + [0.0, 0.0, 500.0], formation.FrameState(0.0, 0.0)
     out = wingman_targets(lead, frame, ArmFold.unfolded(arms), arms, space, 0.1)

@@ -147,3 +147,49 @@ def test_degenerate_points_have_valid_normals():
         assert np.all(np.isfinite(d)) and np.all(np.isfinite(n))
         np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-12)
     assert math.isclose(CYL.signed_distance([0.0, 0.0, 1.0]), -1.0)  # the bottom, not the wall
+
+
+@pytest.mark.parametrize(
+    "solid",
+    [DOME, CYL, Dome((100.0, -50.0, 30.0), 400.0), Cylinder((100.0, -50.0), 300.0, (-20.0, 700.0))],
+    ids=["dome", "cylinder", "big-dome", "big-cylinder"],
+)
+def test_signed_distance_alone_is_nearest_distance_exactly(solid):
+    """The cheap distance-only query is the same arithmetic as ``nearest``'s distance."""
+    rng = np.random.default_rng(2)
+    q = np.concatenate(
+        [
+            np.array([c[0] for c in (DOME_CASES if isinstance(solid, Dome) else CYL_CASES)]),
+            np.array(solid.center[:2] + (0.0,))[None] + rng.uniform(-900, 900, (3000, 3)),
+        ]
+    ).astype(float)
+    assert np.array_equal(solid.signed_distance(q), solid.nearest(q)[1])
+    grid = q[:600].reshape(20, 30, 3)  # any leading shape
+    assert np.array_equal(solid.signed_distance(grid), solid.nearest(grid)[1])
+
+
+def test_dome_radial_is_the_sphere_distance_and_direction():
+    # DOME: centre (0, 0, 10), radius 5; worked by hand
+    q = np.array([[3, 4, 22], [8, 0, 6], [0, 0, 10], [0, 0, 4], [1, 0, 10.5]], dtype=float)
+    gap, unit = DOME.radial(q)
+    np.testing.assert_allclose(gap, [8.0, math.sqrt(80) - 5, -5.0, 1.0, math.sqrt(1.25) - 5])
+    np.testing.assert_allclose(
+        unit,
+        [
+            [3 / 13, 4 / 13, 12 / 13],
+            [8 / math.sqrt(80), 0, -4 / math.sqrt(80)],
+            [0, 0, 1],  # the centre itself: straight up
+            [0, 0, -1],  # below the base the direction still points away from the centre
+            [1 / math.sqrt(1.25), 0, 0.5 / math.sqrt(1.25)],
+        ],
+        atol=1e-12,
+    )
+    # above the base, where the hemisphere is the nearer face: the dome's own distance and normal
+    rng = np.random.default_rng(3)
+    p = np.array([0.0, 0.0, 10.0]) + rng.uniform([-20, -20, 0], [20, 20, 20], (4000, 3))
+    _, dist, normal = DOME.nearest(p)
+    gap, unit = DOME.radial(p)
+    hemisphere = gap > -(p[:, 2] - 10.0)  # nearer the sphere than the base disc
+    np.testing.assert_allclose(gap[hemisphere], dist[hemisphere], atol=1e-12)
+    np.testing.assert_allclose(unit[hemisphere], normal[hemisphere], atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(unit, axis=1), 1.0, atol=1e-12)
