@@ -1,0 +1,4 @@
+"""mjcf: the MuJoCo models: the quadrotor MJCF (``assets/``, ``quadrotor``) and the scene of all
+UAVs over the terrain (``scene``), assembled with ``mujoco.MjSpec``; ``flat`` gives scenes a flat
+ground without a terrain model. It knows MuJoCo, ``terrain`` and the contract.
+"""

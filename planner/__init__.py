@@ -1,7 +1,10 @@
 """The paper's planner (PAPER.md sections 1-2): pure NumPy/SciPy, never MuJoCo.
 
-``plan(scenario) -> Plan`` (``planner.api``). Imports are lazy so that the scenario loader,
-which reads ``contract.planning``, does not pull in SciPy's graph routines.
+``plan(scenario) -> Plan`` (``planner.api``); ``planner.core.run`` is the loop of named steps
+(``steering``, ``dynamics``, ``formation``, ``riccati``, ``constraints``). Its parameters are the
+scenario's ``[formation]``, ``[limits]`` and ``[planner]`` tables (``contract.planning``).
+Imports are lazy so that importing one module (a test of ``planner.riccati``) does not pull in
+SciPy's graph routines of ``planner.guide``.
 """
 
 from __future__ import annotations

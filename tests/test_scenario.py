@@ -239,7 +239,7 @@ def test_world_of_builds_once_and_a_copy_builds_its_own(tmp_path):
 
 
 def test_the_key_reader_checks_keys_and_the_loader_checks_the_terrain_too(tmp_path):
-    """contract.read_scenario needs no terrain: a start under the clearance floor passes it;
+    """contract.scenario.read_scenario needs no terrain: a start under the clearance floor passes it;
     harness.inputs.load_scenario (uavform.load_scenario) builds the world and refuses it."""
     import uavform
     from contract.scenario import read_scenario
