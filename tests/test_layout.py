@@ -5,8 +5,8 @@ count too):
 
     contract -> terrain -> planner -> mjcf -> flight -> harness -> uavform (the facade)
 
-The numerics (contract, terrain, planner) never import MuJoCo, and no source file is over
-``MAX_LINES``.
+The numerics (contract, terrain, planner) never import MuJoCo, and no source file (the tests and
+scripts included) is over ``MAX_LINES``.
 """
 
 from __future__ import annotations
@@ -139,7 +139,15 @@ def test_the_checks_see_lazy_and_relative_imports(tmp_path):
     assert "contract.errors" in graph["contract.scenario"]
 
 
-@pytest.mark.parametrize("path", _sources(), ids=lambda p: str(p.relative_to(ROOT)))
+def _all_python() -> list[Path]:
+    return [
+        *_sources(),
+        *sorted((ROOT / "tests").glob("*.py")),
+        *sorted((ROOT / "scripts").glob("*.py")),
+    ]
+
+
+@pytest.mark.parametrize("path", _all_python(), ids=lambda p: str(p.relative_to(ROOT)))
 def test_no_source_file_is_over_the_limit(path):
     n = len(path.read_text().splitlines())
     assert n <= MAX_LINES, f"{path.relative_to(ROOT)} has {n} lines (limit {MAX_LINES})"
