@@ -88,9 +88,8 @@ def advance_leader_reference(
     point, tangent, cap = guide.at(s_next)
     speed, dv = lead.speed, params.ref_accel * dt
     speed = min(cap, max(speed - dv, min(speed + dv, cap * wait * leash)))
-    if s_next >= guide.length - 1e-9:
-        speed = 0.0
-    return LeaderReference(s_next, speed, point, tangent)
+    moved = LeaderReference(s_next, speed, point, tangent)
+    return LeaderReference(s_next, 0.0, point, tangent) if moved.at_end(guide) else moved
 
 
 @dataclass(frozen=True)
