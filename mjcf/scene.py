@@ -71,13 +71,17 @@ def _look_quat(pos: np.ndarray, target: np.ndarray) -> np.ndarray:
     return quat
 
 
+SKY_ZENITH = (0.55, 0.7, 0.9)  # the skybox's gradient: its colour straight up
+SKY_HORIZON = (0.95, 0.97, 1.0)  # and at the horizon (harness.render.sky draws the same)
+
+
 def _add_assets(spec: mujoco.MjSpec, span: float) -> None:
     spec.add_texture(
         name="sky",
         type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
         builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
-        rgb1=[0.55, 0.7, 0.9],
-        rgb2=[0.95, 0.97, 1.0],
+        rgb1=list(SKY_ZENITH),
+        rgb2=list(SKY_HORIZON),
         width=512,
         height=3072,
     )

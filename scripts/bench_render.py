@@ -170,6 +170,7 @@ def measure(
     from harness.bench import row
     from harness.inputs import load_scenario
     from harness.render import RenderStyle
+    from harness.render.segments import available_cores
     from harness.render.terrain import render_model
     from harness.render.video import DEFAULT_FPS, DEFAULT_HEIGHT, DEFAULT_WIDTH
     from mjcf.scene import build_model
@@ -191,6 +192,7 @@ def measure(
         out["hfield_decimated"] = list(dec.surface.z.shape)
         out["terrain_stride"], out["terrain_error_m"] = dec.stride, dec.error
         out["terrain_bound_m"] = dec.bound
+    old_style = RenderStyle(sky="skybox", body_min_px=0.0)
     frames = _frames_ms(
         scenario,
         flight,
@@ -200,16 +202,20 @@ def measure(
             "frame_ms_terrain_full": {"model": full, "terrain_distance": distance},
             "frame_ms_terrain": {"terrain_distance": distance},
             "frame_ms_no_terrain": {"terrain_distance": distance, "show_terrain": False},
+            # the default but for MuJoCo's skybox and the UAV bodies drawn (harness.render.sky)
+            "frame_ms_skybox": {"terrain_distance": distance, "style": old_style},
         },
         n=n,
         **size,
     )
     out.update(frames)
     out["writer_ms"] = _writer_ms(scenario, full, flight, fps=fps, n=4 * n, **size)
+    cores = available_cores()
     variants = {
-        "reference": {"model": full, "threaded": False},
-        "default": {},
-        "threaded": {"threaded": True},  # the default with the encoder fed from its own thread
+        "reference": {"model": full, "threaded": False, "workers": 1},
+        "default": {"workers": 1},  # one process: the renderer's own cost
+        "threaded": {"threaded": True, "workers": 1},  # the encoder fed from its own thread
+        "workers": {"workers": max(2, min(cores, 4))},  # harness.render.segments
     }
     costs = _video_costs(
         scenario,
@@ -224,6 +230,11 @@ def measure(
     out["video_setup_s"], out["video_ms_per_frame"] = setup, per_frame
     out["video_reference_ms_per_frame"] = ref_frame
     out["video_threaded_ms_per_frame"] = costs["threaded"][1]
+    out["video_workers"] = variants["workers"]["workers"]
+    out["video_workers_setup_s"], out["video_workers_ms_per_frame"] = costs["workers"]
+    out["video_workers_s_60s"] = (
+        out["video_workers_setup_s"] + out["video_workers_ms_per_frame"] * 60.0 * fps / 1e3
+    )
     out["video_s_60s"] = setup + per_frame * 60.0 * fps / 1e3
     out["video_reference_s_60s"] = ref_setup + ref_frame * 60.0 * fps / 1e3
     out["cpu_count"] = os.cpu_count()
@@ -259,6 +270,24 @@ def measure(
             f"{out['video_threaded_ms_per_frame']:.1f} ms a frame against "
             f"{out['video_ms_per_frame']:.1f} ms",
             out["video_threaded_ms_per_frame"] / out["video_ms_per_frame"],
+            **ctx,
+        ),
+        row(
+            f"one {px} frame, the flat sky and sub-pixel UAV bodies hidden against MuJoCo's "
+            "skybox and every body drawn (harness.render.sky)",
+            f"{out['frame_ms_terrain']:.1f} ms against {out['frame_ms_skybox']:.1f} ms "
+            f"({out['frame_ms_terrain_cpu']:.1f} against {out['frame_ms_skybox_cpu']:.1f} ms CPU)",
+            out["frame_ms_terrain"] / out["frame_ms_skybox"],
+            **ctx,
+        ),
+        row(
+            f"the video end to end, {out['video_workers']} worker processes against one "
+            f"({cores} cores; harness.render.segments)",
+            f"{out['video_workers_ms_per_frame']:.1f} ms a frame + "
+            f"{out['video_workers_setup_s']:.1f} s to start against "
+            f"{out['video_ms_per_frame']:.1f} ms + {out['video_setup_s']:.1f} s; a 60 s video in "
+            f"{out['video_workers_s_60s']:.0f} s against {out['video_s_60s']:.0f} s",
+            out["video_workers_s_60s"] / out["video_s_60s"],
             **ctx,
         ),
     ]

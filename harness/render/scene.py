@@ -30,6 +30,7 @@ import numpy as np
 
 from ..figures.style import uav_color
 from .camera import CameraPose, formation_pose, overview_pose
+from .sky import SkyBands, hidden_bodies
 from .style import RenderStyle
 from .terrain import pixel_size, terrain_box, terrain_fills_view
 from .track import Track, simplified
@@ -109,6 +110,7 @@ class SceneRenderer:
         _ensure_gl()
         self.style = style or RenderStyle()
         self.decimation = None
+        built = model is None
         if model is None and terrain_distance is not None:
             from .terrain import render_model
 
@@ -146,6 +148,12 @@ class SceneRenderer:
             if not show_terrain
             else []
         )
+        # the scene built here gets the cheap sky and, for a known nearest distance, loses the
+        # UAV bodies smaller than a pixel there (harness.render.sky); a given model is as it is
+        self._sky = SkyBands() if built and self.style.sky == "bands" else None
+        if built and terrain_distance is not None and self.style.body_min_px > 0:
+            pixel = pixel_size(terrain_distance, float(model.vis.global_.fovy), height)
+            self._hidden += hidden_bodies(model, self._qadr, pixel, self.style.body_min_px)
         self._hidden_alpha = model.geom_rgba[self._hidden, 3].copy()
         model.geom_rgba[self._hidden, 3] = 0.0  # mjv_updateScene skips geoms of alpha 0
         target = np.asarray(scenario.target.position, float)
@@ -237,9 +245,12 @@ class SceneRenderer:
         self._renderer.update_scene(self._data, self._camera, self._option)
         scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.style.shadows
         # the skybox costs a third of a llvmpipe frame even when the terrain hides all of it
-        scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = not terrain_fills_view(
+        sky = not terrain_fills_view(
             scene.camera[0], self.width / self.height, terrain_box(self.model, self._data)
         )
+        scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = sky and self._sky is None
+        if sky and self._sky is not None:
+            self._sky.add(scene, self.width / self.height)
         pix = 2.0 * math.tan(math.radians(self.model.vis.global_.fovy) / 2) / self.height
         cam = pose.position
         self._markers(p, v, cam, pix, self.style.labels if labels is None else labels)

@@ -29,3 +29,14 @@ class RenderStyle:
     # camera distance) from the full one: 4 px keeps every 2nd node of the complex scenario's
     # 25 m grid in its video (4.1 m at most, 1.2 m a pixel at 795 m) for 2/3 of a frame's cost
     terrain_px: float = 4.0
+    # the sky of a scene the renderer builds: "bands" (harness.render.sky: flat strips coloured
+    # as the skybox's gradient, about 2 ms of CPU a 960 x 540 frame) or "skybox" (MuJoCo's,
+    # 12-15 ms); a model given to the renderer keeps its own skybox
+    sky: str = "bands"
+    # px: with a known nearest camera distance, UAV bodies smaller than this there are not
+    # drawn (their markers are); 0 draws them all
+    body_min_px: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.sky not in ("bands", "skybox"):
+            raise ValueError(f"RenderStyle.sky must be 'bands' or 'skybox', got {self.sky!r}")

@@ -32,11 +32,20 @@ from .camera import camera_track
 from .encoder import FrameEncoder
 from .overlays import blend, legend_overlay, text_overlay
 from .scene import SceneRenderer
+from .segments import available_cores, render_segments
 from .style import RenderStyle
 from .terrain import scene_fovy
 from .track import targets_at
 
-__all__ = ["DEFAULT_FPS", "DEFAULT_HEIGHT", "DEFAULT_WIDTH", "PRESET", "render_video"]
+__all__ = [
+    "DEFAULT_FPS",
+    "DEFAULT_HEIGHT",
+    "DEFAULT_WIDTH",
+    "PRESET",
+    "default_workers",
+    "render_block",
+    "render_video",
+]
 
 # Measured end to end by scripts/bench_render.py (render and encoder sharing 2 cores, llvmpipe,
 # MSAA off, the complex scene): 960x540 costs 36-50 ms a frame with the decimated terrain
@@ -49,6 +58,8 @@ DEFAULT_FPS = 24  # frames per second of video
 # "veryfast" (measured, ffmpeg's own CPU time), for files about twice the size (3.8 MB against
 # 1.8 MB for 10 s at the default quality): on 2 cores the CPU, not the file, is what is short
 PRESET = "ultrafast"
+MAX_WORKERS = 4  # processes of one video at most
+MIN_BLOCK = 120  # frames: fewer a worker are rendered in one process
 SMOOTH_VIDEO_S = 1.0  # s of video over which the follow camera is smoothed (Gaussian sigma)
 
 
@@ -67,29 +78,31 @@ def render_video(
     style: RenderStyle | None = None,
     quality: float = 6.0,
     threaded: bool = False,
+    workers: int | None = None,
 ) -> Path:
     """Render the flight (the plan if flight is None) to an H.264 MP4 at ``path``; return it.
 
     seconds: length of the video (the mission is sped up to fit); fps: frames per second;
-    width, height: even pixel sizes; progress: called with the fraction done after each frame;
-    model: the MuJoCo model (None: the scene with its terrain decimated for the nearest view,
-    ``harness.render.terrain``); quality: ffmpeg's 1-10 scale; threaded: feed the encoder
-    from its own thread (``harness.render.encoder``; measured 7-13 % slower on 2 cores, where
-    llvmpipe's rasteriser threads already take both, so not the default).
+    width, height: even pixel sizes; progress: called with the fraction done (after each frame,
+    or every ``segments.POLL_S`` with workers); model: the MuJoCo model (None: the scene with
+    its terrain decimated for the nearest view, ``harness.render.terrain``); quality: ffmpeg's
+    1-10 scale; threaded: feed the encoder from its own thread (``harness.render.encoder``;
+    measured slower on 2 cores, so not the default); workers: processes rendering contiguous
+    blocks of frames (``harness.render.segments``; None: ``default_workers(n)``, 1: this
+    process alone; a given ``model`` is always rendered here).
     """
     if seconds <= 0 or fps <= 0:
         raise ValueError(f"seconds and fps must be positive, got seconds={seconds}, fps={fps}")
     if width % 2 or height % 2:
         raise ValueError(f"H.264 (yuv420p) needs even sizes, got {width} x {height}")
+    if workers is not None and workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
     path = Path(path)
     source = plan if flight is None else flight
     t = np.asarray(field_of(source, "t"), float)
     n = max(2, round(seconds * fps))
     times = np.linspace(t[0], t[-1], n)
     speed = (t[-1] - t[0]) / (n / fps)
-    planned = None if plan is None else np.asarray(field_of(plan, "p"), float)
-    legend = legend_overlay(list(scenario.names), size=max(10, height // 45))
-    clock_size = max(10, height // 32)
     style = style or RenderStyle()
     fovy = float(model.vis.global_.fovy) if model is not None else scene_fovy()
     poses = camera_track(
@@ -101,28 +114,68 @@ def render_video(
         aspect=width / height,
         style=style,
     )
-    nearest = min(p.distance for p in poses)  # the terrain is drawn for the closest view
-    with SceneRenderer(
-        scenario, model, width=width, height=height, style=style, terrain_distance=nearest
-    ) as r:
-        with (
-            atomic_path(path) as tmp,
-            FrameEncoder(
-                tmp, width, height, fps=fps, quality=quality, preset=PRESET, threaded=threaded
-            ) as encoder,
-        ):
-            for j, when in enumerate(times):
-                frame = r.frame(
-                    source,
-                    float(when),
-                    camera=poses[j],
-                    planned=planned,
-                    targets=targets_at(plan, float(when)),
-                    out=encoder.buffer(),
-                )
-                blend(frame, text_overlay(f"t = {when:7.1f} s   x{speed:.1f}", clock_size), 10, 10)
-                blend(frame, legend, -10, 10)
-                encoder.submit(frame)
-                if progress is not None:
-                    progress((j + 1) / n)
+    job = {
+        "scenario": scenario, "plan": plan, "flight": flight, "model": model, "style": style,
+        "times": times, "poses": poses, "speed": speed, "fps": fps, "width": width,
+        "height": height, "quality": quality, "threaded": threaded,
+        "nearest": min(p.distance for p in poses),  # the terrain is drawn for the closest view
+    }  # fmt: skip
+    count = 1 if model is not None else workers or default_workers(n)
+    with atomic_path(path) as tmp:
+        if count == 1:
+            render_block(job, 0, n, tmp, progress=progress)
+        else:
+            render_segments(job, tmp, n, count, progress=progress)
     return path
+
+
+def default_workers(n: int) -> int:
+    """Processes for ``n`` frames: one a core (at most ``MAX_WORKERS``), one below
+    ``MIN_BLOCK`` frames a worker (a worker's start costs about a second)."""
+    return max(1, min(available_cores(), MAX_WORKERS, n // MIN_BLOCK))
+
+
+def render_block(
+    job: dict[str, Any],
+    j0: int,
+    j1: int,
+    out: Path,
+    counter: Any = None,
+    progress: Callable[[float], None] | None = None,
+) -> None:
+    """Frames j0..j1-1 of ``job`` (``render_video``'s) to the MP4 ``out``; ``counter.add()``
+    (a worker's count, ``harness.render.worker``) or ``progress`` (the fraction of all frames)
+    after each."""
+    scenario, plan, times = job["scenario"], job["plan"], job["times"]
+    source = plan if job["flight"] is None else job["flight"]
+    planned = None if plan is None else np.asarray(field_of(plan, "p"), float)
+    width, height, speed = job["width"], job["height"], job["speed"]
+    legend = legend_overlay(list(scenario.names), size=max(10, height // 45))
+    clock_size = max(10, height // 32)
+    with (
+        SceneRenderer(
+            scenario, job["model"], width=width, height=height, style=job["style"],
+            terrain_distance=job["nearest"],
+        ) as r,
+        FrameEncoder(
+            out, width, height, fps=job["fps"], quality=job["quality"], preset=PRESET,
+            threaded=job["threaded"],
+        ) as encoder,
+    ):  # fmt: skip
+        for j in range(j0, j1):
+            when = float(times[j])
+            frame = r.frame(
+                source,
+                when,
+                camera=job["poses"][j],
+                planned=planned,
+                targets=targets_at(plan, when),
+                out=encoder.buffer(),
+            )
+            blend(frame, text_overlay(f"t = {when:7.1f} s   x{speed:.1f}", clock_size), 10, 10)
+            blend(frame, legend, -10, 10)
+            encoder.submit(frame)
+            if counter is not None:
+                counter.add()
+            if progress is not None:
+                progress((j + 1) / len(times))
