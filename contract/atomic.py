@@ -45,9 +45,11 @@ def _umask() -> int:
 
 
 def save_npz(path: str | Path, **arrays: Any) -> None:
-    """``numpy.savez_compressed`` through ``atomic_path``."""
+    """``numpy.savez`` through ``atomic_path``. Not compressed: a run's float arrays shrink by
+    only about 18 % under deflate (the complex flight: 11.9 MB against 14.6 MB) for 1.0-1.4 s
+    of CPU, a second of every run's wall time; ``numpy.load`` reads either."""
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        np.savez_compressed(fh, **arrays)
+        np.savez(fh, **arrays)
 
 
 def save_json(path: str | Path, data: Any) -> None:

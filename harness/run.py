@@ -79,6 +79,16 @@ def _stage(progress: Progress | None, name: str) -> Callable[[float], None] | No
     return lambda fraction: progress(name, fraction)
 
 
+def _flight_warmup():
+    """The flight's kernels compiled in the background while the planner runs
+    (``harness.jit_warm``), if the flight is compiled."""
+    from flight import loop
+
+    from . import jit_warm
+
+    return jit_warm.start("flight") if loop.COMPILED else jit_warm.Warmup(None)
+
+
 def write_world(scenario: Scenario, out: Path) -> None:
     """``scenario.json`` (every default filled in) and ``terrain.npz`` (the surface grid)."""
     save_json(out / "scenario.json", scenario_to_dict(scenario))
@@ -199,9 +209,12 @@ def run(
     t0 = time.perf_counter()
     write_world(scenario, out)
     timings["world"] = time.perf_counter() - t0  # the terrain and scenario.json
-    t0 = time.perf_counter()
-    plan = plan_stage(scenario, out, progress, planner)
-    timings["plan"] = time.perf_counter() - t0
+    with _flight_warmup() as warm:  # the flight's JIT on the idle core (harness.jit_warm)
+        t0 = time.perf_counter()
+        plan = plan_stage(scenario, out, progress, planner)
+        timings["plan"] = time.perf_counter() - t0
+        warm.wait()
+        timings["jit_wait"] = warm.waited_s
     t0 = time.perf_counter()
     flight, metrics = fly_stage(scenario, plan, out, progress)
     timings["fly"] = time.perf_counter() - t0
