@@ -25,10 +25,27 @@ machine, ``flight.bench.jit_cost``), later ones load it (about 0.25 s, numba's i
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
+from .loop_kernel import (
+    _D,
+    _K0,
+    _KN,
+    _M,
+    _NCON,
+    _NLOG,
+    _NSUB,
+    _NTICKS,
+    _STEP,
+    A_WIDTH,
+    CONTACT,
+    DONE,
+    END,
+    NA,
+    mj_step_address,
+    ncon_offset,
+    run,
+)
 from .tick_kernel import (
     _BIAS,
     _COM,
@@ -71,7 +88,6 @@ from .tick_kernel import (
     INPUT_WIDTH,
     LOG_WIDTH,
     NPARAM,
-    kernel,
 )
 from .wind import MIN_AIRSPEED
 
@@ -79,37 +95,58 @@ __all__ = ["CompiledTick", "warm"]
 
 
 def _addresses(arrays, shapes) -> np.ndarray:
-    """[U, K, L, M, addresses...] for ``kernel``; each array checked against its shape."""
+    """``run``'s a: [U, K, L, M, addresses..., the loop's integers (zero)]; each array checked
+    against its shape."""
     for x, shape in zip(arrays, shapes, strict=True):
         if x.dtype != np.float64 or not x.flags.c_contiguous or x.shape != shape:
             raise ValueError(f"flight.compiled: need a C-contiguous float64 {shape}, got {x.shape}")
     u, kk, ll, mm = shapes[0][0], shapes[4][0], shapes[7][0], shapes[9][0]
-    return np.array([u, kk, ll, mm] + [x.ctypes.data for x in arrays], np.int64)
+    a = np.zeros(A_WIDTH, np.int64)
+    a[: 4 + NA] = [u, kk, ll, mm] + [x.ctypes.data for x in arrays]
+    return a
 
 
 def _shapes(u: int, kk: int, ll: int, mm: int) -> list[tuple]:
     return [(u, 7), (u, 6), (u, 4), (u, 6), (kk, u, INPUT_WIDTH), (kk, u, 5), (u, 7),
-            (ll, u, 6), (NPARAM,), (mm, u, LOG_WIDTH), (u, 4), (u, 7), (kk, u, 12), (kk, u, 3)]  # fmt: skip
+            (ll, u, 6), (NPARAM,), (mm, u, LOG_WIDTH), (u, 4), (u, 7), (kk, u, 12), (kk, u, 3),
+            (u, 7)]  # fmt: skip
 
 
 def warm(u: int = 1) -> None:
-    """Compile the kernel, or load it from numba's cache, on throw-away arrays of the flight's
-    types (``CompiledTick`` calls it, so that the JIT cost falls outside the first tick)."""
+    """Compile the loop kernel, or load it from numba's cache, on throw-away arrays of the
+    flight's types, flying no tick (``CompiledTick`` calls it, so that the JIT cost falls
+    outside the flight's loop)."""
     shapes = _shapes(u, 1, 1, 1)
     arrays = [np.zeros(shape) for shape in shapes]
-    kernel(_addresses(arrays, shapes), 0, 0, -1)
+    run(_addresses(arrays, shapes), 0, 0)  # kn = 0: returns at once
+
+
+_CALLBACKS = ("control", "passive", "act_bias", "act_dyn", "act_gain", "contactfilter",
+              "sensor", "time")  # fmt: skip
+
+
+def _no_callbacks() -> None:
+    """The compiled loop calls MuJoCo's C mj_step: no Python callback may be set."""
+    import mujoco
+
+    for name in _CALLBACKS:
+        if getattr(mujoco, f"get_mjcb_{name}")() is not None:
+            raise RuntimeError(
+                f"flight.compiled: mujoco.mjcb_{name} is set; fly(..., compiled=False) flies "
+                "with MuJoCo callbacks"
+            )
 
 
 class CompiledTick:
-    """The compiled tick over the numpy path's objects (their constants and initial state).
+    """The compiled loop over the numpy path's objects (their constants and initial state).
 
     fast: ``FastCascade``; est: ``Estimator`` or None; extra: ``Disturber`` or None; drag:
-    ``RotorDrag`` or None; uavs: ``StateViews`` (MjData's views); stats: ``TickStats``.
-    Per chunk ``load(...)`` with the chunk's references and the streams' draws, per tick
-    ``tick(j, k, s)`` (the bound call) -> 1 if a rotor ctrl is not finite; at a log sample
-    (s >= 0) the truth goes to ``log[s]`` ((M, U, 13): p, v, rpy, actuator force) and the
-    state is checked (bit 2 of the result: not all well). crashes: ``CrashMonitor`` (its box
-    and ``last_good``); force: (U, 4) the rotors' ``MjData.actuator_force``.
+    ``RotorDrag`` or None; uavs: ``StateViews`` (MjData's views); stats: ``TickStats``;
+    crashes: ``CrashMonitor`` (its box, ``last_good`` and ``hold``); force: (U, 4) the rotors'
+    ``MjData.actuator_force``; m, d: the flight's MjModel and MjData. Per chunk ``load(...)``
+    with the chunk's references and the streams' draws, then ``fly(k0, kn, t0, dt)`` flies its
+    ticks and their physics steps (``flight.loop_kernel.run``); at each log sample the truth
+    goes to ``log[s]`` ((M, U, 13): p, v, rpy, actuator force).
     """
 
     def __init__(
@@ -122,12 +159,18 @@ class CompiledTick:
         stats,
         crashes,
         force,
+        m,
+        d,
         *,
         chunk: int,
         n_samples: int,
+        n_ticks: int,
+        n_log: int,
+        n_sub: int,
         com=(0, 0, 0),
     ) -> None:
         law, u = fast.law, uavs.n
+        _no_callbacks()
         warm()
         prm = np.zeros(NPARAM)
         prm[_NOISY] = est is not None
@@ -171,9 +214,12 @@ class CompiledTick:
         self._arrays = [uavs.qpos, uavs.qvel, uavs.ctrl, uavs.qfrc, self.inp, stats.buf]
         self.noise, self.gusts = np.zeros((chunk, u, 12)), np.zeros((chunk, u, 3))  # N(0, 1)
         self._arrays += [self.state, self.ring, prm, self.log, force, crashes.last_good]
-        self._arrays += [self.noise, self.gusts]
-        self._a = _addresses(self._arrays, _shapes(u, chunk, lag + 1, n_samples))
-        self.tick = functools.partial(kernel, self._a)
+        self._arrays += [self.noise, self.gusts, crashes.hold]
+        self._a = a = _addresses(self._arrays, _shapes(u, chunk, lag + 1, n_samples))
+        a[_NTICKS], a[_NLOG], a[_NSUB] = n_ticks, n_log, n_sub
+        a[_STEP], a[_M], a[_D], a[_NCON] = mj_step_address(), m._address, d._address, ncon_offset()
+        self._md = m, d  # alive while the kernel holds their addresses
+        self.uavs, self.stats, self.crashes = uavs, stats, crashes
 
     def load(self, ff, spin, ref_p, yaw_rate) -> None:
         """A chunk of K ticks: ``FastCascade.prepare``'s ff (K, U, 4) and spin (K, U), the
@@ -192,3 +238,33 @@ class CompiledTick:
 
     def crashed(self, mask: np.ndarray) -> None:
         self.state[:, _CRASHED] = mask
+
+    def fly(self, k0: int, kn: int, t0: float, dt: float) -> None:
+        """Fly the loaded chunk: ticks k0 ... k0 + kn - 1 of the flight (at t0 + k dt) and the
+        physics after each (none after the flight's last tick). Python handles the events as
+        the numpy path does: a contact (``CrashMonitor.contacts``), a sample whose state is not
+        all well (``check_state``), a non-finite control (``nonfinite_ctrl``), then the
+        crashed UAVs' rotors and forces off from that tick on."""
+        a, crashes, uavs, stats = self._a, self.crashes, self.uavs, self.stats
+        a[_K0], a[_KN] = k0, kn
+        j, phase = 0, 0
+        while True:
+            r = run(a, j, phase)
+            j, event = r >> 3, r & 7
+            if event == END or event == DONE:
+                return
+            t = t0 + (k0 + j) * dt
+            if event == CONTACT:  # of the last physics step
+                crashes.contacts(self._md[1], t)
+                self.crashed(crashes.crashed)
+                phase = 1
+                continue
+            if event & 2:  # the sample's state is not all well
+                np.copyto(uavs.cos_tilt, stats.r22[j])
+                crashes.check_state(t)
+            if event & 1:  # some rotor ctrl is not finite
+                crashes.nonfinite_ctrl(t)
+            hit = crashes.crashed  # rotors and forces off from this tick on
+            uavs.ctrl[hit], stats.ctrl[j][hit], uavs.qfrc[hit] = 0.0, 0.0, 0.0
+            self.crashed(hit)
+            phase = 2

@@ -187,8 +187,13 @@ def fly(
             stats,
             crashes,
             force,
+            m,
+            d,
             chunk=chunk,
             n_samples=n_samples,
+            n_ticks=n_ticks,
+            n_log=n_log,
+            n_sub=n_sub,
             com=com,
         )
     copyto = np.copyto
@@ -208,29 +213,9 @@ def fly(
         for name, ref in (("ref_p", ref_p), ("ref_v", ref_v)):
             log[name][ks // n_log] = ref[ks - k0]
         ref_a_log[ks // n_log] = ref_a[ks - k0]
-        if comp is not None:  # one compiled call a tick (flight.compiled)
+        if comp is not None:  # the chunk's ticks and physics in compiled calls
             comp.load(ff, spin, ref_p, yaw_rate)
-            compiled_tick = comp.tick
-            for j in range(kn):
-                k = k0 + j
-                if crashes.any:
-                    crashes.freeze()
-                if d.ncon:  # of the last physics step
-                    crashes.contacts(d, t0 + k * dt_ctrl)
-                    comp.crashed(crashes.crashed)
-                bad = compiled_tick(j, k, -1 if k % n_log else k // n_log)  # and the sample
-                if bad:
-                    if bad & 2:  # the sample's state is not all well
-                        copyto(r22, r22_buf[j])
-                        crashes.check_state(t0 + k * dt_ctrl)
-                    if bad & 1:  # some rotor ctrl is not finite
-                        crashes.nonfinite_ctrl(t0 + k * dt_ctrl)
-                    hit = crashes.crashed  # rotors and forces off from this tick on
-                    uavs.ctrl[hit], ctrl_buf[j][hit], uavs.qfrc[hit] = 0.0, 0.0, 0.0
-                    comp.crashed(hit)
-                if k == n_ticks:
-                    break
-                step(m, d, n_sub)
+            comp.fly(k0, kn, t0, dt_ctrl)
         else:  # the numpy reference
             # Per-tick views made in one go (indexing an array each tick costs more).
             ffs, spins, refs = list(ff), list(spin), list(ref_p)

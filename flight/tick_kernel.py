@@ -1,5 +1,5 @@
-"""The numba kernel of ``flight.compiled``: one control tick for all UAVs, on arrays given by
-address (``kernel``), and its layout (the columns of its inputs, state and parameters).
+"""The control tick of ``flight.compiled``'s numba loop (``flight.loop_kernel``): one control
+tick for all UAVs (``_body``), and its layout (the columns of its inputs, state and parameters).
 
 ``_body`` is ``flight.fast_cascade.FastCascade.tick`` with the realistic plant's
 ``Estimator.measure``, ``Disturber.wind``, ``RotorDrag.apply`` and ``apply_force`` around it,
@@ -10,11 +10,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-from numba import carray, njit, types
-from numba.extending import intrinsic
+from numba import njit
 
-__all__ = ["INPUT_WIDTH", "LOG_WIDTH", "NPARAM", "kernel"]
+__all__ = ["INPUT_WIDTH", "LOG_WIDTH", "NPARAM", "WORK"]
 
 # Per-tick inputs, (K, U, INPUT_WIDTH) per chunk: columns.
 _FF, _REFP, _SPIN, _RATE = 0, 4, 7, 9
@@ -29,6 +27,7 @@ _STEADY, _KWIND, _GSIGMA, _GLEN, _VMIN, _RDRAG, _COM = 62, 65, 68, 69, 70, 71, 7
 _LO, _HI = 77, 80  # the crash box (CrashMonitor.lo, hi)
 NPARAM = 83
 LOG_WIDTH = 13  # a log sample per UAV: p, v, rpy, actuator force (4)
+WORK = 28  # scratch floats of one tick (_body's w)
 
 
 @njit(inline="always")
@@ -41,54 +40,16 @@ def _clip(x, lo, hi):
     return x
 
 
-@intrinsic
-def _at(typingctx, address):
-    """The float64 pointer at an integer address (the arrays' buffers, ``CompiledTick``)."""
-    sig = types.CPointer(types.float64)(types.int64)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
-
-    return sig, codegen
-
-
-@njit(cache=True, error_model="numpy", nogil=True)
-def kernel(a, j, k, s):
-    """One control tick, its arrays given by address (one argument: a numba call costs about
-    0.15 us per array argument): a = [U, K, L, M, then the addresses of qpos, qvel, ctrl,
-    frc, inp, sbuf, st, ring, prm, lg, force, last_good, noise, gusts] (``_body``'s
-    arguments, float64, C-contiguous)."""
-    u, kk, ll, mm = a[0], a[1], a[2], a[3]
-    return _body(
-        carray(_at(a[4]), (u, 7)),
-        carray(_at(a[5]), (u, 6)),
-        carray(_at(a[6]), (u, 4)),
-        carray(_at(a[7]), (u, 6)),
-        carray(_at(a[8]), (kk, u, INPUT_WIDTH)),
-        carray(_at(a[9]), (kk, u, 5)),
-        carray(_at(a[10]), (u, 7)),
-        carray(_at(a[11]), (ll, u, 6)),
-        carray(_at(a[12]), (NPARAM,)),
-        carray(_at(a[13]), (mm, u, LOG_WIDTH)),
-        carray(_at(a[14]), (u, 4)),
-        carray(_at(a[15]), (u, 7)),
-        carray(_at(a[16]), (kk, u, 12)),
-        carray(_at(a[17]), (kk, u, 3)),
-        j,
-        k,
-        s,
-    )
-
-
-@njit(cache=True, error_model="numpy", nogil=True)
+@njit(error_model="numpy")
 def _body(
-    qpos, qvel, ctrl, frc, inp, sbuf, st, ring, prm, lg, force, last_good, noise, gusts, j, k, s
+    qpos, qvel, ctrl, frc, inp, sbuf, st, ring, prm, lg, force, last_good, noise, gusts, w, j, k, s
 ):
     """One control tick for all UAVs (module doc). qpos (U, 7), qvel (U, 6), ctrl (U, 4),
     frc (U, 6) (qfrc_applied of the free joints): views of MjData; inp (K, U, 10) the chunk's
     inputs (ff, ref_p, spin, yaw rate), row j this tick's; noise (K, U, 12) and gusts (K, U, 3)
-    the chunk's standard normal draws (sensing, gusts); sbuf (K, U, 5) the tick statistics (ctrl, R22); st (U, 7) state; ring (L, U, 6) the true
-    position and velocity of the last L ticks; prm the constants; lg (M, U, 13) the log
+    the chunk's standard normal draws (sensing, gusts); w (WORK,) scratch; sbuf (K, U, 5) the
+    tick statistics (ctrl, R22); st (U, 7) state; ring (L, U, 6) the true position and velocity
+    of the last L ticks; prm the constants; lg (M, U, 13) the log
     samples' true [p, v, rpy] and the actuator force (U, 4) of the last physics step, row s
     written when s >= 0 (a log sample), where the state is checked too (CrashMonitor's test:
     all finite, upright, in the box; then last_good (U, 7) = qpos); k the tick's index in the
@@ -106,7 +67,7 @@ def _body(
         old += size
     lead, dt = prm[_LEAD], prm[_DT]
     tilt, yaw_max, inv_g, cos_min = prm[_TILT], prm[_YAW_MAX], prm[_INV_G], prm[_COS_MIN]
-    r = np.empty(9)
+    r, p, v, x, air, wv = w[0:9], w[9:12], w[12:18], w[18:22], w[22:25], w[25:28]
     if s >= 0:  # the crash checks of a sample: all finite, upright, in the box
         fine = True
         for i in range(u):
@@ -126,11 +87,6 @@ def _body(
                     last_good[i, c] = qpos[i, c]
         else:
             bad = 2
-    p = np.empty(3)
-    v = np.empty(6)
-    x = np.empty(4)
-    air = np.empty(3)
-    wv = np.empty(3)
     for i in range(u):
         # The rotation matrix of the normalised quaternion (mju_quat2Mat).
         qw, qx, qy, qz = qpos[i, 3], qpos[i, 4], qpos[i, 5], qpos[i, 6]

@@ -1,0 +1,185 @@
+"""The flight's tick loop compiled (numba): a chunk of control ticks and their physics steps in
+one call (``run``), for ``flight.compiled``.
+
+Per tick, as ``flight.loop``'s numpy reference does it: the crashed UAVs held at their pose at
+rest (``CrashMonitor.freeze``), the contacts of the last physics step looked at (``mjData.ncon``:
+any contact returns to Python, which runs ``CrashMonitor.contacts``), the control tick
+(``flight.tick_kernel._body``; at a log sample the truth logged and the state checked), then
+``n_sub`` calls of MuJoCo's own ``mj_step(const mjModel*, mjData*)`` (the C function of the
+``libmujoco`` the bindings loaded, called through its address: ``mujoco.mj_step(m, d, nstep)``
+calls the same function ``nstep`` times). Python is entered once per chunk, and at the rare
+events that need it (a contact, a non-finite control, a sample whose state is not all well).
+
+MuJoCo's warnings are the C library's own in both paths (printed, counted in ``d.warning``).
+A MuJoCo *error* (``mju_error``: e.g. the arena's stack overflowing) inside ``run`` is not
+turned into ``mujoco.FatalError`` as the bindings do: MuJoCo's default handler prints
+"ERROR: ..." and ends the process with status 1. The scene's models are sized so that it
+does not happen; the numpy reference (``compiled=False``) raises it as an exception.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import glob
+import os
+
+import numpy as np
+from llvmlite import ir
+from numba import carray, njit, types
+from numba.extending import intrinsic
+
+from .tick_kernel import _CRASHED, INPUT_WIDTH, LOG_WIDTH, NPARAM, WORK, _body
+
+__all__ = ["CONTACT", "DONE", "END", "NA", "mj_step_address", "ncon_offset", "run"]
+
+# a (int64): the sizes U, K, L, M, the arrays' addresses, then the loop's integers.
+_U, _KK, _LL, _MM = 0, 1, 2, 3
+NA = 15  # arrays given by address, from a[4] (run's doc)
+_KN, _K0, _NTICKS, _NLOG, _NSUB, _STEP, _M, _D, _NCON = range(4 + NA, 4 + NA + 9)
+A_WIDTH = 4 + NA + 9
+# run's events (the low 3 bits of its result; the tick's index j above them): 1, 2, 3 are
+# _body's bits (a rotor ctrl not finite, the sample's state not all well).
+END, CONTACT, DONE = 0, 4, 5
+
+
+@intrinsic
+def _at(typingctx, address):
+    """The float64 pointer at an integer address (the arrays' buffers, ``CompiledTick``)."""
+    sig = types.CPointer(types.float64)(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
+@intrinsic
+def _int32_at(typingctx, address):
+    """The int32 stored at an integer address (``mjData.ncon``)."""
+    sig = types.int32(types.int64)
+
+    def codegen(context, builder, signature, args):
+        ptr = builder.inttoptr(args[0], ir.IntType(32).as_pointer())
+        return builder.load(ptr)
+
+    return sig, codegen
+
+
+@intrinsic
+def _mj_step(typingctx, fn, m, d):
+    """Call the C function ``void fn(const mjModel* m, mjData* d)`` at address ``fn``."""
+    sig = types.void(types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        void_p = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [void_p, void_p])
+        f = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(f, [builder.inttoptr(args[1], void_p), builder.inttoptr(args[2], void_p)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@functools.cache
+def _libmujoco() -> ctypes.CDLL:
+    """The libmujoco the bindings loaded (beside ``mujoco/__init__.py``; opening a loaded
+    library again returns it, with its global state: handlers, callbacks)."""
+    import mujoco
+
+    paths = sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.*")))
+    if not paths:
+        raise RuntimeError("flight.compiled: no libmujoco beside the mujoco package")
+    return ctypes.CDLL(paths[0])
+
+
+def mj_step_address() -> int:
+    """The address of libmujoco's ``mj_step``."""
+    return ctypes.cast(_libmujoco().mj_step, ctypes.c_void_p).value
+
+
+@functools.cache
+def ncon_offset() -> int:
+    """The byte offset of ``ncon`` in ``mjData``: the first field after ``timer[mjNTIMER]``
+    (mjdata.h), checked against ``MjData.ncon`` on a probe whose contacts come and go."""
+    import mujoco
+
+    probe = mujoco.MjModel.from_xml_string(_PROBE)
+    d = mujoco.MjData(probe)
+    n_timer = int(mujoco.mjtTimer.mjNTIMER)
+    stride = d.timer.duration.strides[0]
+    off = d.timer.duration.ctypes.data + n_timer * stride - d._address
+    seen = set()
+    for _ in range(400):
+        mujoco.mj_step(probe, d)
+        if ctypes.c_int32.from_address(d._address + off).value != d.ncon:
+            raise RuntimeError("flight.compiled: mjData.ncon is not where mjdata.h puts it")
+        seen.add(d.ncon)
+    if len(seen) < 3:
+        raise RuntimeError(f"flight.compiled: the ncon probe saw only {sorted(seen)} contacts")
+    return off
+
+
+# Two spheres falling on a plane, one after the other: 0, 1, then 2 contacts.
+_PROBE = """<mujoco><worldbody><geom type="plane" size="5 5 .1"/>
+<body pos="0 0 0.2"><freejoint/><geom type="sphere" size=".1"/></body>
+<body pos="1 0 0.6"><freejoint/><geom type="sphere" size=".1"/></body></worldbody></mujoco>"""
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run(a, j, phase):
+    """Fly ticks j, j + 1, ... of the chunk (tick k0 + j of the flight) until an event.
+
+    a (int64): [U, K, L, M, the addresses of qpos, qvel, ctrl, frc, inp, sbuf, st, ring, prm,
+    lg, force, last_good, noise, gusts, hold (``_body``'s arrays and ``CrashMonitor.hold``),
+    kn (ticks in this chunk), k0, n_ticks, n_log, n_sub, mj_step's address, the mjModel's and
+    the mjData's, ncon's offset in the mjData]. phase: where tick j starts: 0 (freeze, then
+    contacts), 1 (the tick), 2 (the physics steps). Returns 8 j + the event: END (j = kn),
+    CONTACT (at phase 0 of j), 1-3 (``_body``'s bits, after the tick of j), DONE (tick j is
+    the flight's last, n_ticks: its sample logged, no physics after it).
+    """
+    u, kk, ll, mm = a[_U], a[_KK], a[_LL], a[_MM]
+    qpos = carray(_at(a[4]), (u, 7))
+    qvel = carray(_at(a[5]), (u, 6))
+    ctrl = carray(_at(a[6]), (u, 4))
+    frc = carray(_at(a[7]), (u, 6))
+    inp = carray(_at(a[8]), (kk, u, INPUT_WIDTH))
+    sbuf = carray(_at(a[9]), (kk, u, 5))
+    st = carray(_at(a[10]), (u, 7))
+    ring = carray(_at(a[11]), (ll, u, 6))
+    prm = carray(_at(a[12]), (NPARAM,))
+    lg = carray(_at(a[13]), (mm, u, LOG_WIDTH))
+    force = carray(_at(a[14]), (u, 4))
+    last_good = carray(_at(a[15]), (u, 7))
+    noise = carray(_at(a[16]), (kk, u, 12))
+    gusts = carray(_at(a[17]), (kk, u, 3))
+    hold = carray(_at(a[18]), (u, 7))
+    kn, k0, n_ticks, n_log, n_sub = a[_KN], a[_K0], a[_NTICKS], a[_NLOG], a[_NSUB]
+    step, m, d, ncon = a[_STEP], a[_M], a[_D], a[_D] + a[_NCON]
+    w = np.empty(WORK)
+    while j < kn:
+        k = k0 + j
+        if phase == 0:
+            for i in range(u):  # CrashMonitor.freeze
+                if st[i, _CRASHED] > 0:
+                    for c in range(7):
+                        qpos[i, c] = hold[i, c]
+                    for c in range(6):
+                        qvel[i, c] = 0.0
+            if _int32_at(ncon) != 0:  # of the last physics step
+                return 8 * j + CONTACT
+        if phase <= 1:
+            s = -1 if k % n_log else k // n_log
+            bad = _body(
+                qpos, qvel, ctrl, frc, inp, sbuf, st, ring, prm, lg, force, last_good, noise,
+                gusts, w, j, k, s,
+            )  # fmt: skip
+            if bad:
+                return 8 * j + bad
+        if k == n_ticks:
+            return 8 * j + DONE
+        for _ in range(n_sub):
+            _mj_step(step, m, d)
+        j += 1
+        phase = 0
+    return 8 * j + END
