@@ -20,6 +20,7 @@ over the repeats. ``jit_cost()`` times numba's compile of the kernel in fresh pr
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 import statistics
 import subprocess
@@ -81,6 +82,78 @@ def bare_loop(scenario, seconds: float) -> dict:
     return {"wall": time.perf_counter() - t0, "cpu": time.process_time() - c0, "steps": n}
 
 
+def recorded_flight(scenario, plan) -> dict:
+    """What ``fly(scenario, plan, compiled=False)`` feeds MuJoCo: its MjModel, a copy of its
+    MjData before the first physics step, and the ctrl and qfrc_applied before each
+    ``mj_step(m, d, n_sub)`` (the numpy path's one call a tick, seen through a wrapper of
+    ``mujoco.mj_step`` for the length of the flight), and the final qpos."""
+    import copy
+
+    import mujoco
+
+    from .loop import fly
+
+    rec: dict = {"ctrl": [], "qfrc": [], "nstep": set()}
+    real = mujoco.mj_step
+
+    def recording_step(m, d, nstep=1):
+        if "m" not in rec:
+            rec["m"], rec["d0"] = m, copy.copy(d)
+        rec["ctrl"].append(d.ctrl.copy())
+        rec["qfrc"].append(d.qfrc_applied.copy())
+        rec["nstep"].add(nstep)
+        real(m, d, nstep)
+        rec["qpos"] = d.qpos.copy()
+
+    mujoco.mj_step = recording_step
+    try:
+        fly(scenario, plan, compiled=False)
+    finally:
+        mujoco.mj_step = real
+    (n_sub,) = rec["nstep"]
+    rec["n_sub"], rec["ctrl"], rec["qfrc"] = n_sub, np.array(rec["ctrl"]), np.array(rec["qfrc"])
+    return rec
+
+
+@functools.cache
+def _replay_kernel():
+    from numba import njit
+
+    from .loop_kernel import _mj_step
+
+    @njit(nogil=True)
+    def replay(step, m, d, ctrl, qfrc, ctrl_in, qfrc_in, n_sub):
+        for k in range(ctrl_in.shape[0]):
+            for c in range(ctrl.shape[0]):
+                ctrl[c] = ctrl_in[k, c]
+            for c in range(qfrc.shape[0]):
+                qfrc[c] = qfrc_in[k, c]
+            for _ in range(n_sub):
+                _mj_step(step, m, d)
+
+    return replay
+
+
+def replay_loop(rec: dict) -> dict:
+    """Wall and CPU seconds of the bare physics of a recorded flight (``recorded_flight``):
+    from its first state, per tick its ctrl and qfrc_applied written and ``n_sub`` calls of
+    MuJoCo's C ``mj_step`` (by address, from compiled code: no Python per step), so the very
+    states the flight flew; ``same``: the final qpos equals the flight's, bit for bit."""
+    import copy
+
+    from .loop_kernel import mj_step_address
+
+    replay = _replay_kernel()
+    m, d = rec["m"], copy.copy(rec["d0"])
+    args = (mj_step_address(), m._address, d._address, d.ctrl, d.qfrc_applied)
+    replay(*args, rec["ctrl"][:1], rec["qfrc"][:1], 0)  # compiled, no step
+    t0, c0 = time.perf_counter(), time.process_time()
+    replay(*args, rec["ctrl"], rec["qfrc"], rec["n_sub"])
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    same = bool(np.array_equal(d.qpos, rec["qpos"]))
+    return {"wall": wall, "cpu": cpu, "steps": len(rec["ctrl"]) * rec["n_sub"], "same": same}
+
+
 def _timed_fly(scenario, plan, compiled: bool) -> tuple[dict, object]:
     from .loop import fly
 
@@ -126,10 +199,12 @@ def flight_speed(
         plan = synthetic_plan(scenario, seconds, distance=150.0, climb=20.0)
     seconds = float(plan.t[-1] - plan.t[0])
     _timed_fly(scenario, plan, True)  # the JIT (or its cache) and the scene's caches, untimed
-    bare, comp, ref = [], [], []
+    rec = recorded_flight(scenario, plan)
+    bare, comp, ref, rep = [], [], [], []
     flights = {}
     for _ in range(repeat):
         bare.append(bare_loop(scenario, seconds))
+        rep.append(replay_loop(rec))
         t, flights["compiled"] = _timed_fly(scenario, plan, True)
         comp.append(t)
         t, flights["numpy"] = _timed_fly(scenario, plan, False)
@@ -141,8 +216,8 @@ def flight_speed(
         for k in ("p", "v", "rpy", "rotor_speed")
     )
 
-    def ratios(runs: list[dict], key: str) -> dict:
-        return _spread([r[key] / w["wall"] for r, w in zip(runs, bare, strict=True)])
+    def ratios(runs: list[dict], key: str, base: list[dict] = bare) -> dict:
+        return _spread([r[key] / w["wall"] for r, w in zip(runs, base, strict=True)])
 
     return {
         "status": "ok",
@@ -160,6 +235,15 @@ def flight_speed(
         "repeats": repeat,
         "bare_s": _spread([w["wall"] for w in bare]),
         "bare_us_per_step": round(1e6 * statistics.median(w["wall"] for w in bare) / steps, 3),
+        "replay_s": _spread([w["wall"] for w in rep]),
+        "replay_steps": rep[0]["steps"],
+        "replay_same_states": all(w["same"] for w in rep),
+        "ratio_replay_to_bare": ratios(rep, "wall"),
+        "ratio_compiled_loop_to_replay": ratios(comp, "loop", rep),
+        "ratio_numpy_loop_to_replay": ratios(ref, "loop", rep),
+        "ratio_compiled_loop_cpu_to_replay_cpu": _spread(
+            [r["loop_cpu"] / w["cpu"] for r, w in zip(comp, rep, strict=True)]
+        ),
         "compiled_loop_s": _spread([r["loop"] for r in comp]),
         "compiled_setup_s": _spread([r["setup"] for r in comp]),
         "numpy_loop_s": _spread([r["loop"] for r in ref]),

@@ -48,13 +48,16 @@ from .loop_kernel import (
 )
 from .tick_kernel import (
     _BIAS,
+    _CHI,
+    _CLO,
     _COM,
     _COS_MIN,
     _CRASHED,
     _DRAG,
     _DT,
-    _FF,
+    _FFA,
     _GLEN,
+    _GRAV,
     _GSIGMA,
     _GUST,
     _HI,
@@ -62,6 +65,7 @@ from .tick_kernel import (
     _INT,
     _INTEG,
     _INV_G,
+    _KD,
     _KI,
     _KP,
     _KV,
@@ -76,11 +80,13 @@ from .tick_kernel import (
     _RATE,
     _RATE_GAIN,
     _RDRAG,
-    _REFP,
     _SIGMA,
     _SPIN,
     _STEADY,
+    _T0,
+    _TBIAS,
     _TILT,
+    _TPC,
     _TRACK,
     _VMIN,
     _WINDY,
@@ -95,28 +101,28 @@ __all__ = ["CompiledTick", "warm"]
 
 
 def _addresses(arrays, shapes) -> np.ndarray:
-    """``run``'s a: [U, K, L, M, addresses..., the loop's integers (zero)]; each array checked
-    against its shape."""
+    """``run``'s a: [U, K, L, M, N, addresses..., the loop's integers (zero)]; each array
+    checked against its shape."""
     for x, shape in zip(arrays, shapes, strict=True):
         if x.dtype != np.float64 or not x.flags.c_contiguous or x.shape != shape:
             raise ValueError(f"flight.compiled: need a C-contiguous float64 {shape}, got {x.shape}")
-    u, kk, ll, mm = shapes[0][0], shapes[4][0], shapes[7][0], shapes[9][0]
+    u, kk, ll, mm, nn = shapes[0][0], shapes[4][0], shapes[7][0], shapes[9][0], shapes[15][0]
     a = np.zeros(A_WIDTH, np.int64)
-    a[: 4 + NA] = [u, kk, ll, mm] + [x.ctypes.data for x in arrays]
+    a[: 5 + NA] = [u, kk, ll, mm, nn] + [x.ctypes.data for x in arrays]
     return a
 
 
-def _shapes(u: int, kk: int, ll: int, mm: int) -> list[tuple]:
+def _shapes(u: int, kk: int, ll: int, mm: int, nn: int) -> list[tuple]:
     return [(u, 7), (u, 6), (u, 4), (u, 6), (kk, u, INPUT_WIDTH), (kk, u, 5), (u, 7),
             (ll, u, 6), (NPARAM,), (mm, u, LOG_WIDTH), (u, 4), (u, 7), (kk, u, 12), (kk, u, 3),
-            (u, 7)]  # fmt: skip
+            (u, 7), (nn,), (u, nn, 3), (u, nn, 3), (u, 3)]  # fmt: skip
 
 
 def warm(u: int = 1) -> None:
     """Compile the loop kernel, or load it from numba's cache, on throw-away arrays of the
     flight's types, flying no tick (``CompiledTick`` calls it, so that the JIT cost falls
     outside the flight's loop)."""
-    shapes = _shapes(u, 1, 1, 1)
+    shapes = _shapes(u, 1, 1, 1, 2)
     arrays = [np.zeros(shape) for shape in shapes]
     run(_addresses(arrays, shapes), 0, 0)  # kn = 0: returns at once
 
@@ -161,6 +167,7 @@ class CompiledTick:
         force,
         m,
         d,
+        plan: tuple,
         *,
         chunk: int,
         n_samples: int,
@@ -198,6 +205,13 @@ class CompiledTick:
             prm[_RDRAG : _RDRAG + 3] = drag._gain.ravel()
         prm[_COM : _COM + 3] = com
         prm[_LO : _LO + 3], prm[_HI : _HI + 3] = crashes.lo, crashes.hi
+        t_plan, p_plan, v_plan = (np.ascontiguousarray(x, float) for x in plan)
+        prm[_T0], prm[_KD : _KD + 3] = t_plan[0], law.kd
+        prm[_FFA], prm[_GRAV] = law.mode == "default", law.gravity  # flight.control.feedforward
+        prm[_CLO : _CLO + 4], prm[_CHI : _CHI + 4] = stats._lo, stats._hi
+        prm[_TPC : _TPC + 4], prm[_TBIAS] = stats._tpc, stats._bias
+        self.acc = np.zeros((u, 3))  # TickStats: clipped ticks, min R22, the chunk's top thrust
+        self.acc[:, 1] = stats.min_r22
         self.prm, self.u = prm, u
         self.est, self.extra, self.fast = est, extra, fast
         self.state = np.zeros((u, 7))
@@ -214,21 +228,22 @@ class CompiledTick:
         self._arrays = [uavs.qpos, uavs.qvel, uavs.ctrl, uavs.qfrc, self.inp, stats.buf]
         self.noise, self.gusts = np.zeros((chunk, u, 12)), np.zeros((chunk, u, 3))  # N(0, 1)
         self._arrays += [self.state, self.ring, prm, self.log, force, crashes.last_good]
-        self._arrays += [self.noise, self.gusts, crashes.hold]
-        self._a = a = _addresses(self._arrays, _shapes(u, chunk, lag + 1, n_samples))
+        self._arrays += [self.noise, self.gusts, crashes.hold, t_plan, p_plan, v_plan, self.acc]
+        shapes = _shapes(u, chunk, lag + 1, n_samples, t_plan.size)
+        self._a = a = _addresses(self._arrays, shapes)
         a[_NTICKS], a[_NLOG], a[_NSUB] = n_ticks, n_log, n_sub
         a[_STEP], a[_M], a[_D], a[_NCON] = mj_step_address(), m._address, d._address, ncon_offset()
         self._md = m, d  # alive while the kernel holds their addresses
         self.uavs, self.stats, self.crashes = uavs, stats, crashes
 
-    def load(self, ff, spin, ref_p, yaw_rate) -> None:
-        """A chunk of K ticks: ``FastCascade.prepare``'s ff (K, U, 4) and spin (K, U), the
-        reference positions (K, U, 3) and yaw rates (K, U) or None; draws the chunk's noise."""
-        kn, inp = ff.shape[0], self.inp
-        inp[:kn, :, _FF : _FF + 4] = ff
-        inp[:kn, :, _REFP : _REFP + 3] = ref_p
-        inp[:kn, :, _SPIN] = spin.real
-        inp[:kn, :, _SPIN + 1] = spin.imag
+    def load(self, kn: int, spin=None, yaw_rate=None) -> None:
+        """A chunk of kn ticks: draws its noise; with a yaw reference, ``FastCascade.prepare``'s
+        spin (kn, U) and the yaw rates (kn, U) (the kernel computes the rest of the
+        reference, ``flight.loop_kernel._reference``)."""
+        inp = self.inp
+        if spin is not None:
+            inp[:kn, :, _SPIN] = spin.real
+            inp[:kn, :, _SPIN + 1] = spin.imag
         if yaw_rate is not None:
             inp[:kn, :, _RATE] = yaw_rate
         if self.est is not None:
@@ -247,11 +262,15 @@ class CompiledTick:
         crashed UAVs' rotors and forces off from that tick on."""
         a, crashes, uavs, stats = self._a, self.crashes, self.uavs, self.stats
         a[_K0], a[_KN] = k0, kn
+        self.acc[:, 2] = -np.inf
         j, phase = 0, 0
         while True:
             r = run(a, j, phase)
             j, event = r >> 3, r & 7
             if event == END or event == DONE:
+                np.fmax(stats.max_command, self.acc[:, 2], out=stats.max_command)
+                stats.clipped_ticks[:] = self.acc[:, 0]
+                stats.min_r22[:] = self.acc[:, 1]
                 return
             t = t0 + (k0 + j) * dt
             if event == CONTACT:  # of the last physics step

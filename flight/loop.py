@@ -189,6 +189,7 @@ def fly(
             force,
             m,
             d,
+            (t_plan, p_plan, v_plan),
             chunk=chunk,
             n_samples=n_samples,
             n_ticks=n_ticks,
@@ -201,22 +202,29 @@ def fly(
     wall1, cpu1 = time.perf_counter(), time.process_time()
     for k0 in range(0, n_ticks + 1, chunk):
         kn = min(chunk, n_ticks + 1 - k0)
-        times = t0 + dt_ctrl * np.arange(k0, k0 + kn)
-        ref_p, ref_v, ref_a = hermite(t_plan, p_plan, v_plan, times)
-        yaw_ref = yaw_rate = None
-        if velocity_yaw:
-            yaw_ref, yaw_rate = heading(ref_v, ref_a, last=yaw_last)
-            yaw_last = yaw_ref[-1].copy()
-        ff, spin = fast.prepare(ref_p, ref_v, ref_a, yaw_ref)
-        acc = np.linalg.norm(ref_a, axis=-1)  # (kn, U)
-        ks = np.arange(-(-k0 // n_log) * n_log, k0 + kn, n_log)  # the chunk's sample ticks
-        for name, ref in (("ref_p", ref_p), ("ref_v", ref_v)):
-            log[name][ks // n_log] = ref[ks - k0]
-        ref_a_log[ks // n_log] = ref_a[ks - k0]
-        if comp is not None:  # the chunk's ticks and physics in compiled calls
-            comp.load(ff, spin, ref_p, yaw_rate)
+        if comp is not None:  # the chunk's ticks: reference, tick, physics compiled
+            spin = yaw_rate = None
+            if velocity_yaw:  # the yaw reference (flight.reference.heading) from numpy
+                times = t0 + dt_ctrl * np.arange(k0, k0 + kn)
+                ref_p, ref_v, ref_a = hermite(t_plan, p_plan, v_plan, times)
+                yaw_ref, yaw_rate = heading(ref_v, ref_a, last=yaw_last)
+                yaw_last = yaw_ref[-1].copy()
+                spin = fast.prepare(ref_p, ref_v, ref_a, yaw_ref)[1]
+            comp.load(kn, spin, yaw_rate)
             comp.fly(k0, kn, t0, dt_ctrl)
         else:  # the numpy reference
+            times = t0 + dt_ctrl * np.arange(k0, k0 + kn)
+            ref_p, ref_v, ref_a = hermite(t_plan, p_plan, v_plan, times)
+            yaw_ref = yaw_rate = None
+            if velocity_yaw:
+                yaw_ref, yaw_rate = heading(ref_v, ref_a, last=yaw_last)
+                yaw_last = yaw_ref[-1].copy()
+            ff, spin = fast.prepare(ref_p, ref_v, ref_a, yaw_ref)
+            acc = np.linalg.norm(ref_a, axis=-1)  # (kn, U)
+            ks = np.arange(-(-k0 // n_log) * n_log, k0 + kn, n_log)  # the chunk's sample ticks
+            for name, ref in (("ref_p", ref_p), ("ref_v", ref_v)):
+                log[name][ks // n_log] = ref[ks - k0]
+            ref_a_log[ks // n_log] = ref_a[ks - k0]
             # Per-tick views made in one go (indexing an array each tick costs more).
             ffs, spins, refs = list(ff), list(spin), list(ref_p)
             rates = [None] * kn if yaw_rate is None else list(yaw_rate)
@@ -253,15 +261,17 @@ def fly(
                 if forced:
                     apply_force(uavs.qfrc, xmat, com)
                 step(m, d, n_sub)
-        stats.add(min(kn, n_ticks - k0))  # the last sample's tick is not flown
-        _peaks(acc, k0, n_log, ref_a_peak)
+            stats.add(min(kn, n_ticks - k0))  # the last sample's tick is not flown
+            _peaks(acc, k0, n_log, ref_a_peak)
         if progress is not None:
             progress(min(1.0, (k0 + kn) / (n_ticks + 1)))
 
-    if comp is not None:
+    if comp is not None:  # the kernel's log: p, v, rpy, force, ref_p, ref_v, ref_a, peak
         for c, name in enumerate(("p", "v", "rpy")):
             log[name] = comp.log[:, :, 3 * c : 3 * c + 3]
         log_force = comp.log[:, :, 9:13]
+        log["ref_p"], log["ref_v"] = comp.log[:, :, 13:16], comp.log[:, :, 16:19]
+        ref_a_log, ref_a_peak = comp.log[:, :, 19:22], comp.log[:, :, 22]
     if timings is not None:
         timings["setup"], timings["loop"] = wall1 - wall0, time.perf_counter() - wall1
         timings["loop_cpu"] = time.process_time() - cpu1

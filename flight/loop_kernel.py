@@ -22,6 +22,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import glob
+import math
 import os
 
 import numpy as np
@@ -29,15 +30,35 @@ from llvmlite import ir
 from numba import carray, njit, types
 from numba.extending import intrinsic
 
-from .tick_kernel import _CRASHED, INPUT_WIDTH, LOG_WIDTH, NPARAM, WORK, _body
+from .tick_kernel import (
+    _CHI,
+    _CLO,
+    _CRASHED,
+    _DT,
+    _FF,
+    _FFA,
+    _GRAV,
+    _KD,
+    _KP,
+    _LREF,
+    _REFP,
+    _T0,
+    _TBIAS,
+    _TPC,
+    INPUT_WIDTH,
+    LOG_WIDTH,
+    NPARAM,
+    WORK,
+    _body,
+)
 
 __all__ = ["CONTACT", "DONE", "END", "NA", "mj_step_address", "ncon_offset", "run"]
 
-# a (int64): the sizes U, K, L, M, the arrays' addresses, then the loop's integers.
-_U, _KK, _LL, _MM = 0, 1, 2, 3
-NA = 15  # arrays given by address, from a[4] (run's doc)
-_KN, _K0, _NTICKS, _NLOG, _NSUB, _STEP, _M, _D, _NCON = range(4 + NA, 4 + NA + 9)
-A_WIDTH = 4 + NA + 9
+# a (int64): the sizes U, K, L, M, N, the arrays' addresses, then the loop's integers.
+_U, _KK, _LL, _MM, _NN = 0, 1, 2, 3, 4
+NA = 19  # arrays given by address, from a[5] (run's doc)
+_KN, _K0, _NTICKS, _NLOG, _NSUB, _STEP, _M, _D, _NCON = range(5 + NA, 5 + NA + 9)
+A_WIDTH = 5 + NA + 9
 # run's events (the low 3 bits of its result; the tick's index j above them): 1, 2, 3 are
 # _body's bits (a rotor ctrl not finite, the sample's state not all well).
 END, CONTACT, DONE = 0, 4, 5
@@ -126,40 +147,123 @@ _PROBE = """<mujoco><worldbody><geom type="plane" size="5 5 .1"/>
 <body pos="1 0 0.6"><freejoint/><geom type="sphere" size=".1"/></body></worldbody></mujoco>"""
 
 
+@njit(error_model="numpy")
+def _reference(tp, pp, vp, prm, inp, lg, j, k, s, n_log):
+    """The tick's reference (``flight.reference.hermite`` at t0 + k dt), its feed-forward
+    (``FastCascade.prepare``'s ff) and reference position into inp[j]; at a log sample (s >= 0)
+    ref_p, ref_v, ref_a into lg[s]; |a_r| folded into the peak of sample ceil(k / n_log)."""
+    u, nn, mm = pp.shape[0], tp.shape[0], lg.shape[0]
+    t = prm[_T0] + prm[_DT] * k
+    lo, hi = 0, nn  # bisect right: the first knot after t
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if t < tp[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    i0 = min(max(lo - 1, 0), nn - 2)
+    h = tp[i0 + 1] - tp[i0]
+    x = min(max((t - tp[i0]) / h, 0.0), 1.0)
+    outside = t < tp[0] or t > tp[nn - 1]
+    end = 0 if t < tp[0] else nn - 1
+    x2, x3 = x * x, x * x * x
+    b0, b1, b2, b3 = 2 * x3 - 3 * x2 + 1, x3 - 2 * x2 + x, -2 * x3 + 3 * x2, x3 - x2
+    d0, d1 = (6 * x2 - 6 * x) / h, (3 * x2 - 4 * x + 1) / h
+    d2, d3 = (-6 * x2 + 6 * x) / h, (3 * x2 - 2 * x) / h
+    hh = h * h
+    e0, e1, e2, e3 = (12 * x - 6) / hh, (6 * x - 4) / hh, (-12 * x + 6) / hh, (6 * x - 2) / hh
+    ip = (k + n_log - 1) // n_log  # the sample whose peak this tick counts in
+    for i in range(u):
+        a2 = 0.0
+        for c in range(3):
+            p0, p1 = pp[i, i0, c], pp[i, i0 + 1, c]
+            v0, v1 = vp[i, i0, c] * h, vp[i, i0 + 1, c] * h
+            rp = b0 * p0 + b1 * v0 + b2 * p1 + b3 * v1
+            rv = d0 * p0 + d1 * v0 + d2 * p1 + d3 * v1
+            ra = e0 * p0 + e1 * v0 + e2 * p1 + e3 * v1
+            if outside:  # hold the end point at rest
+                rp, rv, ra = pp[i, end, c], 0.0, 0.0
+            f = prm[_KP + c] * rp + prm[_KD + c] * rv
+            if prm[_FFA] > 0:
+                f += ra
+            if c == 2:
+                f += prm[_GRAV]
+            inp[j, i, _FF + (1 - c if c < 2 else 2)] = f  # [fy, fx, fz, 0]
+            inp[j, i, _REFP + c] = rp
+            if s >= 0:
+                lg[s, i, _LREF + c] = rp
+                lg[s, i, _LREF + 3 + c] = rv
+                lg[s, i, _LREF + 6 + c] = ra
+            a2 += ra * ra
+        inp[j, i, _FF + 3] = 0.0
+        if ip < mm:
+            peak = math.sqrt(a2)
+            if not peak <= lg[ip, i, _LREF + 9]:
+                lg[ip, i, _LREF + 9] = peak
+
+
+@njit(error_model="numpy")
+def _fold(sbuf, prm, acc, j):
+    """``TickStats.add`` for tick j: acc (U, 3) += clipped, min R22, the chunk's largest
+    commanded thrust (NaN-propagating, as numpy's min and max)."""
+    for i in range(sbuf.shape[1]):
+        clipped = False
+        command = 0.0
+        for c in range(4):
+            x = sbuf[j, i, c]
+            if x < prm[_CLO + c] or x > prm[_CHI + c]:
+                clipped = True
+            command += x * prm[_TPC + c]
+        command += prm[_TBIAS]
+        if clipped:
+            acc[i, 0] += 1.0
+        r22, low = sbuf[j, i, 4], acc[i, 1]
+        acc[i, 1] = math.nan if r22 != r22 or low != low else min(low, r22)
+        top = acc[i, 2]
+        acc[i, 2] = math.nan if command != command or top != top else max(top, command)
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
 def run(a, j, phase):
     """Fly ticks j, j + 1, ... of the chunk (tick k0 + j of the flight) until an event.
 
-    a (int64): [U, K, L, M, the addresses of qpos, qvel, ctrl, frc, inp, sbuf, st, ring, prm,
-    lg, force, last_good, noise, gusts, hold (``_body``'s arrays and ``CrashMonitor.hold``),
-    kn (ticks in this chunk), k0, n_ticks, n_log, n_sub, mj_step's address, the mjModel's and
-    the mjData's, ncon's offset in the mjData]. phase: where tick j starts: 0 (freeze, then
-    contacts), 1 (the tick), 2 (the physics steps). Returns 8 j + the event: END (j = kn),
-    CONTACT (at phase 0 of j), 1-3 (``_body``'s bits, after the tick of j), DONE (tick j is
-    the flight's last, n_ticks: its sample logged, no physics after it).
+    a (int64): [U, K, L, M, N, the addresses of qpos, qvel, ctrl, frc, inp, sbuf, st, ring,
+    prm, lg, force, last_good, noise, gusts (``_body``'s arrays), hold (``CrashMonitor.hold``),
+    the plan's t (N,), p and v (U, N, 3), acc (U, 3) (``_fold``), then kn (ticks in this
+    chunk), k0, n_ticks, n_log, n_sub, mj_step's address, the mjModel's and the mjData's,
+    ncon's offset in the mjData]. phase: where tick j starts: 0 (the reference, the freeze,
+    the contacts), 1 (the tick), 2 (its statistics and the physics steps). Returns 8 j + the
+    event: END (j = kn), CONTACT (at phase 0 of j), 1-3 (``_body``'s bits, after the tick of
+    j), DONE (tick j is the flight's last, n_ticks: its sample logged, no physics after it).
     """
-    u, kk, ll, mm = a[_U], a[_KK], a[_LL], a[_MM]
-    qpos = carray(_at(a[4]), (u, 7))
-    qvel = carray(_at(a[5]), (u, 6))
-    ctrl = carray(_at(a[6]), (u, 4))
-    frc = carray(_at(a[7]), (u, 6))
-    inp = carray(_at(a[8]), (kk, u, INPUT_WIDTH))
-    sbuf = carray(_at(a[9]), (kk, u, 5))
-    st = carray(_at(a[10]), (u, 7))
-    ring = carray(_at(a[11]), (ll, u, 6))
-    prm = carray(_at(a[12]), (NPARAM,))
-    lg = carray(_at(a[13]), (mm, u, LOG_WIDTH))
-    force = carray(_at(a[14]), (u, 4))
-    last_good = carray(_at(a[15]), (u, 7))
-    noise = carray(_at(a[16]), (kk, u, 12))
-    gusts = carray(_at(a[17]), (kk, u, 3))
-    hold = carray(_at(a[18]), (u, 7))
+    u, kk, ll, mm, nn = a[_U], a[_KK], a[_LL], a[_MM], a[_NN]
+    qpos = carray(_at(a[5]), (u, 7))
+    qvel = carray(_at(a[6]), (u, 6))
+    ctrl = carray(_at(a[7]), (u, 4))
+    frc = carray(_at(a[8]), (u, 6))
+    inp = carray(_at(a[9]), (kk, u, INPUT_WIDTH))
+    sbuf = carray(_at(a[10]), (kk, u, 5))
+    st = carray(_at(a[11]), (u, 7))
+    ring = carray(_at(a[12]), (ll, u, 6))
+    prm = carray(_at(a[13]), (NPARAM,))
+    lg = carray(_at(a[14]), (mm, u, LOG_WIDTH))
+    force = carray(_at(a[15]), (u, 4))
+    last_good = carray(_at(a[16]), (u, 7))
+    noise = carray(_at(a[17]), (kk, u, 12))
+    gusts = carray(_at(a[18]), (kk, u, 3))
+    hold = carray(_at(a[19]), (u, 7))
+    tp = carray(_at(a[20]), (nn,))
+    pp = carray(_at(a[21]), (u, nn, 3))
+    vp = carray(_at(a[22]), (u, nn, 3))
+    acc = carray(_at(a[23]), (u, 3))
     kn, k0, n_ticks, n_log, n_sub = a[_KN], a[_K0], a[_NTICKS], a[_NLOG], a[_NSUB]
     step, m, d, ncon = a[_STEP], a[_M], a[_D], a[_D] + a[_NCON]
     w = np.empty(WORK)
     while j < kn:
         k = k0 + j
+        s = -1 if k % n_log else k // n_log
         if phase == 0:
+            _reference(tp, pp, vp, prm, inp, lg, j, k, s, n_log)
             for i in range(u):  # CrashMonitor.freeze
                 if st[i, _CRASHED] > 0:
                     for c in range(7):
@@ -169,7 +273,6 @@ def run(a, j, phase):
             if _int32_at(ncon) != 0:  # of the last physics step
                 return 8 * j + CONTACT
         if phase <= 1:
-            s = -1 if k % n_log else k // n_log
             bad = _body(
                 qpos, qvel, ctrl, frc, inp, sbuf, st, ring, prm, lg, force, last_good, noise,
                 gusts, w, j, k, s,
@@ -178,6 +281,7 @@ def run(a, j, phase):
                 return 8 * j + bad
         if k == n_ticks:
             return 8 * j + DONE
+        _fold(sbuf, prm, acc, j)
         for _ in range(n_sub):
             _mj_step(step, m, d)
         j += 1

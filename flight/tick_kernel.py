@@ -25,8 +25,13 @@ _INT, _GUST, _CRASHED = 0, 3, 6
 _KP, _KV, _KI, _IMAX, _MIXX, _MIXW, _BIAS, _SIGMA = 14, 17, 20, 23, 26, 42, 54, 58
 _STEADY, _KWIND, _GSIGMA, _GLEN, _VMIN, _RDRAG, _COM = 62, 65, 68, 69, 70, 71, 74
 _LO, _HI = 77, 80  # the crash box (CrashMonitor.lo, hi)
-NPARAM = 83
-LOG_WIDTH = 13  # a log sample per UAV: p, v, rpy, actuator force (4)
+# The loop's (flight.loop_kernel): the flight's start time, the tick statistics' rotor limits,
+# thrust per ctrl and bias (TickStats), the feed-forward's kd, a_r added (default mode), g.
+_T0, _CLO, _CHI, _TPC, _TBIAS, _KD, _FFA, _GRAV = 83, 84, 88, 92, 96, 97, 100, 101
+NPARAM = 102
+# A log sample per UAV: p, v, rpy, actuator force (4), then ref_p, ref_v, ref_a, max |a_r|.
+_LREF = 13
+LOG_WIDTH = 23
 WORK = 28  # scratch floats of one tick (_body's w)
 
 
