@@ -41,7 +41,6 @@ from .loop_kernel import (
     CONTACT,
     DONE,
     END,
-    NA,
     mj_step_address,
     ncon_offset,
     run,
@@ -100,16 +99,13 @@ from .wind import MIN_AIRSPEED
 __all__ = ["CompiledTick", "warm"]
 
 
-def _addresses(arrays, shapes) -> np.ndarray:
-    """``run``'s a: [U, K, L, M, N, addresses..., the loop's integers (zero)]; each array
-    checked against its shape."""
+def _checked(arrays, shapes) -> tuple:
+    """``run``'s arrays, each checked against its shape (one compiled signature: C-contiguous
+    float64)."""
     for x, shape in zip(arrays, shapes, strict=True):
         if x.dtype != np.float64 or not x.flags.c_contiguous or x.shape != shape:
             raise ValueError(f"flight.compiled: need a C-contiguous float64 {shape}, got {x.shape}")
-    u, kk, ll, mm, nn = shapes[0][0], shapes[4][0], shapes[7][0], shapes[9][0], shapes[15][0]
-    a = np.zeros(A_WIDTH, np.int64)
-    a[: 5 + NA] = [u, kk, ll, mm, nn] + [x.ctypes.data for x in arrays]
-    return a
+    return tuple(arrays)
 
 
 def _shapes(u: int, kk: int, ll: int, mm: int, nn: int) -> list[tuple]:
@@ -123,8 +119,8 @@ def warm(u: int = 1) -> None:
     flight's types, flying no tick (``CompiledTick`` calls it, so that the JIT cost falls
     outside the flight's loop)."""
     shapes = _shapes(u, 1, 1, 1, 2)
-    arrays = [np.zeros(shape) for shape in shapes]
-    run(_addresses(arrays, shapes), 0, 0)  # kn = 0: returns at once
+    arrays = _checked([np.zeros(shape) for shape in shapes], shapes)
+    run(*arrays, np.zeros(A_WIDTH, np.int64), 0, 0)  # kn = 0: returns at once
 
 
 _CALLBACKS = ("control", "passive", "act_bias", "act_dyn", "act_gain", "contactfilter",
@@ -230,10 +226,12 @@ class CompiledTick:
         self._arrays += [self.state, self.ring, prm, self.log, force, crashes.last_good]
         self._arrays += [self.noise, self.gusts, crashes.hold, t_plan, p_plan, v_plan, self.acc]
         shapes = _shapes(u, chunk, lag + 1, n_samples, t_plan.size)
-        self._a = a = _addresses(self._arrays, shapes)
+        self._arrays = _checked(self._arrays, shapes)
+        self._a = a = np.zeros(A_WIDTH, np.int64)
         a[_NTICKS], a[_NLOG], a[_NSUB] = n_ticks, n_log, n_sub
         a[_STEP], a[_M], a[_D], a[_NCON] = mj_step_address(), m._address, d._address, ncon_offset()
         self._md = m, d  # alive while the kernel holds their addresses
+        self._args = (*self._arrays, a)
         self.uavs, self.stats, self.crashes = uavs, stats, crashes
 
     def load(self, kn: int, spin=None, yaw_rate=None) -> None:
@@ -260,12 +258,12 @@ class CompiledTick:
         the numpy path does: a contact (``CrashMonitor.contacts``), a sample whose state is not
         all well (``check_state``), a non-finite control (``nonfinite_ctrl``), then the
         crashed UAVs' rotors and forces off from that tick on."""
-        a, crashes, uavs, stats = self._a, self.crashes, self.uavs, self.stats
+        a, args, crashes, uavs, stats = self._a, self._args, self.crashes, self.uavs, self.stats
         a[_K0], a[_KN] = k0, kn
         self.acc[:, 2] = -np.inf
         j, phase = 0, 0
         while True:
-            r = run(a, j, phase)
+            r = run(*args, j, phase)
             j, event = r >> 3, r & 7
             if event == END or event == DONE:
                 np.fmax(stats.max_command, self.acc[:, 2], out=stats.max_command)

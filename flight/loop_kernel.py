@@ -25,9 +25,8 @@ import glob
 import math
 import os
 
-import numpy as np
 from llvmlite import ir
-from numba import carray, njit, types
+from numba import njit, types
 from numba.extending import intrinsic
 
 from .tick_kernel import (
@@ -45,34 +44,18 @@ from .tick_kernel import (
     _T0,
     _TBIAS,
     _TPC,
-    INPUT_WIDTH,
-    LOG_WIDTH,
-    NPARAM,
-    WORK,
     _body,
+    _clip,
 )
 
-__all__ = ["CONTACT", "DONE", "END", "NA", "mj_step_address", "ncon_offset", "run"]
+__all__ = ["A_WIDTH", "CONTACT", "DONE", "END", "mj_step_address", "ncon_offset", "run"]
 
-# a (int64): the sizes U, K, L, M, N, the arrays' addresses, then the loop's integers.
-_U, _KK, _LL, _MM, _NN = 0, 1, 2, 3, 4
-NA = 19  # arrays given by address, from a[5] (run's doc)
-_KN, _K0, _NTICKS, _NLOG, _NSUB, _STEP, _M, _D, _NCON = range(5 + NA, 5 + NA + 9)
-A_WIDTH = 5 + NA + 9
+# run's a (int64): the loop's integers.
+_KN, _K0, _NTICKS, _NLOG, _NSUB, _STEP, _M, _D, _NCON = range(9)
+A_WIDTH = 9
 # run's events (the low 3 bits of its result; the tick's index j above them): 1, 2, 3 are
 # _body's bits (a rotor ctrl not finite, the sample's state not all well).
 END, CONTACT, DONE = 0, 4, 5
-
-
-@intrinsic
-def _at(typingctx, address):
-    """The float64 pointer at an integer address (the arrays' buffers, ``CompiledTick``)."""
-    sig = types.CPointer(types.float64)(types.int64)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
-
-    return sig, codegen
 
 
 @intrinsic
@@ -147,7 +130,7 @@ _PROBE = """<mujoco><worldbody><geom type="plane" size="5 5 .1"/>
 <body pos="1 0 0.6"><freejoint/><geom type="sphere" size=".1"/></body></worldbody></mujoco>"""
 
 
-@njit(error_model="numpy")
+@njit(error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _reference(tp, pp, vp, prm, inp, lg, j, k, s, n_log):
     """The tick's reference (``flight.reference.hermite`` at t0 + k dt), its feed-forward
     (``FastCascade.prepare``'s ff) and reference position into inp[j]; at a log sample (s >= 0)
@@ -161,9 +144,10 @@ def _reference(tp, pp, vp, prm, inp, lg, j, k, s, n_log):
             hi = mid
         else:
             lo = mid + 1
-    i0 = min(max(lo - 1, 0), nn - 2)
+    i0 = lo - 1 if lo < nn else nn - 2  # the knot at or before t, clipped to 0 ... nn - 2
+    i0 = 0 if i0 < 0 else i0
     h = tp[i0 + 1] - tp[i0]
-    x = min(max((t - tp[i0]) / h, 0.0), 1.0)
+    x = _clip((t - tp[i0]) / h, 0.0, 1.0)
     outside = t < tp[0] or t > tp[nn - 1]
     end = 0 if t < tp[0] else nn - 1
     x2, x3 = x * x, x * x * x
@@ -202,63 +186,25 @@ def _reference(tp, pp, vp, prm, inp, lg, j, k, s, n_log):
                 lg[ip, i, _LREF + 9] = peak
 
 
-@njit(error_model="numpy")
-def _fold(sbuf, prm, acc, j):
-    """``TickStats.add`` for tick j: acc (U, 3) += clipped, min R22, the chunk's largest
-    commanded thrust (NaN-propagating, as numpy's min and max)."""
-    for i in range(sbuf.shape[1]):
-        clipped = False
-        command = 0.0
-        for c in range(4):
-            x = sbuf[j, i, c]
-            if x < prm[_CLO + c] or x > prm[_CHI + c]:
-                clipped = True
-            command += x * prm[_TPC + c]
-        command += prm[_TBIAS]
-        if clipped:
-            acc[i, 0] += 1.0
-        r22, low = sbuf[j, i, 4], acc[i, 1]
-        acc[i, 1] = math.nan if r22 != r22 or low != low else min(low, r22)
-        top = acc[i, 2]
-        acc[i, 2] = math.nan if command != command or top != top else max(top, command)
-
-
 @njit(cache=True, error_model="numpy", nogil=True)
-def run(a, j, phase):
+def run(
+    qpos, qvel, ctrl, frc, inp, sbuf, st, ring, prm, lg, force, last_good, noise, gusts, hold,
+    tp, pp, vp, acc, a, j, phase,
+):  # fmt: skip
     """Fly ticks j, j + 1, ... of the chunk (tick k0 + j of the flight) until an event.
 
-    a (int64): [U, K, L, M, N, the addresses of qpos, qvel, ctrl, frc, inp, sbuf, st, ring,
-    prm, lg, force, last_good, noise, gusts (``_body``'s arrays), hold (``CrashMonitor.hold``),
-    the plan's t (N,), p and v (U, N, 3), acc (U, 3) (``_fold``), then kn (ticks in this
-    chunk), k0, n_ticks, n_log, n_sub, mj_step's address, the mjModel's and the mjData's,
-    ncon's offset in the mjData]. phase: where tick j starts: 0 (the reference, the freeze,
-    the contacts), 1 (the tick), 2 (its statistics and the physics steps). Returns 8 j + the
-    event: END (j = kn), CONTACT (at phase 0 of j), 1-3 (``_body``'s bits, after the tick of
-    j), DONE (tick j is the flight's last, n_ticks: its sample logged, no physics after it).
+    ``_body``'s arrays, then hold (U, 7) (``CrashMonitor.hold``), the plan's t (N,), p and v
+    (U, N, 3), acc (U, 3) (the tick statistics: clipped ticks, min R22, the chunk's largest
+    commanded thrust); a (int64): [kn (ticks in this chunk), k0, n_ticks,
+    n_log, n_sub, mj_step's address, the mjModel's and the mjData's, ncon's offset in the
+    mjData]. phase: where tick j starts: 0 (the reference, the freeze, the contacts), 1 (the
+    tick), 2 (its statistics and the physics steps). Returns 8 j + the event: END (j = kn),
+    CONTACT (at phase 0 of j), 1-3 (``_body``'s bits, after the tick of j), DONE (tick j is
+    the flight's last, n_ticks: its sample logged, no physics after it).
     """
-    u, kk, ll, mm, nn = a[_U], a[_KK], a[_LL], a[_MM], a[_NN]
-    qpos = carray(_at(a[5]), (u, 7))
-    qvel = carray(_at(a[6]), (u, 6))
-    ctrl = carray(_at(a[7]), (u, 4))
-    frc = carray(_at(a[8]), (u, 6))
-    inp = carray(_at(a[9]), (kk, u, INPUT_WIDTH))
-    sbuf = carray(_at(a[10]), (kk, u, 5))
-    st = carray(_at(a[11]), (u, 7))
-    ring = carray(_at(a[12]), (ll, u, 6))
-    prm = carray(_at(a[13]), (NPARAM,))
-    lg = carray(_at(a[14]), (mm, u, LOG_WIDTH))
-    force = carray(_at(a[15]), (u, 4))
-    last_good = carray(_at(a[16]), (u, 7))
-    noise = carray(_at(a[17]), (kk, u, 12))
-    gusts = carray(_at(a[18]), (kk, u, 3))
-    hold = carray(_at(a[19]), (u, 7))
-    tp = carray(_at(a[20]), (nn,))
-    pp = carray(_at(a[21]), (u, nn, 3))
-    vp = carray(_at(a[22]), (u, nn, 3))
-    acc = carray(_at(a[23]), (u, 3))
+    u = qpos.shape[0]
     kn, k0, n_ticks, n_log, n_sub = a[_KN], a[_K0], a[_NTICKS], a[_NLOG], a[_NSUB]
     step, m, d, ncon = a[_STEP], a[_M], a[_D], a[_D] + a[_NCON]
-    w = np.empty(WORK)
     while j < kn:
         k = k0 + j
         s = -1 if k % n_log else k // n_log
@@ -275,13 +221,30 @@ def run(a, j, phase):
         if phase <= 1:
             bad = _body(
                 qpos, qvel, ctrl, frc, inp, sbuf, st, ring, prm, lg, force, last_good, noise,
-                gusts, w, j, k, s,
+                gusts, j, k, s,
             )  # fmt: skip
             if bad:
                 return 8 * j + bad
         if k == n_ticks:
             return 8 * j + DONE
-        _fold(sbuf, prm, acc, j)
+        for i in range(u):  # TickStats.add: clipped, min R22, the chunk's top thrust
+            clipped = False
+            command = 0.0
+            for c in range(4):
+                x = sbuf[j, i, c]
+                if x < prm[_CLO + c] or x > prm[_CHI + c]:
+                    clipped = True
+                command += x * prm[_TPC + c]
+            command += prm[_TBIAS]
+            if clipped:
+                acc[i, 0] += 1.0
+            r22, low, top = sbuf[j, i, 4], acc[i, 1], acc[i, 2]  # NaN-propagating, as numpy's
+            acc[i, 1] = math.nan if r22 != r22 or low != low else (r22 if r22 < low else low)
+            acc[i, 2] = (
+                math.nan
+                if command != command or top != top
+                else (command if command > top else top)
+            )
         for _ in range(n_sub):
             _mj_step(step, m, d)
         j += 1
