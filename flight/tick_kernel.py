@@ -64,7 +64,6 @@ def _body(
     bad = 0
     noisy, track, paper = prm[_NOISY] > 0, prm[_TRACK] > 0, prm[_PAPER] > 0
     integ, windy, dragged = prm[_INTEG] > 0, prm[_WINDY] > 0, prm[_DRAG] > 0
-    com = prm[_COM] != 0.0 or prm[_COM + 1] != 0.0 or prm[_COM + 2] != 0.0
     size = ring.shape[0]
     lag = size - 1
     now, old = k % size, (k - lag) % size
@@ -72,25 +71,8 @@ def _body(
         old += size
     lead, dt = prm[_LEAD], prm[_DT]
     tilt, yaw_max, inv_g, cos_min = prm[_TILT], prm[_YAW_MAX], prm[_INV_G], prm[_COS_MIN]
-    if s >= 0:  # the crash checks of a sample: all finite, upright, in the box
-        fine = True
-        for i in range(u):
-            for c in range(7):
-                if not math.isfinite(qpos[i, c]):
-                    fine = False
-            n2 = qpos[i, 3] ** 2 + qpos[i, 4] ** 2 + qpos[i, 5] ** 2 + qpos[i, 6] ** 2
-            r22 = (qpos[i, 3] ** 2 - qpos[i, 4] ** 2 - qpos[i, 5] ** 2 + qpos[i, 6] ** 2) / n2
-            if not r22 >= 0.0:
-                fine = False
-            for c in range(3):
-                if not (qpos[i, c] - prm[_LO + c] >= 0.0 and prm[_HI + c] - qpos[i, c] >= 0.0):
-                    fine = False
-        if fine:
-            for i in range(u):
-                for c in range(7):
-                    last_good[i, c] = qpos[i, c]
-        else:
-            bad = 2
+    if s >= 0:  # the crash checks of a sample
+        bad = _check(qpos, prm, last_good)
     for i in range(u):
         # The rotation matrix of the normalised quaternion (mju_quat2Mat), row-major r0 ... r8.
         qw, qx, qy, qz = qpos[i, 3], qpos[i, 4], qpos[i, 5], qpos[i, 6]
@@ -121,8 +103,12 @@ def _body(
             for c in range(6):
                 ring[now, i, c] = qpos[i, c] if c < 3 else qvel[i, c - 3]
             sp, sv, sa, sw = prm[_SIGMA], prm[_SIGMA + 1], prm[_SIGMA + 2], prm[_SIGMA + 3]
-            p0, p1, p2 = ring[old, i, 0] + row[0] * sp, ring[old, i, 1] + row[1] * sp, ring[old, i, 2] + row[2] * sp  # fmt: skip
-            v0, v1, v2 = ring[old, i, 3] + row[3] * sv, ring[old, i, 4] + row[4] * sv, ring[old, i, 5] + row[5] * sv  # fmt: skip
+            p0 = ring[old, i, 0] + row[0] * sp
+            p1 = ring[old, i, 1] + row[1] * sp
+            p2 = ring[old, i, 2] + row[2] * sp
+            v0 = ring[old, i, 3] + row[3] * sv
+            v1 = ring[old, i, 4] + row[4] * sv
+            v2 = ring[old, i, 5] + row[5] * sv
             if lead != 0.0:
                 p0, p1, p2 = p0 + v0 * lead, p1 + v1 * lead, p2 + v2 * lead
             w0, w1, w2 = w0 + row[9] * sw, w1 + row[10] * sw, w2 + row[11] * sw
@@ -179,41 +165,77 @@ def _body(
             ctrl[i, c] = o
             sbuf[j, i, c] = o
         sbuf[j, i, 4] = r8
-        # Wind (Disturber.wind) and rotor drag (RotorDrag.apply), on the true velocity.
-        u0, u1, u2 = qvel[i, 0], qvel[i, 1], qvel[i, 2]
-        if windy:
-            a0 = (u0 - prm[_STEADY]) - st[i, _GUST]
-            a1 = (u1 - prm[_STEADY + 1]) - st[i, _GUST + 1]
-            a2 = (u2 - prm[_STEADY + 2]) - st[i, _GUST + 2]
-            speed = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
-            speed = prm[_VMIN] if speed < prm[_VMIN] else speed  # np.maximum: NaN kept
-            a = math.exp(-speed * (dt / prm[_GLEN]))
-            gain = prm[_GSIGMA] * math.sqrt(1.0 - a * a)
-            for c in range(3):
-                g = st[i, _GUST + c] * a + gain * gusts[j, i, c]
-                st[i, _GUST + c] = g
-                frc[i, c] = 0.0 if crashed else prm[_KWIND + c] * (prm[_STEADY + c] + g)
-            # the air-relative velocity of the drag: the true velocity less the new wind
-            u0 = u0 - (prm[_STEADY] + st[i, _GUST])
-            u1 = u1 - (prm[_STEADY + 1] + st[i, _GUST + 1])
-            u2 = u2 - (prm[_STEADY + 2] + st[i, _GUST + 2])
-        if dragged:
-            b0 = (r0 * u0 + r3 * u1 + r6 * u2) * prm[_RDRAG]
-            b1 = (r1 * u0 + r4 * u1 + r7 * u2) * prm[_RDRAG + 1]
-            b2 = (r2 * u0 + r5 * u1 + r8 * u2) * prm[_RDRAG + 2]
-            f0, f1, f2 = r0 * b0 + r1 * b1 + r2 * b2, r3 * b0 + r4 * b1 + r5 * b2, r6 * b0 + r7 * b1 + r8 * b2  # fmt: skip
-            if crashed:
-                f0, f1, f2 = 0.0, 0.0, 0.0
-            if windy:
-                f0, f1, f2 = frc[i, 0] + f0, frc[i, 1] + f1, frc[i, 2] + f2
-            frc[i, 0], frc[i, 1], frc[i, 2] = f0, f1, f2
-        if (windy or dragged) and com:  # the torque of the force at the centre of mass
-            f0, f1, f2 = frc[i, 0], frc[i, 1], frc[i, 2]
-            b0 = r0 * f0 + r3 * f1 + r6 * f2
-            b1 = r1 * f0 + r4 * f1 + r7 * f2
-            b2 = r2 * f0 + r5 * f1 + r8 * f2
-            c0, c1, c2 = prm[_COM], prm[_COM + 1], prm[_COM + 2]
-            frc[i, 3] = c1 * b2 - c2 * b1
-            frc[i, 4] = c2 * b0 - c0 * b2
-            frc[i, 5] = c0 * b1 - c1 * b0
+        if windy or dragged:  # wind (Disturber.wind), rotor drag (RotorDrag.apply), torque
+            _forces(qvel, frc, st, prm, gusts, i, j, r0, r1, r2, r3, r4, r5, r6, r7, r8, crashed)
     return bad
+
+
+@njit(error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
+def _check(qpos, prm, last_good):
+    """CrashMonitor.check_state's test at a sample: all finite, upright, in the box; then
+    last_good = qpos and 0, else 2."""
+    fine = True
+    for i in range(qpos.shape[0]):
+        for c in range(7):
+            if not math.isfinite(qpos[i, c]):
+                fine = False
+        q3, q4, q5, q6 = qpos[i, 3], qpos[i, 4], qpos[i, 5], qpos[i, 6]
+        r22 = (q3 * q3 - q4 * q4 - q5 * q5 + q6 * q6) / (q3 * q3 + q4 * q4 + q5 * q5 + q6 * q6)
+        if not r22 >= 0.0:
+            fine = False
+        for c in range(3):
+            if not (qpos[i, c] - prm[_LO + c] >= 0.0 and prm[_HI + c] - qpos[i, c] >= 0.0):
+                fine = False
+    if not fine:
+        return 2
+    for i in range(qpos.shape[0]):
+        for c in range(7):
+            last_good[i, c] = qpos[i, c]
+    return 0
+
+
+@njit(error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
+def _forces(qvel, frc, st, prm, gusts, i, j, r0, r1, r2, r3, r4, r5, r6, r7, r8, crashed):
+    """UAV i's applied force (frc[i]): the wind K w (Disturber.wind, the gusts advanced), the
+    rotor drag (RotorDrag.apply) on the air-relative velocity, and the torque of the force at
+    the centre of mass (apply_force); r0 ... r8 its rotation matrix, row-major."""
+    windy, dragged, dt = prm[_WINDY] > 0, prm[_DRAG] > 0, prm[_DT]
+    com = prm[_COM] != 0.0 or prm[_COM + 1] != 0.0 or prm[_COM + 2] != 0.0
+    u0, u1, u2 = qvel[i, 0], qvel[i, 1], qvel[i, 2]
+    if windy:
+        a0 = (u0 - prm[_STEADY]) - st[i, _GUST]
+        a1 = (u1 - prm[_STEADY + 1]) - st[i, _GUST + 1]
+        a2 = (u2 - prm[_STEADY + 2]) - st[i, _GUST + 2]
+        speed = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        speed = prm[_VMIN] if speed < prm[_VMIN] else speed  # np.maximum: NaN kept
+        a = math.exp(-speed * (dt / prm[_GLEN]))
+        gain = prm[_GSIGMA] * math.sqrt(1.0 - a * a)
+        for c in range(3):
+            g = st[i, _GUST + c] * a + gain * gusts[j, i, c]
+            st[i, _GUST + c] = g
+            frc[i, c] = 0.0 if crashed else prm[_KWIND + c] * (prm[_STEADY + c] + g)
+        # the air-relative velocity of the drag: the true velocity less the new wind
+        u0 = u0 - (prm[_STEADY] + st[i, _GUST])
+        u1 = u1 - (prm[_STEADY + 1] + st[i, _GUST + 1])
+        u2 = u2 - (prm[_STEADY + 2] + st[i, _GUST + 2])
+    if dragged:
+        b0 = (r0 * u0 + r3 * u1 + r6 * u2) * prm[_RDRAG]
+        b1 = (r1 * u0 + r4 * u1 + r7 * u2) * prm[_RDRAG + 1]
+        b2 = (r2 * u0 + r5 * u1 + r8 * u2) * prm[_RDRAG + 2]
+        f0 = r0 * b0 + r1 * b1 + r2 * b2
+        f1 = r3 * b0 + r4 * b1 + r5 * b2
+        f2 = r6 * b0 + r7 * b1 + r8 * b2
+        if crashed:
+            f0, f1, f2 = 0.0, 0.0, 0.0
+        if windy:
+            f0, f1, f2 = frc[i, 0] + f0, frc[i, 1] + f1, frc[i, 2] + f2
+        frc[i, 0], frc[i, 1], frc[i, 2] = f0, f1, f2
+    if com:  # the torque of the force at the centre of mass
+        f0, f1, f2 = frc[i, 0], frc[i, 1], frc[i, 2]
+        b0 = r0 * f0 + r3 * f1 + r6 * f2
+        b1 = r1 * f0 + r4 * f1 + r7 * f2
+        b2 = r2 * f0 + r5 * f1 + r8 * f2
+        c0, c1, c2 = prm[_COM], prm[_COM + 1], prm[_COM + 2]
+        frc[i, 3] = c1 * b2 - c2 * b1
+        frc[i, 4] = c2 * b0 - c0 * b2
+        frc[i, 5] = c0 * b1 - c1 * b0
