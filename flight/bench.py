@@ -1,16 +1,23 @@
-"""The flight's speed: ``fly`` (compiled tick and numpy tick) against the bare ``mj_step`` loop.
+"""The flight's speed: ``fly`` (compiled loop and numpy tick) against bare ``mj_step`` loops.
 
 ``flight_speed(scenario)`` times, side by side in one process and alternated over repeats (so
-that a change of the machine's load hits all three):
+that a change of the machine's load hits all four):
 
 - bare: ``for _ in range(n): mujoco.mj_step(m, d)`` over the simulated time, at physics_dt, on
   the model ``fly`` flies (``mjcf.scene.build_model`` of the same scenario and airframe), rotors
-  at the hover keyframe; the model built outside the timing;
-- compiled: ``fly(scenario, plan)`` (``flight.compiled``: one numba call per control tick);
+  at the hover keyframe, the UAVs hovering at their starts; the model built outside the timing;
+- replay: the bare physics of the very flight flown (``recorded_flight``: the numpy reference's
+  ctrl and qfrc_applied before each of its ticks, its model and first state): per tick the
+  recorded inputs written and ``n_sub`` calls of the C ``mj_step`` from compiled code, no
+  Python per step; its final qpos equals the flight's bit for bit (``replay_same_states``).
+  The physics of a flight's states costs more than hovering (the airframes tilt, their
+  bounding boxes over the heightfield grow): this is the loop with nothing but physics;
+- compiled: ``fly(scenario, plan)`` (``flight.compiled``: the ticks and their ``mj_step``
+  calls in compiled code, Python once per chunk);
 - numpy: ``fly(scenario, plan, compiled=False)`` (the numpy reference tick).
 
 Each ``fly`` reports its "setup" (scene built, objects made) and "loop" (the flight proper)
-seconds; the ratios are the loop over the bare loop (the same compiled model over the same
+seconds; the ratios are the loop over each bare loop (the same compiled model over the same
 simulated time), and the whole call over the bare loop beside it; the same in process CPU time
 (less disturbed by other processes on a shared machine). Median and spread (min, max)
 over the repeats. ``jit_cost()`` times numba's compile of the kernel in fresh processes: cold

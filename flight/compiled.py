@@ -1,13 +1,19 @@
-"""The flight's control tick compiled (numba): one call per control tick for all UAVs.
+"""The flight's control loop compiled (numba): a chunk of control ticks and their physics in one
+call, for all UAVs.
 
-``CompiledTick`` does in one ``@njit(cache=True)`` call what the numpy path
-(``flight.loop``'s reference: ``FastCascade``, ``Estimator``, ``Disturber``, ``RotorDrag``,
-``TickStats``) does in about 40 numpy calls: the rotation matrices of the free joints'
-quaternions, the measured attitude, the realistic plant's sensing (latency ring buffer, white
-noise, the position prediction), the controller (Eqs. 29-32) and the mixer, the crashed UAVs'
-rotors off, the tick statistics, the gusts and the rotor drag. It writes ``MjData.ctrl`` and
-``MjData.qfrc_applied`` (``state_views.apply_force``) in place through the numpy views of
-``flight.state_views``.
+``CompiledTick`` flies in compiled calls (``flight.loop_kernel.run``, ``@njit(cache=True)``) what
+the numpy path (``flight.loop``'s reference: ``hermite``, ``FastCascade``, ``Estimator``,
+``Disturber``, ``RotorDrag``, ``TickStats``, ``CrashMonitor.freeze``, ``mujoco.mj_step``) does
+in about 40 numpy calls a tick: the reference (the plan's cubic Hermite) and its feed-forward,
+the rotation matrices of the free joints' quaternions, the measured attitude, the realistic
+plant's sensing (latency ring buffer, white noise, the position prediction), the controller
+(Eqs. 29-32) and the mixer, the crashed UAVs held and their rotors off, the tick statistics,
+the gusts and the rotor drag, the log samples, then ``n_sub`` calls of MuJoCo's C ``mj_step``.
+It writes ``MjData.ctrl`` and ``MjData.qfrc_applied`` (``state_views.apply_force``) in place
+through the numpy views of ``flight.state_views``. Python is entered once per chunk of ticks
+(the sensing and gust noise drawn, the yaw reference when ``[flight] yaw = "velocity"``) and at
+the rare events ``CrashMonitor`` handles: a contact, a sample whose state is not all well, a
+non-finite control.
 
 It is the same arithmetic in the same order, scalar per UAV (the numpy path's BLAS products and
 SIMD transcendental functions round differently, by an ulp or so); a test holds both to the same
@@ -17,10 +23,10 @@ them at once from the same Generators ((K, U, 12), (K, U, 3): numpy fills them i
 draws are the same numbers) and passes them in.
 
 The constants of the numpy objects are read once (``CompiledTick.__init__``); their state
-(position-error integral, gusts, latency buffer) is copied at the start and lives here after.
-The kernel (``flight.tick_kernel``) is cached on disk (``cache=True``, numba's ``__pycache__``
-beside it, else numba's user cache): a cold process compiles it once (about 2 s on the 2-core
-machine, ``flight.bench.jit_cost``), later ones load it (about 0.25 s, numba's import included).
+(position-error integral, gusts, latency buffer, tick statistics) is copied at the start and
+lives here after. The kernel is cached on disk (``cache=True``, numba's ``__pycache__`` beside
+it, else numba's user cache): a cold process compiles it once (about 2.7 s on the 2-core
+machine, ``flight.bench.jit_cost``), later ones load it (about 0.25 s).
 """
 
 from __future__ import annotations

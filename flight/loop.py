@@ -8,13 +8,15 @@ position at rest, and steps the physics at ``physics_dt`` with the controller ev
 Loop, per control tick: the controller reads qpos and qvel (the rotation matrices from the
 free joints' quaternions, ``state_views.xmat_of_quat``: MjData.xmat is one physics step old)
 and writes ``MjData.ctrl`` (and ``qfrc_applied``: wind and rotor drag,
-``state_views.apply_force``), then ``mj_step(m, d, nstep)`` flies the
-control period. The tick is one compiled call (``flight.compiled``, numba; ``compiled=True``,
-the default, ``COMPILED``) or the numpy reference (``compiled=False``: ``FastCascade`` and the
-plant's numpy objects), the same flight to rounding (a test holds them to 1e-9). The reference
-(cubic Hermite of the plan, ``flight.reference``) and its feed-forward are computed for a chunk
-of ticks at once, outside the per-tick path. Contacts (``d.ncon``, of the last physics step)
-are looked at every tick, everything else at the log samples.
+``state_views.apply_force``), then ``mj_step(m, d, nstep)`` flies the control period. The
+default (``compiled=True``, ``COMPILED``) flies a chunk of ticks, their reference and their
+physics steps in one compiled call (``flight.compiled``, numba: MuJoCo's C ``mj_step`` called
+from compiled code, Python entered once per chunk and at crash events); ``compiled=False``
+flies the numpy reference (``FastCascade`` and the plant's numpy objects, the reference (cubic
+Hermite of the plan, ``flight.reference``) and its feed-forward computed for a chunk of ticks
+at once, one ``mujoco.mj_step`` call a tick), the same flight to rounding (a test holds them
+to 1e-9). Contacts (``d.ncon``, of the last physics step) are looked at every tick,
+everything else at the log samples.
 
 Yaw reference: ``[flight] yaw = "zero"`` (default) holds psi_r = 0, the case Eq. 31 is printed
 for; ``"velocity"`` heads along the horizontal reference velocity (held below 0.5 m/s).
@@ -24,8 +26,8 @@ them and a crashed UAV's logged samples after the crash repeat its frozen pose.
 Disturbances (``flight.disturbances``) run only when one is non-zero. The realistic plant
 (``[flight] plant``, ``flight.plant``): the rotor lag is MuJoCo's actuator dynamics (the scene's),
 the controller reads ``Estimator``'s buffers instead of MjData, and ``RotorDrag`` adds to
-the applied force each tick. Per tick two copies feed ``flight.tick_stats`` (the flyability
-accumulators); logged rotor speeds come from the actuator forces MuJoCo applied.
+the applied force each tick. Per tick the rotor ctrl and R22 feed ``flight.tick_stats`` (the
+flyability accumulators); logged rotor speeds come from the actuator forces MuJoCo applied.
 """
 
 from __future__ import annotations

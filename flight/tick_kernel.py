@@ -69,7 +69,7 @@ def _body(
     now, old = k % size, (k - lag) % size
     if old < 0:
         old += size
-    lead, dt = prm[_LEAD], prm[_DT]
+    dt = prm[_DT]
     tilt, yaw_max, inv_g, cos_min = prm[_TILT], prm[_YAW_MAX], prm[_INV_G], prm[_COS_MIN]
     if s >= 0:  # the crash checks of a sample
         bad = _check(qpos, prm, last_good)
@@ -99,22 +99,9 @@ def _body(
         w0, w1, w2 = qvel[i, 3], qvel[i, 4], qvel[i, 5]  # body rates
         cos_tilt = r8
         if noisy:  # Estimator.measure: delayed truth plus noise, the IMU current
-            row = noise[j, i]
-            for c in range(6):
-                ring[now, i, c] = qpos[i, c] if c < 3 else qvel[i, c - 3]
-            sp, sv, sa, sw = prm[_SIGMA], prm[_SIGMA + 1], prm[_SIGMA + 2], prm[_SIGMA + 3]
-            p0 = ring[old, i, 0] + row[0] * sp
-            p1 = ring[old, i, 1] + row[1] * sp
-            p2 = ring[old, i, 2] + row[2] * sp
-            v0 = ring[old, i, 3] + row[3] * sv
-            v1 = ring[old, i, 4] + row[4] * sv
-            v2 = ring[old, i, 5] + row[5] * sv
-            if lead != 0.0:
-                p0, p1, p2 = p0 + v0 * lead, p1 + v1 * lead, p2 + v2 * lead
-            w0, w1, w2 = w0 + row[9] * sw, w1 + row[10] * sw, w2 + row[11] * sw
-            m0 += row[6] * sa
-            m1 += row[7] * sa
-            yaw += row[8] * sa
+            p0, p1, p2, v0, v1, v2, w0, w1, w2, m0, m1, yaw = _sense(
+                qpos, qvel, ring, noise, prm, i, j, now, old, w0, w1, w2, m0, m1, yaw
+            )
             cos_tilt = math.cos(m0) * math.cos(m1)
         # Outer loop (FastCascade.tick): force = [fy, fx, fz] = ff - kp p - kv v (+ ki int).
         fy = (p1 * -prm[_KP + 1] + inp[j, i, _FF]) + v1 * -prm[_KV + 1]
@@ -168,6 +155,31 @@ def _body(
         if windy or dragged:  # wind (Disturber.wind), rotor drag (RotorDrag.apply), torque
             _forces(qvel, frc, st, prm, gusts, i, j, r0, r1, r2, r3, r4, r5, r6, r7, r8, crashed)
     return bad
+
+
+@njit(error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
+def _sense(qpos, qvel, ring, noise, prm, i, j, now, old, w0, w1, w2, m0, m1, yaw):
+    """UAV i's sensing (Estimator.measure): the truth into the latency ring (row now), the
+    position and velocity of row old plus noise (the position predicted over the latency),
+    the rates w and the attitude m0, m1, yaw plus noise."""
+    row = noise[j, i]
+    for c in range(6):
+        ring[now, i, c] = qpos[i, c] if c < 3 else qvel[i, c - 3]
+    sp, sv, sa, sw = prm[_SIGMA], prm[_SIGMA + 1], prm[_SIGMA + 2], prm[_SIGMA + 3]
+    p0 = ring[old, i, 0] + row[0] * sp
+    p1 = ring[old, i, 1] + row[1] * sp
+    p2 = ring[old, i, 2] + row[2] * sp
+    v0 = ring[old, i, 3] + row[3] * sv
+    v1 = ring[old, i, 4] + row[4] * sv
+    v2 = ring[old, i, 5] + row[5] * sv
+    lead = prm[_LEAD]
+    if lead != 0.0:
+        p0, p1, p2 = p0 + v0 * lead, p1 + v1 * lead, p2 + v2 * lead
+    w0, w1, w2 = w0 + row[9] * sw, w1 + row[10] * sw, w2 + row[11] * sw
+    m0 += row[6] * sa
+    m1 += row[7] * sa
+    yaw += row[8] * sa
+    return p0, p1, p2, v0, v1, v2, w0, w1, w2, m0, m1, yaw
 
 
 @njit(error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)

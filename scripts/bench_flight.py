@@ -1,7 +1,9 @@
 """Benchmark of the flight loop: ``flight.loop.fly`` against the bare ``mj_step`` loop.
 
 Side by side in one process, alternated over repeats (``flight.bench.flight_speed``): the bare
-``mj_step`` loop of the model ``fly`` flies, ``fly`` with the compiled tick (numba,
+``mj_step`` loop of the model ``fly`` flies (hovering at the starts), the bare replay of the
+flight's own physics (its recorded ctrl and applied forces, the C ``mj_step`` from compiled
+code: the same states, nothing but physics), ``fly`` with the compiled loop (numba,
 ``flight.compiled``) and ``fly`` with the numpy reference tick, over the same simulated time:
 five UAVs over the complex scenario's terrain, physics_dt 0.002 s, control_dt 0.01 s, log_dt
 0.1 s, 60 s simulated (20 s with ``--quick``), median and spread of 3 repeats. ``--jit`` also
@@ -76,9 +78,12 @@ def measure(
     )
     table = [
         row(
-            what + ": the compiled tick (the default)",
+            what + ": the compiled loop (the default)",
             f"loop {r['compiled_loop_s']['median']:.3f} s against {r['bare_s']['median']:.3f} s "
-            f"({r['bare_us_per_step']:.2f} us a step), median of {r['repeats']}; whole fly() "
+            f"({r['bare_us_per_step']:.2f} us a step, hovering), median of {r['repeats']}; "
+            f"{r['ratio_compiled_loop_to_replay']['median']:.2f}x the bare replay of its own "
+            f"physics ({r['replay_s']['median']:.3f} s, "
+            f"{r['ratio_replay_to_bare']['median']:.2f}x hovering); whole fly() "
             f"{r['ratio_compiled_whole_to_bare']['median']:.2f}x",
             r["ratio_compiled_loop_to_bare"]["median"],
             dt=r["physics_dt_s"],
@@ -121,16 +126,24 @@ def main(argv: list[str] | None = None) -> int:
         f"{r['control_dt_s']} s, log_dt {r['log_dt_s']} s, {r['plant']} plant, "
         f"{r['controller']} controller; median of {r['repeats']} (min, max)"
     )
-    print(_line("bare mj_step loop", r["bare_s"]) + f"  {r['bare_us_per_step']:.2f} us/step")
-    print(_line("fly, compiled tick: loop", r["compiled_loop_s"]))
+    print(
+        _line("bare mj_step loop (hover)", r["bare_s"]) + f"  {r['bare_us_per_step']:.2f} us/step"
+    )
+    same = "same states" if r["replay_same_states"] else "STATES DIFFER"
+    print(_line("bare replay of the flight", r["replay_s"]) + f"  ({same})")
+    print(_line("fly, compiled loop: loop", r["compiled_loop_s"]))
     print(_line("fly, numpy tick: loop", r["numpy_loop_s"]))
     print(_line("fly, compiled: setup", r["compiled_setup_s"]))
     print(_line("ratio compiled loop / bare", r["ratio_compiled_loop_to_bare"], "x"))
+    print(_line("ratio compiled loop / replay", r["ratio_compiled_loop_to_replay"], "x"))
+    print(_line("ratio replay / bare", r["ratio_replay_to_bare"], "x"))
     print(_line("ratio numpy loop / bare", r["ratio_numpy_loop_to_bare"], "x"))
     print(_line("ratio compiled whole / bare", r["ratio_compiled_whole_to_bare"], "x"))
     print(_line("ratio numpy whole / bare", r["ratio_numpy_whole_to_bare"], "x"))
     print(_line("ratio compiled loop CPU / bare", r["ratio_compiled_loop_cpu_to_bare_cpu"], "x"))
     print(_line("ratio numpy loop CPU / bare", r["ratio_numpy_loop_cpu_to_bare_cpu"], "x"))
+    cpu = r["ratio_compiled_loop_cpu_to_replay_cpu"]
+    print(_line("ratio compiled loop CPU / replay", cpu, "x"))
     print(
         f"compiled vs numpy flight: max difference {r['compiled_vs_numpy_max_diff']:.2e}; "
         f"tracking error max {r['tracking_error_max_m']:.4f} m, crashes {r['crashes']}"

@@ -6,6 +6,7 @@ integral, and a terrain crash; the random draws (sensing noise, gusts) are the s
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -89,6 +90,52 @@ def test_the_same_crash_on_the_terrain(tmp_path):
     assert_same(a, b)
     assert list(a["crash_reason"]) == ["terrain contact", "", ""]
     assert a["control_ticks"][0] < a["control_ticks"][1]
+
+
+def test_the_same_when_the_rotors_saturate_and_one_flips(tmp_path):
+    """A plan too fast for the airframe: every UAV's rotors clip (the tick statistics folded
+    in the compiled loop), one flips mid-flight (a sample's state not all well), the others
+    fly on."""
+    s = scenario("realistic", "default")
+    plan = straight_plan(s.names, s.starts, s.starts + [[30, 20, 5]] * 3, duration=3.5, ramp=0.875)
+    a, b = both(tmp_path, s, plan)
+    assert_same(a, b)
+    assert np.all(a["clipped_ticks"] > 50)
+    assert list(a["crash_reason"]) == ["", "flip", ""]
+    assert np.all(a["thrust_margin_min"] < 0)  # commanded beyond the rotors' thrust
+
+
+def test_the_same_metrics(tmp_path):
+    """Every metric (harness.metrics) of the simple scenario's UAVs flown 20 s over its terrain:
+    the same numbers from the compiled flight and from the numpy reference."""
+    from flight.bench import synthetic_plan
+    from flight.record import Flight
+    from harness.inputs import load_scenario
+    from harness.metrics import compute_metrics
+
+    s = load_scenario(Path(__file__).resolve().parents[1] / "scenarios" / "simple.toml")
+    plan = synthetic_plan(s, 20.0, distance=40.0, climb=5.0)
+    fly(s, plan).save(tmp_path / "a.npz")
+    fly(s, plan, compiled=False).save(tmp_path / "b.npz")
+    ma = compute_metrics(s, plan, Flight.load(tmp_path / "a.npz"))
+    mb = compute_metrics(s, plan, Flight.load(tmp_path / "b.npz"))
+
+    def same(x, y, where):
+        if isinstance(x, dict):
+            assert x.keys() == y.keys(), where
+            for k in x:
+                same(x[k], y[k], f"{where}.{k}")
+        elif isinstance(x, list | tuple):
+            assert len(x) == len(y), where
+            for i, (u, v) in enumerate(zip(x, y, strict=True)):
+                same(u, v, f"{where}[{i}]")
+        elif isinstance(x, float) and isinstance(y, float):
+            assert x == pytest.approx(y, rel=1e-9, abs=1e-9, nan_ok=True), where
+        else:
+            assert x == y, where
+
+    same(ma, mb, "metrics")
+    assert ma["tracking_error_max"] > 0
 
 
 def test_the_same_exit_from_the_box(tmp_path):
