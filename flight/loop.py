@@ -8,13 +8,15 @@ position at rest, and steps the physics at ``physics_dt`` with the controller ev
 Loop, per control tick: the controller reads qpos and qvel (the rotation matrices from the
 free joints' quaternions, ``state_views.xmat_of_quat``: MjData.xmat is one physics step old)
 and writes ``MjData.ctrl`` (and ``qfrc_applied``: wind and rotor drag,
-``state_views.apply_force``), then ``mj_step(m, d, nstep)`` flies the
-control period. The tick is one compiled call (``flight.compiled``, numba; ``compiled=True``,
-the default, ``COMPILED``) or the numpy reference (``compiled=False``: ``FastCascade`` and the
-plant's numpy objects), the same flight to rounding (a test holds them to 1e-9). The reference
-(cubic Hermite of the plan, ``flight.reference``) and its feed-forward are computed for a chunk
-of ticks at once, outside the per-tick path. Contacts (``d.ncon``, of the last physics step)
-are looked at every tick, everything else at the log samples.
+``state_views.apply_force``), then ``mj_step(m, d, nstep)`` flies the control period. The
+default (``compiled=True``, ``COMPILED``) flies a chunk of ticks, their reference and their
+physics steps in one compiled call (``flight.compiled``, numba: MuJoCo's C ``mj_step`` called
+from compiled code, Python entered once per chunk and at crash events); ``compiled=False``
+flies the numpy reference (``FastCascade`` and the plant's numpy objects, the reference (cubic
+Hermite of the plan, ``flight.reference``) and its feed-forward computed for a chunk of ticks
+at once, one ``mujoco.mj_step`` call a tick), the same flight to rounding (a test holds them
+to 1e-9). Contacts (``d.ncon``, of the last physics step) are looked at every tick,
+everything else at the log samples.
 
 Yaw reference: ``[flight] yaw = "zero"`` (default) holds psi_r = 0, the case Eq. 31 is printed
 for; ``"velocity"`` heads along the horizontal reference velocity (held below 0.5 m/s).
@@ -24,8 +26,8 @@ them and a crashed UAV's logged samples after the crash repeat its frozen pose.
 Disturbances (``flight.disturbances``) run only when one is non-zero. The realistic plant
 (``[flight] plant``, ``flight.plant``): the rotor lag is MuJoCo's actuator dynamics (the scene's),
 the controller reads ``Estimator``'s buffers instead of MjData, and ``RotorDrag`` adds to
-the applied force each tick. Per tick two copies feed ``flight.tick_stats`` (the flyability
-accumulators); logged rotor speeds come from the actuator forces MuJoCo applied.
+the applied force each tick. Per tick the rotor ctrl and R22 feed ``flight.tick_stats`` (the
+flyability accumulators); logged rotor speeds come from the actuator forces MuJoCo applied.
 """
 
 from __future__ import annotations
@@ -187,8 +189,14 @@ def fly(
             stats,
             crashes,
             force,
+            m,
+            d,
+            (t_plan, p_plan, v_plan),
             chunk=chunk,
             n_samples=n_samples,
+            n_ticks=n_ticks,
+            n_log=n_log,
+            n_sub=n_sub,
             com=com,
         )
     copyto = np.copyto
@@ -196,42 +204,29 @@ def fly(
     wall1, cpu1 = time.perf_counter(), time.process_time()
     for k0 in range(0, n_ticks + 1, chunk):
         kn = min(chunk, n_ticks + 1 - k0)
-        times = t0 + dt_ctrl * np.arange(k0, k0 + kn)
-        ref_p, ref_v, ref_a = hermite(t_plan, p_plan, v_plan, times)
-        yaw_ref = yaw_rate = None
-        if velocity_yaw:
-            yaw_ref, yaw_rate = heading(ref_v, ref_a, last=yaw_last)
-            yaw_last = yaw_ref[-1].copy()
-        ff, spin = fast.prepare(ref_p, ref_v, ref_a, yaw_ref)
-        acc = np.linalg.norm(ref_a, axis=-1)  # (kn, U)
-        ks = np.arange(-(-k0 // n_log) * n_log, k0 + kn, n_log)  # the chunk's sample ticks
-        for name, ref in (("ref_p", ref_p), ("ref_v", ref_v)):
-            log[name][ks // n_log] = ref[ks - k0]
-        ref_a_log[ks // n_log] = ref_a[ks - k0]
-        if comp is not None:  # one compiled call a tick (flight.compiled)
-            comp.load(ff, spin, ref_p, yaw_rate)
-            compiled_tick = comp.tick
-            for j in range(kn):
-                k = k0 + j
-                if crashes.any:
-                    crashes.freeze()
-                if d.ncon:  # of the last physics step
-                    crashes.contacts(d, t0 + k * dt_ctrl)
-                    comp.crashed(crashes.crashed)
-                bad = compiled_tick(j, k, -1 if k % n_log else k // n_log)  # and the sample
-                if bad:
-                    if bad & 2:  # the sample's state is not all well
-                        copyto(r22, r22_buf[j])
-                        crashes.check_state(t0 + k * dt_ctrl)
-                    if bad & 1:  # some rotor ctrl is not finite
-                        crashes.nonfinite_ctrl(t0 + k * dt_ctrl)
-                    hit = crashes.crashed  # rotors and forces off from this tick on
-                    uavs.ctrl[hit], ctrl_buf[j][hit], uavs.qfrc[hit] = 0.0, 0.0, 0.0
-                    comp.crashed(hit)
-                if k == n_ticks:
-                    break
-                step(m, d, n_sub)
+        if comp is not None:  # the chunk's ticks: reference, tick, physics compiled
+            spin = yaw_rate = None
+            if velocity_yaw:  # the yaw reference (flight.reference.heading) from numpy
+                times = t0 + dt_ctrl * np.arange(k0, k0 + kn)
+                ref_p, ref_v, ref_a = hermite(t_plan, p_plan, v_plan, times)
+                yaw_ref, yaw_rate = heading(ref_v, ref_a, last=yaw_last)
+                yaw_last = yaw_ref[-1].copy()
+                spin = fast.prepare(ref_p, ref_v, ref_a, yaw_ref)[1]
+            comp.load(kn, spin, yaw_rate)
+            comp.fly(k0, kn, t0, dt_ctrl)
         else:  # the numpy reference
+            times = t0 + dt_ctrl * np.arange(k0, k0 + kn)
+            ref_p, ref_v, ref_a = hermite(t_plan, p_plan, v_plan, times)
+            yaw_ref = yaw_rate = None
+            if velocity_yaw:
+                yaw_ref, yaw_rate = heading(ref_v, ref_a, last=yaw_last)
+                yaw_last = yaw_ref[-1].copy()
+            ff, spin = fast.prepare(ref_p, ref_v, ref_a, yaw_ref)
+            acc = np.linalg.norm(ref_a, axis=-1)  # (kn, U)
+            ks = np.arange(-(-k0 // n_log) * n_log, k0 + kn, n_log)  # the chunk's sample ticks
+            for name, ref in (("ref_p", ref_p), ("ref_v", ref_v)):
+                log[name][ks // n_log] = ref[ks - k0]
+            ref_a_log[ks // n_log] = ref_a[ks - k0]
             # Per-tick views made in one go (indexing an array each tick costs more).
             ffs, spins, refs = list(ff), list(spin), list(ref_p)
             rates = [None] * kn if yaw_rate is None else list(yaw_rate)
@@ -268,15 +263,17 @@ def fly(
                 if forced:
                     apply_force(uavs.qfrc, xmat, com)
                 step(m, d, n_sub)
-        stats.add(min(kn, n_ticks - k0))  # the last sample's tick is not flown
-        _peaks(acc, k0, n_log, ref_a_peak)
+            stats.add(min(kn, n_ticks - k0))  # the last sample's tick is not flown
+            _peaks(acc, k0, n_log, ref_a_peak)
         if progress is not None:
             progress(min(1.0, (k0 + kn) / (n_ticks + 1)))
 
-    if comp is not None:
+    if comp is not None:  # the kernel's log: p, v, rpy, force, ref_p, ref_v, ref_a, peak
         for c, name in enumerate(("p", "v", "rpy")):
             log[name] = comp.log[:, :, 3 * c : 3 * c + 3]
         log_force = comp.log[:, :, 9:13]
+        log["ref_p"], log["ref_v"] = comp.log[:, :, 13:16], comp.log[:, :, 16:19]
+        ref_a_log, ref_a_peak = comp.log[:, :, 19:22], comp.log[:, :, 22]
     if timings is not None:
         timings["setup"], timings["loop"] = wall1 - wall0, time.perf_counter() - wall1
         timings["loop_cpu"] = time.process_time() - cpu1
