@@ -60,8 +60,8 @@ def potential_force(
     """q (U, 3) m/s^2: repulsion (obstacles; other UAVs on the wingmen) + attraction G e_sat.
 
     ref (U, 3) m: the references; e_sat (U, 3) m: the error p - ref saturated at d_att
-    (``fields.saturate``); g 1/s^2: the frozen attraction G = g I. When no UAV was queried
-    this step (``near.fresh``), every gap is a lower bound beyond d_safe and no obstacle
+    (``fields.saturate``); g 1/s^2: the frozen attraction G = g I. When no obstacle was
+    queried this step (``near.fresh``), every gap is a lower bound beyond d_safe and no obstacle
     pushes. ``cap``: the ``repulsion_cap`` remedy (``fields.repulsion_magnitude``). Also
     returns each UAV's distance to its nearest other UAV (U,) m.
     """
