@@ -185,11 +185,24 @@ class LoopState:
         return cls(p, zero, zero.copy(), lead, frame, fold, history)
 
 
-def run(scenario, world, *, progress=None) -> Trace:
-    """Plan the scenario on ``world`` (a ``terrain.world.World``)."""
+COMPILED = True  # run()'s default loop: planner.compiled (numba) where it applies; False: numpy
+
+
+def run(scenario, world, *, progress=None, compiled: bool | None = None) -> Trace:
+    """Plan the scenario on ``world`` (a ``terrain.world.World``).
+
+    compiled: the loop compiled (``planner.compiled``, numba) where it covers the mission's
+    remedies (``planner.compiled.supports``; elsewhere, silently, this numpy loop), or this
+    numpy loop, the reference (False); None takes ``COMPILED``.
+    """
     m = Mission.of(scenario, world)
     prm, rem, dt, n_uav = m.params, m.remedies, m.params.dt, scenario.starts.shape[0]
     s = LoopState.start(m, scenario.starts)
+    if COMPILED if compiled is None else compiled:
+        from . import compiled as fast  # numba: imported only when used
+
+        if fast.supports(m):
+            return fast.run(scenario, world, m, scenario.starts, s.lead, s.frame, progress=progress)
     prox = Proximity(world, m.hard.clearance, n_uav, 1 + len(scenario.zones), prm.d_safe)
     n_max = math.ceil(prm.t_max / dt) + 1
     rec, every, events = Recorder(n_max, n_uav), max(1, n_max // 200), 0
@@ -248,6 +261,7 @@ def run(scenario, world, *, progress=None) -> Trace:
         guide=m.guide,
         hard_events=events,
         queries=prox.queries,
+        zone_queries=prox.zone_queries,
     )
 
 

@@ -24,7 +24,8 @@ class Trace:
     settled: bool
     guide: GuidePath
     hard_events: int  # last-resort position projections (see planner.constraints)
-    queries: int  # world.nearest calls (planner.proximity)
+    queries: int  # terrain nearest-point queries (planner.proximity)
+    zone_queries: int = 0  # steps that queried a zone's closed form (planner.proximity)
 
 
 class Recorder:
