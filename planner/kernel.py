@@ -55,6 +55,305 @@ def _clip_acc(a, u, a_h, a_v):
 
 
 @njit(cache=True, error_model="numpy")
+def _references(prm, p, frame, lead, slot, zones, coef, grid, raw, wt, moved, ref):
+    """1. T*_i of Eq. 8 (raw), the wingmen's targets (wt, moved) and all references (ref)."""
+    n_w = slot.shape[0]
+    cp, sp = math.cos(frame[0]), math.sin(frame[0])
+    ct, st = math.cos(frame[1]), math.sin(frame[1])
+    for w in range(n_w):  # p_lead + slot @ R(psi, theta).T (formation.virtual_targets)
+        sx, sy, sz = slot[w, 0], slot[w, 1], slot[w, 2]
+        raw[w, 0] = p[0, 0] + (sx * (ct * cp) + sy * -sp + sz * (-st * cp))
+        raw[w, 1] = p[0, 1] + (sx * (ct * sp) + sy * cp + sz * (-st * sp))
+        raw[w, 2] = p[0, 2] + (sx * st + sy * 0.0 + sz * ct)
+    if prm[RELOC] != 0.0:
+        band_targets(raw, wt, moved, zones, coef, grid, prm[CLEAR], prm[DSAFE], prm)
+    else:
+        for w in range(n_w):
+            moved[w] = 0.0
+            for j in range(3):
+                wt[w, j] = raw[w, j]
+    for j in range(3):
+        ref[0, j] = lead[2 + j] if prm[GUIDE] != 0.0 else prm[TARGET + j]
+        for w in range(n_w):
+            ref[1 + w, j] = wt[w, j]
+
+
+@njit(cache=True, error_model="numpy")
+def _proximity(prm, p, gap, normal, at, supplied, due, zones, gaps, fresh, tmp):
+    """2. planner.proximity: the terrain from Python (-1: a query is due, see ``due``), the
+    zones here; returns 1 (a zone was queried) + 2 (some gap is fresh)."""
+    n_u, n_k = p.shape[0], gap.shape[0]
+    need = False
+    for kk in range(n_k):
+        for u in range(n_u):
+            d2 = 0.0
+            for j in range(3):
+                d2 += (p[u, j] - at[kk, u, j]) ** 2
+            gaps[kk, u] = gap[kk, u] - math.sqrt(d2)
+            fresh[kk, u] = False
+    for u in range(n_u):
+        due[u] = 0
+        if supplied[u] != 0:
+            fresh[0, u] = True
+        elif gaps[0, u] < prm[REACH]:
+            due[u] = 1
+            need = True
+    if need:
+        return -1
+    for u in range(n_u):
+        supplied[u] = 0
+    any_zone = False
+    for kk in range(1, n_k):
+        for u in range(n_u):
+            if gaps[kk, u] < prm[REACH]:
+                any_zone = True
+                d = zone_nearest(zones[kk - 1], p[u, 0], p[u, 1], p[u, 2], tmp)
+                gap[kk, u], gaps[kk, u], fresh[kk, u] = d, d, True
+                for j in range(3):
+                    normal[kk, u, j], at[kk, u, j] = tmp[j], p[u, j]
+    any_fresh = False
+    for kk in range(n_k):
+        for u in range(n_u):
+            any_fresh = any_fresh or fresh[kk, u]
+    return int(any_zone) + 2 * int(any_fresh)
+
+
+@njit(cache=True, error_model="numpy")
+def _forces(prm, k, any_fresh, p, v, a, hist, ref, gaps, normal, e, es, fb, near, vel, acc, an):
+    """3-4. The references' motion, the potential and additional forces, the command an."""
+    n_u, n_k = p.shape[0], gaps.shape[0]
+    dt = prm[DT]
+    cap, ff = prm[CAP] != 0.0, prm[FF] != 0.0
+    blend = dt / (prm[FFTAU] + dt)
+    for u in range(n_u):
+        for j in range(3):
+            last = ref[u, j] if k == 0 else hist[0, u, j]
+            before = ref[u, j] if k == 0 else hist[1, u, j]
+            acc_fd = (ref[u, j] - 2.0 * last + before) / (dt * dt)
+            acc[u, j] = hist[2, u, j] + blend * (acc_fd - hist[2, u, j])
+            vel[u, j] = (ref[u, j] - last) / dt + 0.5 * dt * acc[u, j]
+            hist[1, u, j], hist[0, u, j], hist[2, u, j] = last, ref[u, j], acc[u, j]
+    # 4. the potential force (dynamics.potential_force) and the additional force
+    for u in range(n_u):
+        r2 = 0.0
+        for j in range(3):
+            e[u, j] = p[u, j] - ref[u, j]
+            r2 += e[u, j] * e[u, j]
+        scale = min(1.0, prm[DATT] / max(math.sqrt(r2), 1e-9))
+        n2 = 0.0
+        for j in range(3):
+            es[u, j] = e[u, j] * scale
+            fb[u, j] = ref[u, j] - p[u, j]
+            n2 += fb[u, j] * fb[u, j]
+        nrm = math.sqrt(n2)
+        if nrm > 1e-9:
+            for j in range(3):
+                fb[u, j] = fb[u, j] / max(nrm, 1e-9)
+        else:
+            fb[u, 0], fb[u, 1], fb[u, 2] = math.cos(u * 2.399963229728653), math.sin(
+                u * 2.399963229728653), 0.0  # fmt: skip
+    for u in range(n_u):
+        rx, ry, rz = 0.0, 0.0, 0.0
+        if any_fresh:
+            for kk in range(n_k):
+                mag = _magnitude(gaps[kk, u], prm[KREP], prm[LREP], prm[DSAFE], cap)
+                rx += mag * normal[kk, u, 0]
+                ry += mag * normal[kk, u, 1]
+                rz += mag * normal[kk, u, 2]
+        fx, fy, fz = 0.0, 0.0, 0.0
+        nearest = np.inf
+        for o in range(n_u):
+            if o == u:
+                continue
+            dx, dy, dz = p[u, 0] - p[o, 0], p[u, 1] - p[o, 1], p[u, 2] - p[o, 2]
+            dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+            nearest = min(nearest, dist)
+            if u == 0:
+                continue  # the leader ignores the wingmen
+            mag = _magnitude(dist - prm[SEP], prm[KREPU], prm[LREPU], prm[DSAFEU], cap)
+            if dist < 1e-6:  # coincident: along the fallback, the other one the other way
+                sign = 1.0 if (u > o or o == 0) else -1.0
+                ux, uy, uz = sign * fb[u, 0], sign * fb[u, 1], sign * fb[u, 2]
+            else:
+                ux, uy, uz = dx / dist, dy / dist, dz / dist
+            fx += mag * ux
+            fy += mag * uy
+            fz += mag * uz
+        rep, fu = (rx, ry, rz), (fx, fy, fz)
+        near[u] = nearest
+        for j in range(3):
+            qj = rep[j] + fu[j] + prm[G] * es[u, j]
+            w_ = v[u, j] - vel[u, j] if ff else v[u, j]
+            us = min(max(-(prm[KSE] * es[u, j] + prm[KSW] * w_), -prm[UMAX]), prm[UMAX])
+            uu = us - (prm[LE] * es[u, j] + prm[LW] * w_)
+            if ff:
+                uu = uu + acc[u, j] + prm[KZ] * vel[u, j]
+            an[u, j] = qj + uu - prm[KZ] * v[u, j]
+
+
+@njit(cache=True, error_model="numpy")
+def _constrain(prm, p, v, a, gaps, normal, an, vn):
+    """5. The governor, the jerk bound, the hard constraints (dynamics.constrained_...)."""
+    n_u, n_k = p.shape[0], gaps.shape[0]
+    dt = prm[DT]
+    tau, vh_max, vv_max = prm[STAU], prm[VH], prm[VV]
+    if prm[GOV] != 0.0:
+        for u in range(n_u):
+            sh = math.sqrt(v[u, 0] * v[u, 0] + v[u, 1] * v[u, 1])
+            if sh > 1e-9:
+                ux, uy = v[u, 0] / max(sh, 1e-9), v[u, 1] / max(sh, 1e-9)
+                along = an[u, 0] * ux + an[u, 1] * uy
+                excess = max(along - max((vh_max - sh) / tau, 0.0), 0.0)
+                an[u, 0] -= excess * ux
+                an[u, 1] -= excess * uy
+            an[u, 2] = min(max(an[u, 2], (-vv_max - v[u, 2]) / tau), (vv_max - v[u, 2]) / tau)
+    if prm[JERK] != 0.0:
+        jd = prm[JMAX] * dt
+        for u in range(n_u):
+            for j in range(3):
+                an[u, j] = a[u, j] + min(max(an[u, j] - a[u, j], -jd), jd)
+    brake = 0.5 * min(prm[AH], prm[AV])
+    v_top = math.hypot(vh_max, vv_max)
+    slack = v_top * v_top / (2.0 * brake) + 2.0 * v_top * dt
+    box = False
+    for u in range(n_u):
+        _clip_acc(an, u, prm[AH], prm[AV])
+        for j in range(3):
+            vn[u, j] = v[u, j] + dt * an[u, j]
+            box = box or p[u, j] - prm[LO + j] < slack or prm[HI + j] - p[u, j] < slack
+    for kk in range(n_k):
+        for u in range(n_u):
+            if gaps[kk, u] - prm[FLOOR] < slack:
+                allowed = math.sqrt(2.0 * brake * max(gaps[kk, u] - prm[FLOOR], 0.0))
+                dot = vn[u, 0] * normal[kk, u, 0] + vn[u, 1] * normal[kk, u, 1]
+                short = -allowed - (dot + vn[u, 2] * normal[kk, u, 2])
+                if short > 0.0:
+                    for j in range(3):
+                        vn[u, j] = vn[u, j] + short * normal[kk, u, j]
+    for u in range(n_u):
+        if box:
+            for j in range(3):
+                up = math.sqrt(2.0 * brake * max(prm[HI + j] - p[u, j], 0.0))
+                down = math.sqrt(2.0 * brake * max(p[u, j] - prm[LO + j], 0.0))
+                vn[u, j] = min(max(vn[u, j], -down), up)
+        h = math.sqrt(vn[u, 0] * vn[u, 0] + vn[u, 1] * vn[u, 1])
+        s = min(1.0, vh_max * (1.0 - 1e-12) / max(h, 1e-12))
+        s = min(s, vv_max * (1.0 - 1e-12) / max(abs(vn[u, 2]), 1e-12))
+        for j in range(3):
+            an[u, j] = (vn[u, j] * s - v[u, j]) / dt
+        _clip_acc(an, u, prm[AH], prm[AV])
+
+
+@njit(cache=True, error_model="numpy")
+def _record(prm, k, length, p, v, an, ref, raw, moved, gaps, near, lead, rp, rv, ra, rt, rr, ri):
+    """6. The record of step k and the checks: -1 - u for a non-finite acceleration of UAV
+    u, else 1 (reached) + 2 (settled)."""
+    n_u, n_k = p.shape[0], gaps.shape[0]
+    for u in range(n_u):
+        infl = False
+        for kk in range(n_k):
+            infl = infl or gaps[kk, u] < prm[DSAFE]
+        if u > 0:
+            infl = infl or near[u] - prm[SEP] < prm[DSAFEU] or moved[u - 1] != 0.0
+        ri[k, u] = infl
+        for j in range(3):
+            rp[k, u, j], rv[k, u, j], ra[k, u, j] = p[u, j], v[u, j], an[u, j]
+            rt[k, u, j] = ref[u, j]
+            rr[k, u, j] = ref[0, j] if u == 0 else raw[u - 1, j]
+    for u in range(n_u):
+        for j in range(3):
+            if not math.isfinite(an[u, j]):
+                return -1 - u
+    d2 = 0.0
+    for j in range(3):
+        d2 += (p[0, j] - prm[TARGET + j]) ** 2
+    reached = math.sqrt(d2) <= prm[ARRIVE]
+    settled = reached and (prm[GUIDE] == 0.0 or lead[0] >= length - 1e-9)
+    for u in range(n_u):
+        sv = math.sqrt(v[u, 0] * v[u, 0] + v[u, 1] * v[u, 1] + v[u, 2] * v[u, 2])
+        settled = settled and sv < prm[SETTLE]
+    return int(reached) + 2 * int(settled)
+
+
+@njit(cache=True, error_model="numpy")
+def _integrate(prm, p, v, an, gaps, fresh, normal, zones, coef, grid, pn, vn, pred, zq, tmp):
+    """7. Eq. 1 and the last resort (dynamics.integrate, constraints.enforce_positions);
+    returns the number of projections."""
+    n_u, n_k = p.shape[0], gaps.shape[0]
+    dt = prm[DT]
+    events = 0
+    for u in range(n_u):
+        for j in range(3):
+            pn[u, j] = p[u, j] + dt * v[u, j] + 0.5 * dt * dt * an[u, j]
+            vn[u, j] = v[u, j] + dt * an[u, j]
+        sx, sy, sz = pn[u, 0] - p[u, 0], pn[u, 1] - p[u, 1], pn[u, 2] - p[u, 2]
+        for kk in range(n_k):
+            if fresh[kk, u]:
+                dn = normal[kk, u, 0] * sx + normal[kk, u, 1] * sy + normal[kk, u, 2] * sz
+                pred[kk, u] = gaps[kk, u] + dn
+            else:
+                pred[kk, u] = gaps[kk, u] - math.sqrt(sx * sx + sy * sy + sz * sz)
+        fl = prm[FLOOR]
+        if pred[0, u] < fl + SAFETY_BAND:
+            hs = surface_height(coef, grid, pn[u, 0], pn[u, 1])
+            above = pn[u, 2] - hs - prm[CLEAR]
+            if above < fl:
+                events += 1
+                pn[u, 2] += fl - above
+                vn[u, 2] = max(vn[u, 2], 0.0)
+        near_z = False
+        for kk in range(1, n_k):
+            near_z = near_z or pred[kk, u] < fl + SAFETY_BAND
+        if near_z:
+            for kk in range(1, n_k):
+                zq[kk, 6] = zone_nearest(zones[kk - 1], pn[u, 0], pn[u, 1], pn[u, 2], tmp)
+                for j in range(6):
+                    zq[kk, j] = tmp[j]
+            for kk in range(1, n_k):
+                if zq[kk, 6] < fl:
+                    events += 1
+                    inward = min(vn[u, 0] * zq[kk, 0] + vn[u, 1] * zq[kk, 1]
+                                 + vn[u, 2] * zq[kk, 2], 0.0)  # fmt: skip
+                    for j in range(3):
+                        pn[u, j] = zq[kk, 3 + j] + fl * zq[kk, j]
+                        vn[u, j] -= inward * zq[kk, j]
+        out = False
+        for j in range(3):
+            if pn[u, j] < prm[LO + j] or pn[u, j] > prm[HI + j]:
+                out = True
+                pn[u, j] = min(max(pn[u, j], prm[LO + j]), prm[HI + j])
+                vn[u, j] = 0.0
+        if out:
+            events += 1
+    return events
+
+
+@njit(cache=True, error_model="numpy")
+def _advance(prm, p, e, ref, moved, frame, lead, gs, gc, gcap, gtan, gpts, tmp):
+    """8. The leader's reference (steering.advance_leader_reference)."""
+    n_w = moved.shape[0]
+    dt, length = prm[DT], gs[gs.shape[0] - 1]
+    if prm[GUIDE] != 0.0:
+        lag, err = 0.0, 0.0
+        if prm[WAIT] != 0.0:
+            fx, fy = math.cos(frame[0]), math.sin(frame[0])
+            for w in range(n_w):
+                lw = (ref[1 + w, 0] - p[1 + w, 0]) * fx + (ref[1 + w, 1] - p[1 + w, 1]) * fy
+                lw = 0.0 if moved[w] != 0.0 else lw + (ref[1 + w, 2] - p[1 + w, 2]) * 0.0
+                lag = lw if w == 0 else max(lag, lw)
+            err = math.sqrt(e[0, 0] * e[0, 0] + e[0, 1] * e[0, 1] + e[0, 2] * e[0, 2])
+        wait = min(1.0, max(0.0, 2.0 - 2.0 * lag / prm[WAITLAG]))
+        leash = min(1.0, max(0.0, 2.0 - 2.0 * err / prm[LEASH]))
+        s_next = min(lead[0] + lead[1] * dt, length)
+        cap_s = guide_at(gs, gc, gcap, gtan, gpts, prm[SPLINE] != 0.0, s_next, tmp)
+        speed, dv = lead[1], prm[REFACC] * dt
+        speed = min(cap_s, max(speed - dv, min(speed + dv, cap_s * wait * leash)))
+        lead[0], lead[1] = s_next, 0.0 if s_next >= length - 1e-9 else speed
+        for j in range(6):
+            lead[2 + j] = tmp[j]
+
+
+@njit(cache=True, error_model="numpy")
 def steps(prm, ist, p, v, a, frame, lead, hist, gap, normal, at, supplied, due, slot, zones,
           coef, grid, gs, gc, gcap, gtan, gpts, rp, rv, ra, rt, rr, ri):  # fmt: skip
     """Run steps from ist[K_NEXT] until a return is needed; see the module's docstring.
@@ -65,274 +364,37 @@ def steps(prm, ist, p, v, a, frame, lead, hist, gap, normal, at, supplied, due, 
     terrain answers just written by Python. Records rp, rv, ra, rt, rr (N, U, 3), ri (N, U).
     """
     n_u, n_w, n_k = p.shape[0], slot.shape[0], gap.shape[0]
-    dt, n_max, every = prm[DT], int(prm[NMAX]), int(prm[EVERY])
-    cap, ff = prm[CAP] != 0.0, prm[FF] != 0.0
+    n_max, every = int(prm[NMAX]), int(prm[EVERY])
     ref, raw, wt = np.empty((n_u, 3)), np.empty((n_w, 3)), np.empty((n_w, 3))
     moved, vel, acc = np.zeros(n_w), np.empty((n_u, 3)), np.empty((n_u, 3))
-    e, es, q, an = np.empty((n_u, 3)), np.empty((n_u, 3)), np.empty((n_u, 3)), np.empty((n_u, 3))
+    e, es, an = np.empty((n_u, 3)), np.empty((n_u, 3)), np.empty((n_u, 3))
     vn, pn, fb, near = np.empty((n_u, 3)), np.empty((n_u, 3)), np.empty((n_u, 3)), np.empty(n_u)
     gaps, fresh, pred = np.empty((n_k, n_u)), np.zeros((n_k, n_u), np.bool_), np.empty((n_k, n_u))
     tmp, zq = np.empty(6), np.empty((n_k, 7))
-    lo, hi, target = prm[LO:LO + 3], prm[HI:HI + 3], prm[TARGET:TARGET + 3]
     length = gs[gs.shape[0] - 1]
     k = ist[K_NEXT]
     while k < n_max:
-        # 1. references: T*_i of Eq. 8 (moved out of the obstacles' band), the leader's
-        cp, sp = math.cos(frame[0]), math.sin(frame[0])
-        ct, st = math.cos(frame[1]), math.sin(frame[1])
-        rot = ((ct * cp, -sp, -st * cp), (ct * sp, cp, -st * sp), (st, 0.0, ct))
-        for w in range(n_w):
-            for j in range(3):
-                off = slot[w, 0] * rot[j][0] + slot[w, 1] * rot[j][1] + slot[w, 2] * rot[j][2]
-                raw[w, j] = p[0, j] + off
-        if prm[RELOC] != 0.0:
-            band_targets(raw, wt, moved, zones, coef, grid, prm[CLEAR], prm[DSAFE],
-                         prm[TLO:TLO + 3], prm[THI:THI + 3])  # fmt: skip
-        else:
-            wt[:, :] = raw
-            moved[:] = 0.0
-        for j in range(3):
-            ref[0, j] = lead[2 + j] if prm[GUIDE] != 0.0 else target[j]
-            for w in range(n_w):
-                ref[1 + w, j] = wt[w, j]
-        # 2. proximity (planner.proximity): the terrain from Python, the zones here
-        need = False
-        for kk in range(n_k):
-            for u in range(n_u):
-                d2 = 0.0
-                for j in range(3):
-                    d2 += (p[u, j] - at[kk, u, j]) ** 2
-                gaps[kk, u] = gap[kk, u] - math.sqrt(d2)
-                fresh[kk, u] = False
-        for u in range(n_u):
-            due[u] = 0
-            if supplied[u] != 0:
-                fresh[0, u] = True
-            elif gaps[0, u] < prm[REACH]:
-                due[u] = 1
-                need = True
-        if need:
+        _references(prm, p, frame, lead, slot, zones, coef, grid, raw, wt, moved, ref)
+        flags = _proximity(prm, p, gap, normal, at, supplied, due, zones, gaps, fresh, tmp)
+        if flags < 0:
             ist[K_NEXT], ist[STATUS] = k, NEED_TERRAIN
             return
-        supplied[:] = 0
-        any_zone = False
-        for kk in range(1, n_k):
-            for u in range(n_u):
-                if gaps[kk, u] < prm[REACH]:
-                    any_zone = True
-                    d = zone_nearest(zones[kk - 1], p[u, 0], p[u, 1], p[u, 2], tmp)
-                    gap[kk, u], gaps[kk, u], fresh[kk, u] = d, d, True
-                    for j in range(3):
-                        normal[kk, u, j], at[kk, u, j] = tmp[j], p[u, j]
-        if any_zone:
-            ist[ZONEQ] += 1
-        any_fresh = False
-        for kk in range(n_k):
-            for u in range(n_u):
-                any_fresh = any_fresh or fresh[kk, u]
-        # 3. the references' motion (steering.reference_motion)
-        blend = dt / (prm[FFTAU] + dt)
-        for u in range(n_u):
-            for j in range(3):
-                last = ref[u, j] if k == 0 else hist[0, u, j]
-                before = ref[u, j] if k == 0 else hist[1, u, j]
-                acc_fd = (ref[u, j] - 2.0 * last + before) / (dt * dt)
-                acc[u, j] = hist[2, u, j] + blend * (acc_fd - hist[2, u, j])
-                vel[u, j] = (ref[u, j] - last) / dt + 0.5 * dt * acc[u, j]
-                hist[1, u, j], hist[0, u, j], hist[2, u, j] = last, ref[u, j], acc[u, j]
-        # 4. the potential force (dynamics.potential_force) and the additional force
-        for u in range(n_u):
-            r2 = 0.0
-            for j in range(3):
-                e[u, j] = p[u, j] - ref[u, j]
-                r2 += e[u, j] * e[u, j]
-            scale = min(1.0, prm[DATT] / max(math.sqrt(r2), 1e-9))
-            n2 = 0.0
-            for j in range(3):
-                es[u, j] = e[u, j] * scale
-                fb[u, j] = ref[u, j] - p[u, j]
-                n2 += fb[u, j] * fb[u, j]
-            nrm = math.sqrt(n2)
-            if nrm > 1e-9:
-                for j in range(3):
-                    fb[u, j] = fb[u, j] / max(nrm, 1e-9)
-            else:
-                fb[u, 0], fb[u, 1], fb[u, 2] = math.cos(u * 2.399963229728653), math.sin(
-                    u * 2.399963229728653), 0.0  # fmt: skip
-        for u in range(n_u):
-            rx, ry, rz = 0.0, 0.0, 0.0
-            if any_fresh:
-                for kk in range(n_k):
-                    mag = _magnitude(gaps[kk, u], prm[KREP], prm[LREP], prm[DSAFE], cap)
-                    rx += mag * normal[kk, u, 0]
-                    ry += mag * normal[kk, u, 1]
-                    rz += mag * normal[kk, u, 2]
-            fx, fy, fz = 0.0, 0.0, 0.0
-            nearest = np.inf
-            for o in range(n_u):
-                if o == u:
-                    continue
-                dx, dy, dz = p[u, 0] - p[o, 0], p[u, 1] - p[o, 1], p[u, 2] - p[o, 2]
-                dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-                nearest = min(nearest, dist)
-                if u == 0:
-                    continue  # the leader ignores the wingmen
-                mag = _magnitude(dist - prm[SEP], prm[KREPU], prm[LREPU], prm[DSAFEU], cap)
-                if dist < 1e-6:  # coincident: along the fallback, the other one the other way
-                    sign = 1.0 if (u > o or o == 0) else -1.0
-                    ux, uy, uz = sign * fb[u, 0], sign * fb[u, 1], sign * fb[u, 2]
-                else:
-                    ux, uy, uz = dx / dist, dy / dist, dz / dist
-                fx += mag * ux
-                fy += mag * uy
-                fz += mag * uz
-            rep, fu = (rx, ry, rz), (fx, fy, fz)
-            near[u] = nearest
-            for j in range(3):
-                q[u, j] = rep[j] + fu[j] + prm[G] * es[u, j]
-                w_ = v[u, j] - vel[u, j] if ff else v[u, j]
-                us = min(max(-(prm[KSE] * es[u, j] + prm[KSW] * w_), -prm[UMAX]), prm[UMAX])
-                uu = us - (prm[LE] * es[u, j] + prm[LW] * w_)
-                if ff:
-                    uu = uu + acc[u, j] + prm[KZ] * vel[u, j]
-                an[u, j] = q[u, j] + uu - prm[KZ] * v[u, j]
-        # 5. the governor, the jerk bound, the hard constraints (dynamics.constrained_...)
-        tau, vh_max, vv_max = prm[STAU], prm[VH], prm[VV]
-        if prm[GOV] != 0.0:
-            for u in range(n_u):
-                sh = math.sqrt(v[u, 0] * v[u, 0] + v[u, 1] * v[u, 1])
-                if sh > 1e-9:
-                    ux, uy = v[u, 0] / max(sh, 1e-9), v[u, 1] / max(sh, 1e-9)
-                    along = an[u, 0] * ux + an[u, 1] * uy
-                    excess = max(along - max((vh_max - sh) / tau, 0.0), 0.0)
-                    an[u, 0] -= excess * ux
-                    an[u, 1] -= excess * uy
-                an[u, 2] = min(max(an[u, 2], (-vv_max - v[u, 2]) / tau), (vv_max - v[u, 2]) / tau)
-        if prm[JERK] != 0.0:
-            jd = prm[JMAX] * dt
-            for u in range(n_u):
-                for j in range(3):
-                    an[u, j] = a[u, j] + min(max(an[u, j] - a[u, j], -jd), jd)
-        brake = 0.5 * min(prm[AH], prm[AV])
-        v_top = math.hypot(vh_max, vv_max)
-        slack = v_top * v_top / (2.0 * brake) + 2.0 * v_top * dt
-        box = False
-        for u in range(n_u):
-            _clip_acc(an, u, prm[AH], prm[AV])
-            for j in range(3):
-                vn[u, j] = v[u, j] + dt * an[u, j]
-                box = box or p[u, j] - lo[j] < slack or hi[j] - p[u, j] < slack
-        for kk in range(n_k):
-            for u in range(n_u):
-                if gaps[kk, u] - prm[FLOOR] < slack:
-                    allowed = math.sqrt(2.0 * brake * max(gaps[kk, u] - prm[FLOOR], 0.0))
-                    dot = vn[u, 0] * normal[kk, u, 0] + vn[u, 1] * normal[kk, u, 1]
-                    short = -allowed - (dot + vn[u, 2] * normal[kk, u, 2])
-                    if short > 0.0:
-                        for j in range(3):
-                            vn[u, j] = vn[u, j] + short * normal[kk, u, j]
-        for u in range(n_u):
-            if box:
-                for j in range(3):
-                    up = math.sqrt(2.0 * brake * max(hi[j] - p[u, j], 0.0))
-                    down = math.sqrt(2.0 * brake * max(p[u, j] - lo[j], 0.0))
-                    vn[u, j] = min(max(vn[u, j], -down), up)
-            h = math.sqrt(vn[u, 0] * vn[u, 0] + vn[u, 1] * vn[u, 1])
-            s = min(1.0, vh_max * (1.0 - 1e-12) / max(h, 1e-12))
-            s = min(s, vv_max * (1.0 - 1e-12) / max(abs(vn[u, 2]), 1e-12))
-            for j in range(3):
-                an[u, j] = (vn[u, j] * s - v[u, j]) / dt
-            _clip_acc(an, u, prm[AH], prm[AV])
-        # 6. the record, the checks, the stop test
-        for u in range(n_u):
-            infl = False
-            for kk in range(n_k):
-                infl = infl or gaps[kk, u] < prm[DSAFE]
-            if u > 0:
-                infl = infl or near[u] - prm[SEP] < prm[DSAFEU] or moved[u - 1] != 0.0
-            ri[k, u] = infl
-            for j in range(3):
-                rp[k, u, j], rv[k, u, j], ra[k, u, j] = p[u, j], v[u, j], an[u, j]
-                rt[k, u, j] = ref[u, j]
-                rr[k, u, j] = ref[0, j] if u == 0 else raw[u - 1, j]
-        for u in range(n_u):
-            for j in range(3):
-                if not math.isfinite(an[u, j]):
-                    ist[K_NEXT], ist[STATUS], ist[BADUAV] = k, BAD, u
-                    return
-        d2 = 0.0
-        for j in range(3):
-            d2 += (p[0, j] - target[j]) ** 2
-        reached = math.sqrt(d2) <= prm[ARRIVE]
-        settled = reached and (prm[GUIDE] == 0.0 or lead[0] >= length - 1e-9)
-        for u in range(n_u):
-            sv = math.sqrt(v[u, 0] * v[u, 0] + v[u, 1] * v[u, 1] + v[u, 2] * v[u, 2])
-            settled = settled and sv < prm[SETTLE]
-        if settled or k == n_max - 1:
-            ist[K_NEXT], ist[STATUS] = k + 1, DONE
-            ist[REACHED], ist[SETTLED] = int(reached), int(settled)
+        ist[ZONEQ] += flags & 1
+        _forces(prm, k, flags >= 2, p, v, a, hist, ref, gaps, normal, e, es, fb, near, vel, acc, an)
+        _constrain(prm, p, v, a, gaps, normal, an, vn)
+        got = _record(prm, k, length, p, v, an, ref, raw, moved, gaps, near, lead, rp, rv, ra, rt,
+                      rr, ri)  # fmt: skip
+        if got < 0:
+            ist[K_NEXT], ist[STATUS], ist[BADUAV] = k, BAD, -1 - got
             return
-        # 7. Eq. 1 and the last resort (dynamics.integrate, constraints.enforce_positions)
-        for u in range(n_u):
-            for j in range(3):
-                pn[u, j] = p[u, j] + dt * v[u, j] + 0.5 * dt * dt * an[u, j]
-                vn[u, j] = v[u, j] + dt * an[u, j]
-            sx, sy, sz = pn[u, 0] - p[u, 0], pn[u, 1] - p[u, 1], pn[u, 2] - p[u, 2]
-            for kk in range(n_k):
-                if fresh[kk, u]:
-                    dn = normal[kk, u, 0] * sx + normal[kk, u, 1] * sy + normal[kk, u, 2] * sz
-                    pred[kk, u] = gaps[kk, u] + dn
-                else:
-                    pred[kk, u] = gaps[kk, u] - math.sqrt(sx * sx + sy * sy + sz * sz)
-            fl = prm[FLOOR]
-            if pred[0, u] < fl + SAFETY_BAND:
-                hs = surface_height(coef, grid, pn[u, 0], pn[u, 1])
-                above = pn[u, 2] - hs - prm[CLEAR]
-                if above < fl:
-                    ist[EVENTS] += 1
-                    pn[u, 2] += fl - above
-                    vn[u, 2] = max(vn[u, 2], 0.0)
-            near_z = False
-            for kk in range(1, n_k):
-                near_z = near_z or pred[kk, u] < fl + SAFETY_BAND
-            if near_z:
-                for kk in range(1, n_k):
-                    zq[kk, 6] = zone_nearest(zones[kk - 1], pn[u, 0], pn[u, 1], pn[u, 2], tmp)
-                    zq[kk, :6] = tmp
-                for kk in range(1, n_k):
-                    if zq[kk, 6] < fl:
-                        ist[EVENTS] += 1
-                        inward = min(vn[u, 0] * zq[kk, 0] + vn[u, 1] * zq[kk, 1]
-                                     + vn[u, 2] * zq[kk, 2], 0.0)  # fmt: skip
-                        for j in range(3):
-                            pn[u, j] = zq[kk, 3 + j] + fl * zq[kk, j]
-                            vn[u, j] -= inward * zq[kk, j]
-            out = False
-            for j in range(3):
-                if pn[u, j] < lo[j] or pn[u, j] > hi[j]:
-                    out = True
-                    pn[u, j] = min(max(pn[u, j], lo[j]), hi[j])
-                    vn[u, j] = 0.0
-            if out:
-                ist[EVENTS] += 1
-        # 8. the leader's reference (steering.advance_leader_reference), the slot frame
+        if got >= 2 or k == n_max - 1:
+            ist[K_NEXT], ist[STATUS] = k + 1, DONE
+            ist[REACHED], ist[SETTLED] = got & 1, got >> 1
+            return
+        ist[EVENTS] += _integrate(prm, p, v, an, gaps, fresh, normal, zones, coef, grid, pn, vn,
+                                  pred, zq, tmp)  # fmt: skip
         if prm[GUIDE] != 0.0:
-            lag, err = 0.0, 0.0
-            if prm[WAIT] != 0.0:
-                fx, fy = math.cos(frame[0]), math.sin(frame[0])
-                for w in range(n_w):
-                    lw = (ref[1 + w, 0] - p[1 + w, 0]) * fx + (ref[1 + w, 1] - p[1 + w, 1]) * fy
-                    lw = 0.0 if moved[w] != 0.0 else lw + (ref[1 + w, 2] - p[1 + w, 2]) * 0.0
-                    lag = lw if w == 0 else max(lag, lw)
-                err = math.sqrt(e[0, 0] * e[0, 0] + e[0, 1] * e[0, 1] + e[0, 2] * e[0, 2])
-            wait = min(1.0, max(0.0, 2.0 - 2.0 * lag / prm[WAITLAG]))
-            leash = min(1.0, max(0.0, 2.0 - 2.0 * err / prm[LEASH]))
-            s_next = min(lead[0] + lead[1] * dt, length)
-            cap_s = guide_at(gs, gc, gcap, gtan, gpts, prm[SPLINE] != 0.0, s_next, tmp)
-            speed, dv = lead[1], prm[REFACC] * dt
-            speed = min(cap_s, max(speed - dv, min(speed + dv, cap_s * wait * leash)))
-            lead[0], lead[1] = s_next, 0.0 if s_next >= length - 1e-9 else speed
-            lead[2:8] = tmp
+            _advance(prm, p, e, ref, moved, frame, lead, gs, gc, gcap, gtan, gpts, tmp)
         for u in range(n_u):
             for j in range(3):
                 p[u, j], v[u, j], a[u, j] = pn[u, j], vn[u, j], an[u, j]

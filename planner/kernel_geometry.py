@@ -24,6 +24,7 @@ ON_BOUNDARY = 1e-9  # terrain.zones._ON_BOUNDARY
 SOFT_WIDTH = 20.0  # planner.targets.SOFT_WIDTH
 BOX_SOFT_WIDTH = 6.0  # planner.targets.BOX_SOFT_WIDTH
 MOVED_TOL = 0.01  # planner.targets.MOVED_TOL
+TLO, THI = 51, 54  # planner.kernel's layout of prm: the targets' box
 GOLDEN = 2.399963229728653  # planner.fields._unit_or_default
 
 
@@ -172,8 +173,9 @@ def guide_at(gs, gc, gcap, gtan, gpts, spline, s, out):
 
 
 @njit(cache=True, error_model="numpy")
-def band_targets(raw, out, moved, zones, coef, grid, clearance, band, lo, hi):
-    """``planner.targets.band_targets``: the targets (W, 3) into out, moved (W,) bool."""
+def band_targets(raw, out, moved, zones, coef, grid, clearance, band, prm):
+    """``planner.targets.band_targets``: the targets (W, 3) into out, moved (W,) 0/1; the box
+    less its margin is prm[TLO:TLO + 3], prm[THI:THI + 3] (``planner.kernel``'s layout)."""
     n_w = raw.shape[0]
     margin = max(band - SOFT_WIDTH, 0.0)
     n_z = zones.shape[0]
@@ -234,7 +236,7 @@ def band_targets(raw, out, moved, zones, coef, grid, clearance, band, lo, hi):
     for w in range(n_w):  # the box (identity where far from it)
         d2 = 0.0
         for j in range(3):
-            out[w, j] = -soft_ceiling(-soft_ceiling(out[w, j], hi[j], BOX_SOFT_WIDTH), -lo[j],
-                                      BOX_SOFT_WIDTH)  # fmt: skip
+            top = soft_ceiling(out[w, j], prm[THI + j], BOX_SOFT_WIDTH)
+            out[w, j] = -soft_ceiling(-top, -prm[TLO + j], BOX_SOFT_WIDTH)
             d2 += (out[w, j] - raw[w, j]) ** 2
         moved[w] = 1.0 if math.sqrt(d2) > MOVED_TOL else 0.0
