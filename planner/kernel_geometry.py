@@ -185,7 +185,11 @@ def band_targets(raw, out, moved, zones, coef, grid, clearance, band, prm):
             out[w, j] = raw[w, j]
         for z in range(n_z):
             if zones[z, 0] == 0.0:
-                ox, oy, oz = raw[w, 0] - zones[z, 1], raw[w, 1] - zones[z, 2], raw[w, 2] - zones[z, 3]
+                ox, oy, oz = (
+                    raw[w, 0] - zones[z, 1],
+                    raw[w, 1] - zones[z, 2],
+                    raw[w, 2] - zones[z, 3],
+                )
                 dist = math.sqrt(ox * ox + oy * oy + oz * oz)
                 if not dist - zones[z, 4] >= margin + SOFT_WIDTH:
                     clear = False
@@ -196,7 +200,11 @@ def band_targets(raw, out, moved, zones, coef, grid, clearance, band, prm):
                 if zones[z, 0] != 0.0:
                     continue
                 r = zones[z, 4]
-                ox, oy, oz = raw[w, 0] - zones[z, 1], raw[w, 1] - zones[z, 2], raw[w, 2] - zones[z, 3]
+                ox, oy, oz = (
+                    raw[w, 0] - zones[z, 1],
+                    raw[w, 1] - zones[z, 2],
+                    raw[w, 2] - zones[z, 3],
+                )
                 rho2 = ox * ox + oy * oy
                 dist = math.sqrt(rho2 + oz * oz)
                 gap = dist - r
