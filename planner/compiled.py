@@ -25,8 +25,9 @@ import math
 
 import numpy as np
 
-from . import kernel as K
-from .trace import Recorder, Trace
+from . import kernel_layout as K
+from .kernel import steps
+from .trace import LoopError, Recorder, Trace
 
 __all__ = ["run", "supports", "warm"]
 
@@ -115,7 +116,7 @@ def warm() -> float:
     kk = 1 + len(zones)
     rec = [np.zeros((n, u, 3)) for _ in range(5)]
     grid = np.array([0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 2.0, 2.0])
-    K.steps(prm, np.zeros(7, np.int64), np.full((u, 3), 50.0), np.zeros((u, 3)),
+    steps(prm, np.zeros(7, np.int64), np.full((u, 3), 50.0), np.zeros((u, 3)),
             np.zeros((u, 3)), np.zeros(2), np.zeros(8), np.zeros((3, u, 3)), np.full((kk, u), 1e9),
             np.zeros((kk, u, 3)), np.full((kk, u, 3), 50.0), np.zeros(u, np.int64),
             np.zeros(u, np.int64), np.zeros((u - 1, 3)), zones, np.zeros((4, 1)), grid,
@@ -126,7 +127,6 @@ def warm() -> float:
 def run(scenario, world, mission, starts: np.ndarray, lead0, frame0, *, progress=None) -> Trace:
     """Plan ``mission`` (``planner.core.Mission``) from the starts (U, 3) m at rest, the
     leader's reference lead0 (``LeaderReference`` or None) and the slot frame frame0."""
-    from .core import LoopError
     from .proximity import Proximity
 
     prm_ = mission.params
@@ -150,7 +150,7 @@ def run(scenario, world, mission, starts: np.ndarray, lead0, frame0, *, progress
     records = (rec.p, rec.v, rec.a, rec.target, rec.raw, rec.influence)
     start_gap = max(float(np.linalg.norm(p[0] - mission.target)), 1e-9)
     while True:
-        K.steps(prm, ist, p, v, a, frame, lead, hist, prox.gap, prox.normal, prox.at, supplied,
+        steps(prm, ist, p, v, a, frame, lead, hist, prox.gap, prox.normal, prox.at, supplied,
                 due, slot, zones, coef, grid, *guide, *records)  # fmt: skip
         status = ist[K.STATUS]
         if status == K.NEED_TERRAIN:  # planner.proximity's terrain query, for the UAVs due

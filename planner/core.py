@@ -67,17 +67,9 @@ from .steering import (
     wingman_targets,
     wingmen_lag,
 )
-from .trace import Recorder, Trace
+from .trace import LoopError, Recorder, Trace
 
 __all__ = ["LoopError", "NoPathError", "Trace", "run"]
-
-
-class LoopError(RuntimeError):
-    """A failure inside the loop: (message, UAV index, time s, position (3,))."""
-
-    def __init__(self, message: str, uav: int, time: float, where: np.ndarray):
-        super().__init__(message)
-        self.uav, self.time, self.where = uav, time, where
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,8 @@ step is redone from its start with those answers fresh), a progress point (PROGR
 (DONE: settled, or the last step) or a non-finite acceleration (BAD). The zones' queries and
 the terrain's height are closed forms (``planner.kernel_geometry``) and stay inside.
 
-Layout of ``prm`` (float64) and ``ist`` (int64): the indices below; ``planner.compiled``
-packs them.
+Layout of ``prm`` (float64) and ``ist`` (int64): ``planner.kernel_layout``;
+``planner.compiled`` packs them.
 """
 
 from __future__ import annotations
@@ -19,19 +19,54 @@ import math
 import numpy as np
 from numba import njit
 
-from .kernel_geometry import band_targets, guide_at, surface_height, zone_nearest
+from .kernel_geometry import advance, band_targets, zone_nearest
+from .kernel_hard import constrain, integrate
+from .kernel_layout import (
+    ARRIVE,
+    BAD,
+    BADUAV,
+    CAP,
+    CLEAR,
+    DATT,
+    DONE,
+    DSAFE,
+    DSAFEU,
+    DT,
+    EVENTS,
+    EVERY,
+    FF,
+    FFTAU,
+    FSPEED,
+    GUIDE,
+    INNER,
+    K_NEXT,
+    KREP,
+    KREPU,
+    KSE,
+    KSW,
+    KZ,
+    LE,
+    LREP,
+    LREPU,
+    LW,
+    NEED_TERRAIN,
+    NMAX,
+    PROGRESS,
+    REACH,
+    REACHED,
+    RELOC,
+    SEP,
+    SETTLE,
+    SETTLED,
+    STATUS,
+    TARGET,
+    UMAX,
+    ZONEQ,
+    G,
+)  # fmt: skip
 
-(DT, NMAX, EVERY, REACH, CLEAR, FLOOR, KREP, LREP, DSAFE, KREPU, LREPU, DSAFEU, SEP, DATT, G,
- KSE, KSW, LE, LW, UMAX, KZ, VH, VV, AH, AV, STAU, JMAX, FFTAU, ARRIVE, SETTLE, WAITLAG, LEASH,
- REFACC, FSPEED, GUIDE, WAIT, RELOC, FF, GOV, JERK, CAP, SPLINE) = range(42)  # fmt: skip
-TARGET, LO, HI, TLO, THI = 42, 45, 48, 51, 54
-NPRM = 57
-K_NEXT, STATUS, EVENTS, ZONEQ, BADUAV, REACHED, SETTLED = range(7)
-PROGRESS, NEED_TERRAIN, DONE, BAD = 0, 1, 2, 3
-SAFETY_BAND = 10.0  # planner.constraints.SAFETY_BAND
 
-
-@njit(cache=True, error_model="numpy")
+@njit(**INNER)
 def _magnitude(gap, k, l, d_safe, cap):
     """``fields.repulsion_magnitude`` of one gap."""
     if not gap < d_safe:
@@ -44,17 +79,7 @@ def _magnitude(gap, k, l, d_safe, cap):
     return 2.0 * k * l * d * math.exp(-l * d * d)
 
 
-@njit(cache=True, error_model="numpy")
-def _clip_acc(a, u, a_h, a_v):
-    """``constraints.clip_acceleration`` of row u of a, in place."""
-    h = math.sqrt(a[u, 0] * a[u, 0] + a[u, 1] * a[u, 1])
-    s = min(1.0, a_h * (1.0 - 1e-12) / max(h, 1e-12))
-    a[u, 0] *= s
-    a[u, 1] *= s
-    a[u, 2] = min(max(a[u, 2], -a_v), a_v)
-
-
-@njit(cache=True, error_model="numpy")
+@njit(**INNER)
 def _references(prm, p, frame, lead, slot, zones, coef, grid, raw, wt, moved, ref):
     """1. T*_i of Eq. 8 (raw), the wingmen's targets (wt, moved) and all references (ref)."""
     n_w = slot.shape[0]
@@ -78,7 +103,7 @@ def _references(prm, p, frame, lead, slot, zones, coef, grid, raw, wt, moved, re
             ref[1 + w, j] = wt[w, j]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INNER)
 def _proximity(prm, p, gap, normal, at, supplied, due, zones, gaps, fresh, tmp):
     """2. planner.proximity: the terrain from Python (-1: a query is due, see ``due``), the
     zones here; returns 1 (a zone was queried) + 2 (some gap is fresh)."""
@@ -118,7 +143,7 @@ def _proximity(prm, p, gap, normal, at, supplied, due, zones, gaps, fresh, tmp):
     return int(any_zone) + 2 * int(any_fresh)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INNER)
 def _forces(prm, k, any_fresh, p, v, a, hist, ref, gaps, normal, e, es, fb, near, vel, acc, an):
     """3-4. The references' motion, the potential and additional forces, the command an."""
     n_u, n_k = p.shape[0], gaps.shape[0]
@@ -191,60 +216,7 @@ def _forces(prm, k, any_fresh, p, v, a, hist, ref, gaps, normal, e, es, fb, near
             an[u, j] = qj + uu - prm[KZ] * v[u, j]
 
 
-@njit(cache=True, error_model="numpy")
-def _constrain(prm, p, v, a, gaps, normal, an, vn):
-    """5. The governor, the jerk bound, the hard constraints (dynamics.constrained_...)."""
-    n_u, n_k = p.shape[0], gaps.shape[0]
-    dt = prm[DT]
-    tau, vh_max, vv_max = prm[STAU], prm[VH], prm[VV]
-    if prm[GOV] != 0.0:
-        for u in range(n_u):
-            sh = math.sqrt(v[u, 0] * v[u, 0] + v[u, 1] * v[u, 1])
-            if sh > 1e-9:
-                ux, uy = v[u, 0] / max(sh, 1e-9), v[u, 1] / max(sh, 1e-9)
-                along = an[u, 0] * ux + an[u, 1] * uy
-                excess = max(along - max((vh_max - sh) / tau, 0.0), 0.0)
-                an[u, 0] -= excess * ux
-                an[u, 1] -= excess * uy
-            an[u, 2] = min(max(an[u, 2], (-vv_max - v[u, 2]) / tau), (vv_max - v[u, 2]) / tau)
-    if prm[JERK] != 0.0:
-        jd = prm[JMAX] * dt
-        for u in range(n_u):
-            for j in range(3):
-                an[u, j] = a[u, j] + min(max(an[u, j] - a[u, j], -jd), jd)
-    brake = 0.5 * min(prm[AH], prm[AV])
-    v_top = math.hypot(vh_max, vv_max)
-    slack = v_top * v_top / (2.0 * brake) + 2.0 * v_top * dt
-    box = False
-    for u in range(n_u):
-        _clip_acc(an, u, prm[AH], prm[AV])
-        for j in range(3):
-            vn[u, j] = v[u, j] + dt * an[u, j]
-            box = box or p[u, j] - prm[LO + j] < slack or prm[HI + j] - p[u, j] < slack
-    for kk in range(n_k):
-        for u in range(n_u):
-            if gaps[kk, u] - prm[FLOOR] < slack:
-                allowed = math.sqrt(2.0 * brake * max(gaps[kk, u] - prm[FLOOR], 0.0))
-                dot = vn[u, 0] * normal[kk, u, 0] + vn[u, 1] * normal[kk, u, 1]
-                short = -allowed - (dot + vn[u, 2] * normal[kk, u, 2])
-                if short > 0.0:
-                    for j in range(3):
-                        vn[u, j] = vn[u, j] + short * normal[kk, u, j]
-    for u in range(n_u):
-        if box:
-            for j in range(3):
-                up = math.sqrt(2.0 * brake * max(prm[HI + j] - p[u, j], 0.0))
-                down = math.sqrt(2.0 * brake * max(p[u, j] - prm[LO + j], 0.0))
-                vn[u, j] = min(max(vn[u, j], -down), up)
-        h = math.sqrt(vn[u, 0] * vn[u, 0] + vn[u, 1] * vn[u, 1])
-        s = min(1.0, vh_max * (1.0 - 1e-12) / max(h, 1e-12))
-        s = min(s, vv_max * (1.0 - 1e-12) / max(abs(vn[u, 2]), 1e-12))
-        for j in range(3):
-            an[u, j] = (vn[u, j] * s - v[u, j]) / dt
-        _clip_acc(an, u, prm[AH], prm[AV])
-
-
-@njit(cache=True, error_model="numpy")
+@njit(**INNER)
 def _record(prm, k, length, p, v, an, ref, raw, moved, gaps, near, lead, rp, rv, ra, rt, rr, ri):
     """6. The record of step k and the checks: -1 - u for a non-finite acceleration of UAV
     u, else 1 (reached) + 2 (settled)."""
@@ -276,84 +248,6 @@ def _record(prm, k, length, p, v, an, ref, raw, moved, gaps, near, lead, rp, rv,
 
 
 @njit(cache=True, error_model="numpy")
-def _integrate(prm, p, v, an, gaps, fresh, normal, zones, coef, grid, pn, vn, pred, zq, tmp):
-    """7. Eq. 1 and the last resort (dynamics.integrate, constraints.enforce_positions);
-    returns the number of projections."""
-    n_u, n_k = p.shape[0], gaps.shape[0]
-    dt = prm[DT]
-    events = 0
-    for u in range(n_u):
-        for j in range(3):
-            pn[u, j] = p[u, j] + dt * v[u, j] + 0.5 * dt * dt * an[u, j]
-            vn[u, j] = v[u, j] + dt * an[u, j]
-        sx, sy, sz = pn[u, 0] - p[u, 0], pn[u, 1] - p[u, 1], pn[u, 2] - p[u, 2]
-        for kk in range(n_k):
-            if fresh[kk, u]:
-                dn = normal[kk, u, 0] * sx + normal[kk, u, 1] * sy + normal[kk, u, 2] * sz
-                pred[kk, u] = gaps[kk, u] + dn
-            else:
-                pred[kk, u] = gaps[kk, u] - math.sqrt(sx * sx + sy * sy + sz * sz)
-        fl = prm[FLOOR]
-        if pred[0, u] < fl + SAFETY_BAND:
-            hs = surface_height(coef, grid, pn[u, 0], pn[u, 1])
-            above = pn[u, 2] - hs - prm[CLEAR]
-            if above < fl:
-                events += 1
-                pn[u, 2] += fl - above
-                vn[u, 2] = max(vn[u, 2], 0.0)
-        near_z = False
-        for kk in range(1, n_k):
-            near_z = near_z or pred[kk, u] < fl + SAFETY_BAND
-        if near_z:
-            for kk in range(1, n_k):
-                zq[kk, 6] = zone_nearest(zones[kk - 1], pn[u, 0], pn[u, 1], pn[u, 2], tmp)
-                for j in range(6):
-                    zq[kk, j] = tmp[j]
-            for kk in range(1, n_k):
-                if zq[kk, 6] < fl:
-                    events += 1
-                    inward = min(vn[u, 0] * zq[kk, 0] + vn[u, 1] * zq[kk, 1]
-                                 + vn[u, 2] * zq[kk, 2], 0.0)  # fmt: skip
-                    for j in range(3):
-                        pn[u, j] = zq[kk, 3 + j] + fl * zq[kk, j]
-                        vn[u, j] -= inward * zq[kk, j]
-        out = False
-        for j in range(3):
-            if pn[u, j] < prm[LO + j] or pn[u, j] > prm[HI + j]:
-                out = True
-                pn[u, j] = min(max(pn[u, j], prm[LO + j]), prm[HI + j])
-                vn[u, j] = 0.0
-        if out:
-            events += 1
-    return events
-
-
-@njit(cache=True, error_model="numpy")
-def _advance(prm, p, e, ref, moved, frame, lead, gs, gc, gcap, gtan, gpts, tmp):
-    """8. The leader's reference (steering.advance_leader_reference)."""
-    n_w = moved.shape[0]
-    dt, length = prm[DT], gs[gs.shape[0] - 1]
-    if prm[GUIDE] != 0.0:
-        lag, err = 0.0, 0.0
-        if prm[WAIT] != 0.0:
-            fx, fy = math.cos(frame[0]), math.sin(frame[0])
-            for w in range(n_w):
-                lw = (ref[1 + w, 0] - p[1 + w, 0]) * fx + (ref[1 + w, 1] - p[1 + w, 1]) * fy
-                lw = 0.0 if moved[w] != 0.0 else lw + (ref[1 + w, 2] - p[1 + w, 2]) * 0.0
-                lag = lw if w == 0 else max(lag, lw)
-            err = math.sqrt(e[0, 0] * e[0, 0] + e[0, 1] * e[0, 1] + e[0, 2] * e[0, 2])
-        wait = min(1.0, max(0.0, 2.0 - 2.0 * lag / prm[WAITLAG]))
-        leash = min(1.0, max(0.0, 2.0 - 2.0 * err / prm[LEASH]))
-        s_next = min(lead[0] + lead[1] * dt, length)
-        cap_s = guide_at(gs, gc, gcap, gtan, gpts, prm[SPLINE] != 0.0, s_next, tmp)
-        speed, dv = lead[1], prm[REFACC] * dt
-        speed = min(cap_s, max(speed - dv, min(speed + dv, cap_s * wait * leash)))
-        lead[0], lead[1] = s_next, 0.0 if s_next >= length - 1e-9 else speed
-        for j in range(6):
-            lead[2 + j] = tmp[j]
-
-
-@njit(cache=True, error_model="numpy")
 def steps(prm, ist, p, v, a, frame, lead, hist, gap, normal, at, supplied, due, slot, zones,
           coef, grid, gs, gc, gcap, gtan, gpts, rp, rv, ra, rt, rr, ri):  # fmt: skip
     """Run steps from ist[K_NEXT] until a return is needed; see the module's docstring.
@@ -381,7 +275,7 @@ def steps(prm, ist, p, v, a, frame, lead, hist, gap, normal, at, supplied, due, 
             return
         ist[ZONEQ] += flags & 1
         _forces(prm, k, flags >= 2, p, v, a, hist, ref, gaps, normal, e, es, fb, near, vel, acc, an)
-        _constrain(prm, p, v, a, gaps, normal, an, vn)
+        constrain(prm, p, v, a, gaps, normal, an, vn)
         got = _record(prm, k, length, p, v, an, ref, raw, moved, gaps, near, lead, rp, rv, ra, rt,
                       rr, ri)  # fmt: skip
         if got < 0:
@@ -391,10 +285,10 @@ def steps(prm, ist, p, v, a, frame, lead, hist, gap, normal, at, supplied, due, 
             ist[K_NEXT], ist[STATUS] = k + 1, DONE
             ist[REACHED], ist[SETTLED] = got & 1, got >> 1
             return
-        ist[EVENTS] += _integrate(prm, p, v, an, gaps, fresh, normal, zones, coef, grid, pn, vn,
+        ist[EVENTS] += integrate(prm, p, v, an, gaps, fresh, normal, zones, coef, grid, pn, vn,
                                   pred, zq, tmp)  # fmt: skip
         if prm[GUIDE] != 0.0:
-            _advance(prm, p, e, ref, moved, frame, lead, gs, gc, gcap, gtan, gpts, tmp)
+            advance(prm, p, e, ref, moved, frame, lead, gs, gc, gcap, gtan, gpts, tmp)
         for u in range(n_u):
             for j in range(3):
                 p[u, j], v[u, j], a[u, j] = pn[u, j], vn[u, j], an[u, j]

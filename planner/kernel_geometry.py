@@ -20,15 +20,16 @@ import math
 
 from numba import njit
 
+from .kernel_layout import DT, INNER, LEASH, REFACC, SPLINE, THI, TLO, WAIT, WAITLAG
+
 ON_BOUNDARY = 1e-9  # terrain.zones._ON_BOUNDARY
 SOFT_WIDTH = 20.0  # planner.targets.SOFT_WIDTH
 BOX_SOFT_WIDTH = 6.0  # planner.targets.BOX_SOFT_WIDTH
 MOVED_TOL = 0.01  # planner.targets.MOVED_TOL
-TLO, THI = 51, 54  # planner.kernel's layout of prm: the targets' box
 GOLDEN = 2.399963229728653  # planner.fields._unit_or_default
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INNER)
 def zone_nearest(zone, qx, qy, qz, out):
     """The signed distance of (qx, qy, qz) to the zone (a row of ``zones``) and, in out[0:3],
     its outward normal (``Dome.nearest``, ``Cylinder.nearest``); out[3:6] the nearest point."""
@@ -93,7 +94,7 @@ def zone_nearest(zone, qx, qy, qz, out):
     return d
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INNER)
 def surface_height(coef, grid, x, y):
     """The terrain's bilinear height (m) at (x, y), clamped to the grid (``Heightfield``)."""
     x0, x1, y0, y1, dx, dy = grid[0], grid[1], grid[2], grid[3], grid[4], grid[5]
@@ -107,7 +108,7 @@ def surface_height(coef, grid, x, y):
     return coef[0, k] + coef[1, k] * u + (coef[2, k] + coef[3, k] * u) * v
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INNER)
 def soft_floor(x, floor, width):
     """``planner.targets.soft_floor`` of a scalar."""
     d = x - floor
@@ -118,7 +119,7 @@ def soft_floor(x, floor, width):
     return floor + (d + width) ** 2 / (4.0 * width)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INNER)
 def soft_ceiling(x, ceiling, width):
     """``planner.targets.soft_ceiling`` of a scalar."""
     x0 = ceiling - width
@@ -128,7 +129,7 @@ def soft_ceiling(x, ceiling, width):
     return x0 + 2.0 * width * (t - t**3 + 0.5 * t**4)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INNER)
 def guide_at(gs, gc, gcap, gtan, gpts, spline, s, out):
     """``GuidePath.at(s)``: the point in out[0:3], the unit tangent in out[3:6]; returns the
     speed cap m/s. spline: whether the guide has its cubic spline (else the polyline)."""
@@ -172,7 +173,7 @@ def guide_at(gs, gc, gcap, gtan, gpts, spline, s, out):
     return cap
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**INNER)
 def band_targets(raw, out, moved, zones, coef, grid, clearance, band, prm):
     """``planner.targets.band_targets``: the targets (W, 3) into out, moved (W,) 0/1; the box
     less its margin is prm[TLO:TLO + 3], prm[THI:THI + 3] (``planner.kernel``'s layout)."""
@@ -248,3 +249,27 @@ def band_targets(raw, out, moved, zones, coef, grid, clearance, band, prm):
             out[w, j] = -soft_ceiling(-top, -prm[TLO + j], BOX_SOFT_WIDTH)
             d2 += (out[w, j] - raw[w, j]) ** 2
         moved[w] = 1.0 if math.sqrt(d2) > MOVED_TOL else 0.0
+
+
+@njit(**INNER)
+def advance(prm, p, e, ref, moved, frame, lead, gs, gc, gcap, gtan, gpts, tmp):
+    """8. The leader's reference (steering.advance_leader_reference)."""
+    n_w = moved.shape[0]
+    dt, length = prm[DT], gs[gs.shape[0] - 1]
+    lag, err = 0.0, 0.0
+    if prm[WAIT] != 0.0:
+        fx, fy = math.cos(frame[0]), math.sin(frame[0])
+        for w in range(n_w):
+            lw = (ref[1 + w, 0] - p[1 + w, 0]) * fx + (ref[1 + w, 1] - p[1 + w, 1]) * fy
+            lw = 0.0 if moved[w] != 0.0 else lw + (ref[1 + w, 2] - p[1 + w, 2]) * 0.0
+            lag = lw if w == 0 else max(lag, lw)
+        err = math.sqrt(e[0, 0] * e[0, 0] + e[0, 1] * e[0, 1] + e[0, 2] * e[0, 2])
+    wait = min(1.0, max(0.0, 2.0 - 2.0 * lag / prm[WAITLAG]))
+    leash = min(1.0, max(0.0, 2.0 - 2.0 * err / prm[LEASH]))
+    s_next = min(lead[0] + lead[1] * dt, length)
+    cap_s = guide_at(gs, gc, gcap, gtan, gpts, prm[SPLINE] != 0.0, s_next, tmp)
+    speed, dv = lead[1], prm[REFACC] * dt
+    speed = min(cap_s, max(speed - dv, min(speed + dv, cap_s * wait * leash)))
+    lead[0], lead[1] = s_next, 0.0 if s_next >= length - 1e-9 else speed
+    for j in range(6):
+        lead[2 + j] = tmp[j]

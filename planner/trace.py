@@ -9,6 +9,14 @@ import numpy as np
 from .guide import GuidePath
 
 
+class LoopError(RuntimeError):
+    """A failure inside the loop: (message, UAV index, time s, position (3,))."""
+
+    def __init__(self, message: str, uav: int, time: float, where: np.ndarray):
+        super().__init__(message)
+        self.uav, self.time, self.where = uav, time, where
+
+
 @dataclass(frozen=True)
 class Trace:
     """What the loop produced: the arrays of ``planner.api.Plan`` plus diagnostics."""
