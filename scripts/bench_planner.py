@@ -1,98 +1,225 @@
-"""Planning time against simulated duration: the issue's budget is 2 % on one core.
+"""The planner's loop compiled (planner.compiled, numba) against its numpy reference, side by side.
 
-    python scripts/bench_planner.py [SCENARIO ...] [--json FILE]
+    python scripts/bench_planner.py [SCENARIO ...] [--repeats N] [--no-cold] [--json FILE]
 
-For each scenario (default: the shipped complex and simple ones) it builds the world first
-(the terrain's nearest-point table is the world's, not the planner's, cost), then times
-``planner.plan`` once: wall-clock and process CPU seconds, the plan's simulated duration and
-the ratio. The CPU time is the better number on a shared machine.
+For each scenario (default: the shipped complex and simple ones) it builds the world first (the
+terrain's nearest-point table is the world's, not the planner's, cost) and the kernel is
+loaded (the JIT's cost is measured apart), then, in one process, N times (default 3) in turn:
+``planner.core.Mission.of`` alone (the guide path, the gains: the same for both paths), the
+numpy loop (``core.run(compiled=False)``) and the compiled loop, each on process CPU time.
+It reports medians and spreads (min-max): per step, the whole plan and the loop alone (the plan
+less ``Mission.of``), their ratio, the whole compiled plan as a share of the simulated mission,
+the terrain and zone queries, the timestep and the number of UAVs. The JIT's cost is measured
+in fresh processes on an empty numba cache (cold: compile and write it) and then on that
+cache (warm: load it), so that it never mixes with the plan's timing.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
-from terrain.scenario_world import world_of
-
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = [ROOT / "scenarios" / "complex.toml", ROOT / "scenarios" / "simple.toml"]
+AIM_STEP_US = 40.0  # us a step (issue 14: 10x the numpy loop's 0.40 ms)
+AIM_SHARE = 0.2  # % of the simulated mission, CPU, JIT included (issue 14)
+_JIT_PROBE = (
+    "import time; t0 = time.perf_counter(); from planner import compiled; s = compiled.warm(); "
+    "print(s, time.perf_counter() - t0)"
+)
 
 
-def bench(path: Path) -> dict:
-    from harness.inputs import load_scenario
-    from planner import plan
+def jit_cost() -> dict:
+    """Seconds of the kernel's JIT in fresh processes: cold (an empty numba cache: compile and
+    write it) and warm (load it), each as warm()'s own time and with the imports."""
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="uavform-numba-") as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache, "PYTHONPATH": str(ROOT)}
+        for kind in ("cold", "warm"):
+            done = subprocess.run(
+                [sys.executable, "-c", _JIT_PROBE],
+                cwd=ROOT,
+                env=env,
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+            jit, total = (float(x) for x in done.stdout.split()[-2:])
+            out[f"{kind}_jit_s"], out[f"{kind}_import_and_jit_s"] = round(jit, 3), round(total, 3)
+    return out
 
-    scenario = load_scenario(path)
-    t0 = time.perf_counter()
-    # the world, and the terrain's nearest-point table (built on its first query), before the
-    # clock starts: they are the world's one-off cost, shared by the planner and the scoring
-    world_of(scenario).nearest(scenario.starts)
-    world_s = time.perf_counter() - t0
-    wall0, cpu0 = time.perf_counter(), time.process_time()
-    result = plan(scenario)
-    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
-    simulated = float(result.t[-1] - result.t[0])
+
+def _cpu(fn):
+    t0 = time.process_time()
+    result = fn()
+    return time.process_time() - t0, result
+
+
+def _summary(values: list[float], scale: float = 1.0, digits: int = 4) -> dict:
     return {
-        "scenario": scenario.name,
-        "world_build_s": round(world_s, 3),
-        "plan_wall_s": round(wall, 3),
-        "plan_cpu_s": round(cpu, 3),
-        "simulated_s": round(simulated, 1),
-        "steps": len(result.t),
-        "dt_s": float(scenario.planner.dt),
-        "uavs": len(scenario.uav),
-        "ratio_wall_percent": round(100.0 * wall / simulated, 3),
-        "ratio_cpu_percent": round(100.0 * cpu / simulated, 3),
-        "budget_percent": 2.0,
+        "median": round(statistics.median(values) * scale, digits),
+        "min": round(min(values) * scale, digits),
+        "max": round(max(values) * scale, digits),
     }
 
 
-def measure(quick: bool = False) -> dict:
-    """For ``uavform bench``: the simple scenario (quick) or both shipped ones."""
-    paths = DEFAULT[1:] if quick else DEFAULT
+def bench(path: Path, repeats: int = 3) -> dict:
+    """Numpy and compiled plans of one scenario, ``repeats`` times each, in turn."""
+    from harness.inputs import load_scenario
+    from planner import compiled, core
+    from terrain.scenario_world import world_of
+
+    scenario = load_scenario(path)
+    t0 = time.perf_counter()
+    world = world_of(scenario)
+    world.nearest(scenario.starts)  # the terrain's search table, before any clock starts
+    world_s = time.perf_counter() - t0
+    compiled.warm()  # the JIT (or its cache) outside the plans' timing: see jit_cost
+    covered = compiled.supports(core.Mission.of(scenario, world))
+    mission, numpy_s, compiled_s = [], [], []
+    for _ in range(repeats):
+        mission.append(_cpu(lambda: core.Mission.of(scenario, world))[0])
+        cpu, ref = _cpu(lambda: core.run(scenario, world, compiled=False))
+        numpy_s.append(cpu)
+        cpu, fast = _cpu(lambda: core.run(scenario, world, compiled=True))
+        compiled_s.append(cpu)
+    steps = len(fast.t)
+    simulated = float(fast.t[-1] - fast.t[0])
+    m = statistics.median(mission)
+    loop_np = [max(c - m, 0.0) / steps for c in numpy_s]
+    loop_c = [max(c - m, 1e-12) / steps for c in compiled_s]
+    return {
+        "scenario": scenario.name,
+        "covered": covered,
+        "steps": steps,
+        "same_steps": len(ref.t) == steps,
+        "dt_s": float(scenario.planner.dt),
+        "uavs": int(scenario.starts.shape[0]),
+        "simulated_s": round(simulated, 1),
+        "repeats": repeats,
+        "world_build_s": round(world_s, 3),
+        "mission_of_cpu_s": _summary(mission, digits=3),
+        "numpy_plan_cpu_s": _summary(numpy_s, digits=3),
+        "compiled_plan_cpu_s": _summary(compiled_s, digits=3),
+        "numpy_us_per_step": _summary([c / steps for c in numpy_s], 1e6, 1),
+        "compiled_us_per_step": _summary([c / steps for c in compiled_s], 1e6, 1),
+        "numpy_loop_us_per_step": _summary(loop_np, 1e6, 1),
+        "compiled_loop_us_per_step": _summary(loop_c, 1e6, 2),
+        "speedup_plan": round(statistics.median(numpy_s) / statistics.median(compiled_s), 2),
+        "speedup_loop": round(statistics.median(loop_np) / statistics.median(loop_c), 1),
+        "compiled_share_percent": round(100.0 * statistics.median(compiled_s) / simulated, 4),
+        "numpy_share_percent": round(100.0 * statistics.median(numpy_s) / simulated, 4),
+        "terrain_queries": fast.queries,
+        "zone_query_steps": fast.zone_queries,
+    }
+
+
+def _rows(rows: list[dict], jit: dict | None) -> list[dict]:
     from harness.bench import row
 
-    rows = [bench(p) for p in paths]
-    table = [
-        row(
-            f"planning the {r['scenario']} scenario ({r['steps']} steps of {r['dt_s']:g} s)",
-            f"{r['plan_cpu_s']:.1f} s CPU ({r['plan_wall_s']:.1f} s wall) for "
-            f"{r['simulated_s']:.0f} s of mission: {r['ratio_cpu_percent']:.2f} % "
-            f"({r['ratio_wall_percent']:.2f} %); {1e3 * r['plan_cpu_s'] / r['steps']:.2f} ms a step",
-            r["plan_cpu_s"] / r["simulated_s"],
-            dt=r["dt_s"],
-            uavs=r["uavs"],
-            worlds=1,
-            aim="<= 0.2 % of the mission (CPU)",
+    table = []
+    for r in rows:
+        c, n = r["compiled_us_per_step"], r["numpy_us_per_step"]
+        lc, ln = r["compiled_loop_us_per_step"], r["numpy_loop_us_per_step"]
+        table.append(
+            row(
+                f"planner step, compiled / numpy ({r['scenario']}, {r['steps']} steps)",
+                f"{c['median']:.1f} us a step against {n['median']:.0f} us (whole plan, median "
+                f"of {r['repeats']}, {c['min']:.1f}-{c['max']:.1f} / {n['min']:.0f}-"
+                f"{n['max']:.0f}); the loop alone {lc['median']:.2f} us against "
+                f"{ln['median']:.0f} us ({r['speedup_loop']:.0f}x); {r['terrain_queries']} "
+                f"terrain queries",
+                1.0 / r["speedup_plan"],
+                dt=r["dt_s"],
+                uavs=r["uavs"],
+                worlds=1,
+                aim=f"<= {AIM_STEP_US:g} us a step (>= 10x)",
+            )
         )
-        for r in rows
-    ]
-    return {"scenarios": rows, "table": table}
+        share = r["compiled_share_percent"]
+        cold = "" if jit is None else (
+            f"; with a cold JIT (+{jit['cold_jit_s']:.1f} s) "
+            f"{100.0 * (r['compiled_plan_cpu_s']['median'] + jit['cold_jit_s']) / r['simulated_s']:.2f} %"
+        )  # fmt: skip
+        table.append(
+            row(
+                f"planning the {r['scenario']} mission, compiled ({r['simulated_s']:.0f} s)",
+                f"{r['compiled_plan_cpu_s']['median']:.2f} s CPU: {share:.3f} % of the mission "
+                f"(numpy {r['numpy_plan_cpu_s']['median']:.1f} s, "
+                f"{r['numpy_share_percent']:.2f} %){cold}",
+                r["compiled_plan_cpu_s"]["median"] / r["simulated_s"],
+                dt=r["dt_s"],
+                uavs=r["uavs"],
+                worlds=1,
+                aim=f"<= {AIM_SHARE:g} % of the mission (CPU, JIT included)",
+            )
+        )
+    if jit is not None:
+        table.append(
+            row(
+                "planner kernel JIT (numba, fresh process)",
+                f"cold {jit['cold_jit_s']:.1f} s (empty cache; {jit['cold_import_and_jit_s']:.1f}"
+                f" s with the imports), warm {jit['warm_jit_s']:.2f} s (cached; "
+                f"{jit['warm_import_and_jit_s']:.2f} s with the imports)",
+                None,
+                aim="small against the 45 s cold run",
+            )
+        )
+    return table
+
+
+def measure(quick: bool = False) -> dict:
+    """For ``uavform bench``: the simple scenario once (quick), or both shipped ones 3 times
+    and the JIT's cold and warm cost."""
+    paths, repeats = (DEFAULT[1:], 1) if quick else (DEFAULT, 3)
+    jit = None if quick else jit_cost()
+    rows = [bench(p, repeats) for p in paths]
+    return {"scenarios": rows, "jit": jit, "table": _rows(rows, jit)}
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenarios", nargs="*", type=Path, default=DEFAULT)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--no-cold", action="store_true", help="skip the JIT's fresh processes")
     parser.add_argument("--json", type=Path, default=None, help="also write the rows here")
     args = parser.parse_args(argv)
-    rows = [bench(p) for p in args.scenarios]
+    jit = None if args.no_cold else jit_cost()
+    rows = [bench(p, args.repeats) for p in args.scenarios]
     print(
-        f"{'scenario':<12}{'plan wall s':>12}{'plan cpu s':>12}{'simulated s':>13}"
-        f"{'wall %':>9}{'cpu %':>8}"
+        f"{'scenario':<10}{'steps':>7}{'dt s':>6}{'UAVs':>5}{'numpy us':>10}{'compiled us':>12}"
+        f"{'ratio':>7}{'loop np us':>11}{'loop c us':>10}{'share %':>9}{'terrain q':>10}"
     )
     for r in rows:
         print(
-            f"{r['scenario']:<12}{r['plan_wall_s']:>12.2f}{r['plan_cpu_s']:>12.2f}"
-            f"{r['simulated_s']:>13.0f}{r['ratio_wall_percent']:>9.2f}"
-            f"{r['ratio_cpu_percent']:>8.2f}"
+            f"{r['scenario']:<10}{r['steps']:>7}{r['dt_s']:>6g}{r['uavs']:>5}"
+            f"{r['numpy_us_per_step']['median']:>10.1f}{r['compiled_us_per_step']['median']:>12.1f}"
+            f"{r['speedup_plan']:>7.1f}{r['numpy_loop_us_per_step']['median']:>11.1f}"
+            f"{r['compiled_loop_us_per_step']['median']:>10.2f}"
+            f"{r['compiled_share_percent']:>9.3f}{r['terrain_queries']:>10}"
         )
+        for key in ("numpy_us_per_step", "compiled_us_per_step", "compiled_loop_us_per_step"):
+            s = r[key]
+            print(f"  {key}: median {s['median']}, spread {s['min']}-{s['max']} ({r['repeats']}x)")
+    if jit is not None:
+        print(
+            f"JIT: cold {jit['cold_jit_s']:.2f} s ({jit['cold_import_and_jit_s']:.2f} s with the "
+            f"imports), warm {jit['warm_jit_s']:.2f} s ({jit['warm_import_and_jit_s']:.2f} s)"
+        )
+        for r in rows:
+            cold = r["compiled_plan_cpu_s"]["median"] + jit["cold_jit_s"]
+            print(f"  {r['scenario']}: plan + cold JIT {cold:.2f} s = "
+                  f"{100.0 * cold / r['simulated_s']:.3f} % of {r['simulated_s']:.0f} s")  # fmt: skip
     if args.json:
         from contract.atomic import save_json
 
-        save_json(args.json, {"planner": rows})
+        save_json(args.json, {"planner": rows, "jit": jit})
     return 0
 
 
