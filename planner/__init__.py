@@ -1,8 +1,10 @@
-"""The paper's planner (PAPER.md sections 1-2): pure NumPy/SciPy, never MuJoCo.
+"""The paper's planner (PAPER.md sections 1-2): NumPy/SciPy, never MuJoCo.
 
 ``plan(scenario) -> Plan`` (``planner.api``); ``planner.core.run`` is the loop of named steps
-(``steering``, ``dynamics``, ``formation``, ``riccati``, ``constraints``). Its parameters are the
-scenario's ``[formation]``, ``[limits]`` and ``[planner]`` tables (``contract.planning``).
+(``steering``, ``dynamics``, ``formation``, ``riccati``, ``constraints``), the reference of its
+compiled twin ``planner.compiled`` (numba, imported only when used; ``core.COMPILED``). Its
+parameters are the scenario's ``[formation]``, ``[limits]`` and ``[planner]`` tables
+(``contract.planning``).
 Imports are lazy so that importing one module (a test of ``planner.riccati``) does not pull in
 SciPy's graph routines of ``planner.guide``.
 """

@@ -30,6 +30,12 @@ targets are moved out of obstacles instead of leaving attraction and repulsion t
 wall; the repulsion is held at its peak below A and its stiffness is small against 1/dt^2; the
 Riccati feedback damps the relative velocity; and the frame turns with bounded rate and
 angular acceleration. Together they give bounded jerk and no chattering of the acceleration.
+
+This loop is the reference; ``run`` plans with its compiled twin (``planner.compiled``, numba,
+the same steps to 1e-6 m) where that covers the mission (``method = "uavform"`` with
+frozen_gain on, frame_smoothing off and, with target_relocation, ``fold_arms = false``), unless
+``compiled=False`` or ``COMPILED = False``; other configurations (``method = "paper"``, the gain
+schedule, frame_smoothing, fold_arms) always run here.
 """
 
 from __future__ import annotations
