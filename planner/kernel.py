@@ -79,6 +79,12 @@ def _magnitude(gap, k, l, d_safe, cap):
     return 2.0 * k * l * d * math.exp(-l * d * d)
 
 
+# numba keys the cache of ``steps`` on this file alone: this digest of the other kernel files
+# (sha256 of kernel_geometry.py, kernel_hard.py and kernel_layout.py, in that order, its first
+# 16 hex digits) changes this file whenever they change (tests/test_compiled_planner.py checks it)
+SOURCES_DIGEST = "31766c39ff05d2b5"
+
+
 @njit(**INNER)
 def _references(prm, p, frame, lead, slot, zones, coef, grid, raw, wt, moved, ref):
     """1. T*_i of Eq. 8 (raw), the wingmen's targets (wt, moved) and all references (ref)."""

@@ -11,9 +11,10 @@ NPRM = 57
 # fmt: on
 K_NEXT, STATUS, EVENTS, ZONEQ, BADUAV, REACHED, SETTLED = range(7)
 PROGRESS, NEED_TERRAIN, DONE, BAD = 0, 1, 2, 3
-# the kernels called only from other kernels: no Python wrapper to build (they take many arrays)
+# The kernels called only from other kernels: no Python wrapper to build (they take many arrays),
+# and no cache of their own: the cached ``steps`` holds their code (``kernel.SOURCES_DIGEST``).
 INNER = {
-    "cache": True,
+    "cache": False,
     "error_model": "numpy",
     "no_cpython_wrapper": True,
     "no_cfunc_wrapper": True,

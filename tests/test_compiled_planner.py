@@ -136,3 +136,16 @@ def test_uncovered_configurations_plan_with_numpy(monkeypatch):
         )
         for key in ARRAYS:
             assert np.array_equal(getattr(fast, key), getattr(ref, key)), key
+
+
+def test_the_kernel_cache_follows_every_kernel_file():
+    # numba keys the cache of planner.kernel.steps on kernel.py alone; SOURCES_DIGEST, in it,
+    # must change with the other kernel files so that an edit of them recompiles
+    import hashlib
+
+    from planner import kernel
+
+    h = hashlib.sha256()
+    for name in ("kernel_geometry.py", "kernel_hard.py", "kernel_layout.py"):
+        h.update((ROOT / "planner" / name).read_bytes())
+    assert kernel.SOURCES_DIGEST == h.hexdigest()[:16], "update planner/kernel.py SOURCES_DIGEST"
