@@ -149,3 +149,13 @@ def test_the_kernel_cache_follows_every_kernel_file():
     for name in ("kernel_geometry.py", "kernel_hard.py", "kernel_layout.py"):
         h.update((ROOT / "planner" / name).read_bytes())
     assert kernel.SOURCES_DIGEST == h.hexdigest()[:16], "update planner/kernel.py SOURCES_DIGEST"
+
+
+def test_compiled_progress_reports_the_same_fractions():
+    scenario = load_scenario(ROOT / "scenarios" / "small.toml")
+    world = world_of(scenario)
+    calls = {False: [], True: []}
+    for compiled in calls:
+        core.run(scenario, world, compiled=compiled, progress=calls[compiled].append)
+    assert len(calls[True]) == len(calls[False]) > 10 and calls[True][-1] == 1.0
+    assert np.allclose(calls[True], calls[False], rtol=0.0, atol=1e-9)
