@@ -30,6 +30,12 @@ targets are moved out of obstacles instead of leaving attraction and repulsion t
 wall; the repulsion is held at its peak below A and its stiffness is small against 1/dt^2; the
 Riccati feedback damps the relative velocity; and the frame turns with bounded rate and
 angular acceleration. Together they give bounded jerk and no chattering of the acceleration.
+
+This loop is the reference; ``run`` plans with its compiled twin (``planner.compiled``, numba,
+the same steps to 1e-6 m) where that covers the mission (``method = "uavform"`` with
+frozen_gain on, frame_smoothing off and, with target_relocation, ``fold_arms = false``), unless
+``compiled=False`` or ``COMPILED = False``; other configurations (``method = "paper"``, the gain
+schedule, frame_smoothing, fold_arms) always run here.
 """
 
 from __future__ import annotations
@@ -67,17 +73,9 @@ from .steering import (
     wingman_targets,
     wingmen_lag,
 )
-from .trace import Recorder, Trace
+from .trace import LoopError, Recorder, Trace
 
 __all__ = ["LoopError", "NoPathError", "Trace", "run"]
-
-
-class LoopError(RuntimeError):
-    """A failure inside the loop: (message, UAV index, time s, position (3,))."""
-
-    def __init__(self, message: str, uav: int, time: float, where: np.ndarray):
-        super().__init__(message)
-        self.uav, self.time, self.where = uav, time, where
 
 
 @dataclass(frozen=True)
@@ -185,11 +183,24 @@ class LoopState:
         return cls(p, zero, zero.copy(), lead, frame, fold, history)
 
 
-def run(scenario, world, *, progress=None) -> Trace:
-    """Plan the scenario on ``world`` (a ``terrain.world.World``)."""
+COMPILED = True  # run()'s default loop: planner.compiled (numba) where it applies; False: numpy
+
+
+def run(scenario, world, *, progress=None, compiled: bool | None = None) -> Trace:
+    """Plan the scenario on ``world`` (a ``terrain.world.World``).
+
+    compiled: the loop compiled (``planner.compiled``, numba) where it covers the mission's
+    remedies (``planner.compiled.supports``; elsewhere, silently, this numpy loop), or this
+    numpy loop, the reference (False); None takes ``COMPILED``.
+    """
     m = Mission.of(scenario, world)
     prm, rem, dt, n_uav = m.params, m.remedies, m.params.dt, scenario.starts.shape[0]
     s = LoopState.start(m, scenario.starts)
+    if COMPILED if compiled is None else compiled:
+        from . import compiled as fast  # numba: imported only when used
+
+        if fast.supports(m):
+            return fast.run(scenario, world, m, scenario.starts, s.lead, s.frame, progress=progress)
     prox = Proximity(world, m.hard.clearance, n_uav, 1 + len(scenario.zones), prm.d_safe)
     n_max = math.ceil(prm.t_max / dt) + 1
     rec, every, events = Recorder(n_max, n_uav), max(1, n_max // 200), 0
@@ -248,6 +259,7 @@ def run(scenario, world, *, progress=None) -> Trace:
         guide=m.guide,
         hard_events=events,
         queries=prox.queries,
+        zone_queries=prox.zone_queries,
     )
 
 

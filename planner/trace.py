@@ -9,6 +9,14 @@ import numpy as np
 from .guide import GuidePath
 
 
+class LoopError(RuntimeError):
+    """A failure inside the loop: (message, UAV index, time s, position (3,))."""
+
+    def __init__(self, message: str, uav: int, time: float, where: np.ndarray):
+        super().__init__(message)
+        self.uav, self.time, self.where = uav, time, where
+
+
 @dataclass(frozen=True)
 class Trace:
     """What the loop produced: the arrays of ``planner.api.Plan`` plus diagnostics."""
@@ -24,7 +32,8 @@ class Trace:
     settled: bool
     guide: GuidePath
     hard_events: int  # last-resort position projections (see planner.constraints)
-    queries: int  # world.nearest calls (planner.proximity)
+    queries: int  # terrain nearest-point queries (planner.proximity)
+    zone_queries: int = 0  # steps that queried a zone's closed form (planner.proximity)
 
 
 class Recorder:
