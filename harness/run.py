@@ -74,8 +74,11 @@ def as_scenario(scenario: Scenario | str | Path) -> Scenario:
 
 
 def _stage(progress: Progress | None, name: str) -> Callable[[float], None] | None:
+    """The stage's progress callable; its 0 % is reported now, so that the stage's clock counts
+    what comes before its first fraction (numba's compile, the scene's build)."""
     if progress is None:
         return None
+    progress(name, 0.0)
     return lambda fraction: progress(name, fraction)
 
 

@@ -1,6 +1,8 @@
 """Image overlays burned into the renders and the video: a clock, a legend of the UAV colours,
 and their alpha blending. Text is rasterised with Pillow (matplotlib's own dependency) with
-matplotlib's DejaVu font; the legend is made once, the clock per frame (~0.1 ms)."""
+matplotlib's DejaVu font; the legend and the UAV labels are made once, the clock per frame
+(~0.1 ms). The UAV labels are blended here rather than drawn by MuJoCo (``mjGEOM_LABEL``):
+five of those cost llvmpipe about 3.5 ms of CPU a 960 x 540 frame, the blends about 0.1 ms."""
 
 from __future__ import annotations
 
@@ -11,7 +13,7 @@ import numpy as np
 
 from ..figures.style import uav_color
 
-__all__ = ["blend", "legend_overlay", "text_overlay"]
+__all__ = ["blend", "label_overlay", "legend_overlay", "text_overlay"]
 
 
 @functools.lru_cache(maxsize=8)
@@ -32,6 +34,24 @@ def text_overlay(text: str, size: int = 20) -> np.ndarray:
     img = Image.new("RGBA", (right - left + 2 * pad, bottom - top + 2 * pad), (0, 0, 0, 140))
     ImageDraw.Draw(img).text((pad - left, pad - top), text, font=font, fill=(255, 255, 255, 255))
     return np.asarray(img)
+
+
+@functools.lru_cache(maxsize=64)
+def label_overlay(text: str, size: int = 16) -> np.ndarray:
+    """(h, w, 4) uint8 RGBA: white ``text`` with a thin dark outline, no box (a UAV's name
+    beside its marker; made once per name and size)."""
+    from PIL import Image, ImageDraw
+
+    font = _font(size)
+    left, top, right, bottom = font.getbbox(text, stroke_width=1)
+    img = Image.new("RGBA", (right - left + 2, bottom - top + 2), (0, 0, 0, 0))
+    ImageDraw.Draw(img).text(
+        (1 - left, 1 - top), text, font=font, fill=(255, 255, 255, 255),
+        stroke_width=1, stroke_fill=(20, 20, 20, 200),
+    )  # fmt: skip
+    out = np.asarray(img)
+    out.setflags(write=False)  # shared by every frame
+    return out
 
 
 def legend_overlay(names: Sequence[str], size: int = 16) -> np.ndarray:

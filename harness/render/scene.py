@@ -30,6 +30,7 @@ import numpy as np
 
 from ..figures.style import uav_color
 from .camera import CameraPose, formation_pose, overview_pose
+from .overlays import blend, label_overlay
 from .sky import SkyBands, hidden_bodies
 from .style import RenderStyle
 from .terrain import pixel_size, terrain_box, terrain_fills_view
@@ -40,7 +41,6 @@ __all__ = ["SceneRenderer", "uav_qpos_addresses"]
 _LINE = mujoco.mjtGeom.mjGEOM_LINE
 _SPHERE = mujoco.mjtGeom.mjGEOM_SPHERE
 _ARROW = mujoco.mjtGeom.mjGEOM_ARROW
-_LABEL = mujoco.mjtGeom.mjGEOM_LABEL
 _EYE = np.eye(3).ravel()
 _ZERO = np.zeros(3)
 
@@ -253,6 +253,7 @@ class SceneRenderer:
             self._sky.add(scene, self.width / self.height)
         pix = 2.0 * math.tan(math.radians(self.model.vis.global_.fovy) / 2) / self.height
         cam = pose.position
+        self._labels: list[tuple[str, np.ndarray]] = []
         self._markers(p, v, cam, pix, self.style.labels if labels is None else labels)
         if targets is not None:
             self._targets(np.asarray(targets, float), cam, pix)
@@ -265,7 +266,15 @@ class SceneRenderer:
                 rgba = self._colors[i].copy()
                 rgba[3] = self.style.planned_alpha
                 self._polyline(pts, rgba, self.style.planned_px)
-        return self._renderer.render(out=out)
+        img = self._renderer.render(out=out)
+        if self._labels:
+            size = max(10, round(self.height / 34))
+            at = self.project(np.array([q for _, q in self._labels]))
+            for (name, _), (x, y) in zip(self._labels, at, strict=True):
+                if np.isfinite(x) and np.isfinite(y):
+                    sprite = label_overlay(name, size)
+                    blend(img, sprite, int(x), int(y) - sprite.shape[0])
+        return img
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """(K, 2) pixel (column, row) of world points (K, 3) in the last frame; NaN behind."""
@@ -332,11 +341,8 @@ class SceneRenderer:
                 tip = p[i] + v[i] / speed * s.arrow_px * scale
                 mujoco.mjv_connector(g, _ARROW, 0.35 * r, p[i], tip)
                 self._flat(g)
-            if labels and (g := self._new_geom()) is not None:  # beside the marker, not over it
-                mujoco.mjv_initGeom(
-                    g, _LABEL, _ZERO, p[i] + 1.3 * r * offset, _EYE, self._colors[i]
-                )
-                g.label = str(name)
+            if labels:  # beside the marker, not over it; blended after the render (overlays)
+                self._labels.append((str(name), p[i] + 1.3 * r * offset))
 
     @staticmethod
     def _flat(g) -> None:
