@@ -171,6 +171,7 @@ def measure(
     from harness.inputs import load_scenario
     from harness.render import RenderStyle
     from harness.render.segments import available_cores
+    from harness.render.style import VIDEO_STYLE
     from harness.render.terrain import render_model
     from harness.render.video import DEFAULT_FPS, DEFAULT_HEIGHT, DEFAULT_WIDTH
     from mjcf.scene import build_model
@@ -204,6 +205,8 @@ def measure(
             "frame_ms_no_terrain": {"terrain_distance": distance, "show_terrain": False},
             # the default but for MuJoCo's skybox and the UAV bodies drawn (harness.render.sky)
             "frame_ms_skybox": {"terrain_distance": distance, "style": old_style},
+            # the video's frame: the terrain one flat colour (RenderStyle.terrain_texture)
+            "frame_ms_video": {"terrain_distance": distance, "style": VIDEO_STYLE},
         },
         n=n,
         **size,
@@ -278,6 +281,13 @@ def measure(
             f"{out['frame_ms_terrain']:.1f} ms against {out['frame_ms_skybox']:.1f} ms "
             f"({out['frame_ms_terrain_cpu']:.1f} against {out['frame_ms_skybox_cpu']:.1f} ms CPU)",
             out["frame_ms_terrain"] / out["frame_ms_skybox"],
+            **ctx,
+        ),
+        row(
+            f"one {px} frame, the video's flat terrain against the checker texture",
+            f"{out['frame_ms_video']:.1f} ms against {out['frame_ms_terrain']:.1f} ms "
+            f"({out['frame_ms_video_cpu']:.1f} against {out['frame_ms_terrain_cpu']:.1f} ms CPU)",
+            out["frame_ms_video"] / out["frame_ms_terrain"],
             **ctx,
         ),
         row(

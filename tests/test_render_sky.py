@@ -107,3 +107,24 @@ def test_a_built_scene_looks_as_with_the_skybox():
     assert sky.mean() > 0.2, "the view must show sky for this test to mean anything"
     assert diff.max() <= 12.0 and diff.mean() <= 2.0, (diff.max(), diff.mean())
     assert math.isfinite(diff.mean())
+
+
+@pytest.mark.render
+def test_the_videos_flat_terrain_keeps_the_textured_terrains_tone():
+    pytest.importorskip("terrain.world")
+    from harness.inputs import load_scenario
+    from harness.render import RenderStyle, SceneRenderer
+    from harness.render.camera import CameraPose
+    from harness.render.style import VIDEO_STYLE
+
+    scenario = load_scenario(Path(__file__).parents[1] / "scenarios" / "small.toml")
+    starts = np.array([u.start for u in scenario.uav])
+    look = CameraPose(lookat=starts[0], distance=600.0, azimuth=45.0, elevation=-60.0)
+    means = []
+    for style in (RenderStyle(), VIDEO_STYLE):
+        with SceneRenderer(scenario, width=W, height=H, style=style, terrain_distance=600.0) as r:
+            hf = r.model.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD
+            assert (r.model.geom_matid[hf] == -1).all() != style.terrain_texture
+            img = r.frame(starts, 0, camera=look, labels=False).astype(float)
+            means.append(img[H // 2 :, :].reshape(-1, 3).mean(axis=0))  # the ground below
+    np.testing.assert_allclose(means[1], means[0], rtol=0.12)

@@ -32,7 +32,7 @@ from ..figures.style import uav_color
 from .camera import CameraPose, formation_pose, overview_pose
 from .overlays import blend, label_overlay
 from .sky import SkyBands, hidden_bodies
-from .style import RenderStyle
+from .style import TERRAIN_FLAT_RGBA, RenderStyle
 from .terrain import pixel_size, terrain_box, terrain_fills_view
 from .track import Track, simplified
 
@@ -151,6 +151,10 @@ class SceneRenderer:
         # the scene built here gets the cheap sky and, for a known nearest distance, loses the
         # UAV bodies smaller than a pixel there (harness.render.sky); a given model is as it is
         self._sky = SkyBands() if built and self.style.sky == "bands" else None
+        if built and not self.style.terrain_texture:
+            hf = model.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD
+            model.geom_matid[hf] = -1
+            model.geom_rgba[hf] = TERRAIN_FLAT_RGBA
         if built and terrain_distance is not None and self.style.body_min_px > 0:
             pixel = pixel_size(terrain_distance, float(model.vis.global_.fovy), height)
             self._hidden += hidden_bodies(model, self._qadr, pixel, self.style.body_min_px)

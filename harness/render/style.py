@@ -4,7 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["RenderStyle"]
+__all__ = ["TERRAIN_FLAT_RGBA", "VIDEO_STYLE", "RenderStyle"]
+
+# the textured terrain's mean colour in a lit frame of the complex video (111, 131, 87 of 255
+# over a stretch of it), as the flat terrain's rgba gives it under the same lights
+TERRAIN_FLAT_RGBA = (0.371, 0.437, 0.298, 1.0)
 
 
 @dataclass(frozen=True)
@@ -36,7 +40,15 @@ class RenderStyle:
     # px: with a known nearest camera distance, UAV bodies smaller than this there are not
     # drawn (their markers are); 0 draws them all
     body_min_px: float = 1.0
+    # the terrain of a scene the renderer builds: its checker texture (true), or one flat colour,
+    # the textured terrain's mean in a lit frame (false, TERRAIN_FLAT_RGBA). llvmpipe's
+    # mipmapped texture sampling costs about 6.4 ms of CPU a 960 x 540 frame, a quarter of the
+    # frame: the video (VIDEO_STYLE) draws the terrain flat, the still views textured
+    terrain_texture: bool = True
 
     def __post_init__(self) -> None:
         if self.sky not in ("bands", "skybox"):
             raise ValueError(f"RenderStyle.sky must be 'bands' or 'skybox', got {self.sky!r}")
+
+
+VIDEO_STYLE = RenderStyle(terrain_texture=False)  # flight.mp4's (harness.render.video)

@@ -14,7 +14,11 @@ to ffmpeg (``imageio_ffmpeg.write_frames``, libx264 ``ultrafast``, yuv420p) thro
 interrupted render leaves nothing under ``path``.
 
 Defaults: 960x540 at 24 fps, chosen by ``scripts/bench_render.py`` on 2 CPU cores with Mesa's
-llvmpipe (see DEFAULT_* below). Pass width=1280, height=720 for the scene's full buffer.
+llvmpipe (see DEFAULT_* below); ``VIDEO_STYLE``: the terrain drawn in one flat colour (its
+checker texture costs llvmpipe a quarter of a frame), the sky as flat bands
+(``harness.render.sky``), the UAV bodies below a pixel left to their markers. Pass width=1280,
+height=720 for the scene's full buffer, ``style=RenderStyle()`` for the textured terrain. The
+frames are split over one worker process a core (``harness.render.segments``; ``workers``).
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ from .encoder import FrameEncoder
 from .overlays import blend, legend_overlay, text_overlay
 from .scene import SceneRenderer
 from .segments import available_cores, render_segments
-from .style import RenderStyle
+from .style import VIDEO_STYLE, RenderStyle
 from .terrain import scene_fovy
 from .track import targets_at
 
@@ -103,7 +107,7 @@ def render_video(
     n = max(2, round(seconds * fps))
     times = np.linspace(t[0], t[-1], n)
     speed = (t[-1] - t[0]) / (n / fps)
-    style = style or RenderStyle()
+    style = style or VIDEO_STYLE
     fovy = float(model.vis.global_.fovy) if model is not None else scene_fovy()
     poses = camera_track(
         source,
