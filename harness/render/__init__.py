@@ -8,18 +8,20 @@ The modules, each importing only those above it: ``style`` (``RenderStyle``), ``
 flight's positions over time, paths simplified to a tolerance), ``camera`` (camera poses, the
 video's follow-camera track), ``overlays`` (clock and legend burned into the images),
 ``terrain`` (the renders' own model, its heightfield decimated to what the nearest view's
-pixel covers), ``scene`` (``SceneRenderer``), ``encoder`` (H.264 through ffmpeg, optionally
-fed from its own thread),
-``views`` (``render_views``: overview.png, formation_close.png) and ``video``
-(``render_video``: flight.mp4).
+pixel covers), ``sky`` (the flat sky, the sub-pixel bodies), ``scene`` (``SceneRenderer``),
+``encoder`` (H.264 through ffmpeg, optionally fed from its own thread), ``views``
+(``render_views``: overview.png, formation_close.png), ``segments`` (the video's frames over
+worker processes), ``video`` (``render_video``: flight.mp4) and ``worker`` (a worker process's
+entry point).
 
 Speed (``scripts/bench_render.py``): on llvmpipe a frame's cost grows with the terrain's
-triangles and the number of line geoms, so the video and the views draw a terrain decimated
-to ``RenderStyle.terrain_px`` pixels and paths simplified to ``RenderStyle.line_px`` pixels of
-their nearest camera distance, a frame whose every ray meets the terrain skips the skybox,
-and libx264 runs its cheapest preset. Rendering frames in two processes, or feeding the
-encoder from a second thread, was measured no faster on 2 cores: llvmpipe already rasterises
-on both, and a frame waits for the slowest of its threads.
+triangles, its texture, the skybox and the number of geoms, so the video and the views draw a
+terrain decimated to ``RenderStyle.terrain_px`` pixels and paths simplified to
+``RenderStyle.line_px`` pixels of their nearest camera distance, a flat sky of bands
+(``sky``) where the terrain does not fill the view, no UAV body smaller than a pixel, the names
+as blended sprites (``overlays``); the video also draws the terrain in one flat colour
+(``style.VIDEO_STYLE``) and splits its frames over one worker process a core (``segments``,
+``worker``), each encoding its block with libx264's cheapest preset.
 """
 
 from __future__ import annotations
