@@ -74,18 +74,21 @@ def measure(
     what = (
         f"flying {r['uavs']} quadrotors {r['simulated_s']:.0f} s over the complex terrain "
         f"({r['plant']} plant, {r['controller']} controller at {1 / r['control_dt_s']:g} Hz, "
-        f"logs at {1 / r['log_dt_s']:g} Hz), against the bare `mj_step` loop of the same model"
+        f"logs at {1 / r['log_dt_s']:g} Hz), against the bare `mj_step` loop of the same model "
+        "over the same states"
     )
     table = [
         row(
             what + ": the compiled loop (the default)",
-            f"loop {r['compiled_loop_s']['median']:.3f} s against {r['bare_s']['median']:.3f} s "
-            f"({r['bare_us_per_step']:.2f} us a step, hovering), median of {r['repeats']}; "
-            f"{r['ratio_compiled_loop_to_replay']['median']:.2f}x the bare replay of its own "
-            f"physics ({r['replay_s']['median']:.3f} s, "
-            f"{r['ratio_replay_to_bare']['median']:.2f}x hovering); whole fly() "
-            f"{r['ratio_compiled_whole_to_bare']['median']:.2f}x",
-            r["ratio_compiled_loop_to_bare"]["median"],
+            f"loop {r['compiled_loop_s']['median']:.3f} s against {r['replay_s']['median']:.3f} s "
+            f"for the bare C mj_step replay of its own physics (the same states bit for bit), "
+            f"median of {r['repeats']} ({r['ratio_compiled_loop_to_replay']['min']:.2f}-"
+            f"{r['ratio_compiled_loop_to_replay']['max']:.2f}x); "
+            f"{r['ratio_compiled_loop_to_bare']['median']:.2f}x the bare loop hovering at the "
+            f"starts ({r['bare_s']['median']:.3f} s, {r['bare_us_per_step']:.2f} us a step; a "
+            f"flight's physics costs {r['ratio_replay_to_bare']['median']:.2f}x hovering's); "
+            f"whole fly() {r['ratio_compiled_whole_to_bare']['median']:.2f}x hovering",
+            r["ratio_compiled_loop_to_replay"]["median"],
             dt=r["physics_dt_s"],
             uavs=r["uavs"],
             worlds=1,
@@ -93,9 +96,10 @@ def measure(
         ),
         row(
             what + ": the numpy tick (the reference)",
-            f"loop {r['numpy_loop_s']['median']:.3f} s; largest difference to the compiled "
-            f"flight {r['compiled_vs_numpy_max_diff']:.1e} m",
-            r["ratio_numpy_loop_to_bare"]["median"],
+            f"loop {r['numpy_loop_s']['median']:.3f} s against the same replay "
+            f"({r['ratio_numpy_loop_to_bare']['median']:.2f}x hovering); largest difference to "
+            f"the compiled flight {r['compiled_vs_numpy_max_diff']:.1e} m",
+            r["ratio_numpy_loop_to_replay"]["median"],
             dt=r["physics_dt_s"],
             uavs=r["uavs"],
             worlds=1,
