@@ -30,4 +30,7 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install -q --upgrade pip >/dev/null 2>&1 || true
 .venv/bin/python -m pip install -q -e ".${extras}"
+# numba's compile of the planner's and the flight's kernels into its cache (__pycache__ beside
+# them), once here rather than in the first run (about 9 s; a failure only defers it to that run)
+.venv/bin/python -m harness.jit_warm planner flight || echo "setup: numba's cache not warmed"
 echo "setup: ready (.venv/bin/uavform)"
