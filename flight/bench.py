@@ -28,15 +28,13 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import os
 import statistics
-import subprocess
-import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+from contract.probe import cold_and_warm
 
 __all__ = ["bare_loop", "flight_speed", "jit_cost", "synthetic_plan"]
 
@@ -283,21 +281,11 @@ def jit_cost() -> dict:
     kernel's first call (``warm``): with an empty cache directory (cold: it compiles) and with
     the same directory again (warm: it loads)."""
     out = {}
-    with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(ROOT))
-        for what in ("cold", "warm"):
-            res = subprocess.run(
-                [sys.executable, "-c", _JIT_PROBE],
-                env=env,
-                cwd=ROOT,
-                capture_output=True,
-                text=True,
-                check=True,
-            )
-            numba_s, module_s, first_s = (float(x) for x in res.stdout.split())
-            out[what] = {
-                "import_numba_s": round(numba_s, 3),
-                "import_module_s": round(module_s, 3),
-                "first_call_s": round(first_s, 3),
-            }
+    for what, stdout in cold_and_warm(_JIT_PROBE, ROOT).items():
+        numba_s, module_s, first_s = (float(x) for x in stdout.split())
+        out[what] = {
+            "import_numba_s": round(numba_s, 3),
+            "import_module_s": round(module_s, 3),
+            "first_call_s": round(first_s, 3),
+        }
     return out

@@ -17,11 +17,8 @@ cache (warm: load it), so that it never mixes with the plan's timing.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -38,20 +35,12 @@ _JIT_PROBE = (
 def jit_cost() -> dict:
     """Seconds of the kernel's JIT in fresh processes: cold (an empty numba cache: compile and
     write it) and warm (load it), each as warm()'s own time and with the imports."""
+    from contract.probe import cold_and_warm
+
     out = {}
-    with tempfile.TemporaryDirectory(prefix="uavform-numba-") as cache:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache, "PYTHONPATH": str(ROOT)}
-        for kind in ("cold", "warm"):
-            done = subprocess.run(
-                [sys.executable, "-c", _JIT_PROBE],
-                cwd=ROOT,
-                env=env,
-                capture_output=True,
-                text=True,
-                check=True,
-            )
-            jit, total = (float(x) for x in done.stdout.split()[-2:])
-            out[f"{kind}_jit_s"], out[f"{kind}_import_and_jit_s"] = round(jit, 3), round(total, 3)
+    for kind, stdout in cold_and_warm(_JIT_PROBE, ROOT).items():
+        jit, total = (float(x) for x in stdout.split()[-2:])
+        out[f"{kind}_jit_s"], out[f"{kind}_import_and_jit_s"] = round(jit, 3), round(total, 3)
     return out
 
 
