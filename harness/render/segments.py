@@ -63,6 +63,7 @@ def render_segments(
         job_file = folder / "job.pickle"
         job_file.write_bytes(pickle.dumps(job, protocol=pickle.HIGHEST_PROTOCOL))
         segments = [folder / f"part{k:02d}.mp4" for k in range(workers)]
+        logs = [folder / f"part{k:02d}.err" for k in range(workers)]  # a file: a pipe could fill
         counts = [0] * workers
         procs: list[subprocess.Popen] = []
         readers: list[threading.Thread] = []
@@ -70,11 +71,12 @@ def render_segments(
             for k in range(workers):
                 cmd = [sys.executable, "-m", "harness.render.worker", str(job_file),
                        str(bounds[k]), str(bounds[k + 1]), str(segments[k])]  # fmt: skip
-                procs.append(
-                    subprocess.Popen(
-                        cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+                with open(logs[k], "w") as err:
+                    procs.append(
+                        subprocess.Popen(
+                            cmd, env=env, stdout=subprocess.PIPE, stderr=err, text=True
+                        )
                     )
-                )
                 readers.append(threading.Thread(target=_count, args=(procs[k], counts, k)))
                 readers[k].start()
             _wait(procs, readers, counts, n, progress)
@@ -85,10 +87,11 @@ def render_segments(
                 p.wait()
             for t in readers:
                 t.join()
-        for k, p in enumerate(procs):
-            if p.returncode != 0:
-                last = (p.stderr.read() if p.stderr else "").strip().splitlines()[-1:]
-                why = last[0] if last else f"exit code {p.returncode}"
+        # a worker's own failure (exit code > 0) before the ones stopped because of it (< 0)
+        for k in sorted(range(workers), key=lambda k: procs[k].returncode < 0):
+            if procs[k].returncode != 0:
+                last = logs[k].read_text(errors="replace").strip().splitlines()[-1:]
+                why = last[0] if last else f"exit code {procs[k].returncode}"
                 raise RuntimeError(f"video frames {bounds[k]}-{bounds[k + 1] - 1}: {why}")
         _join(imageio_ffmpeg.get_ffmpeg_exe(), segments, folder / "list.txt", path)
     frames, _ = imageio_ffmpeg.count_frames_and_secs(str(path))
