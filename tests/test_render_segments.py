@@ -65,7 +65,7 @@ def test_two_workers_give_the_frames_of_one_process(small, tmp_path):
 @pytest.mark.render
 def test_a_failing_worker_is_reported_and_leaves_nothing(small, tmp_path):
     job = {"scenario": None, "times": np.zeros(8)}  # the worker fails on it at once
-    with pytest.raises(RuntimeError, match=r"video frames 0-3: .*Error"):
+    with pytest.raises(RuntimeError, match=r"video frames (0-3|4-7): KeyError: .plan."):
         render_segments(job, tmp_path / "v.mp4", 8, 2)
     assert list(tmp_path.iterdir()) == []
 
