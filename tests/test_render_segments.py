@@ -112,3 +112,15 @@ def test_a_signal_during_the_workers_leaves_nothing(small, tmp_path):
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=60) == 143
     assert list(out.iterdir()) == []
+
+
+@pytest.mark.render
+def test_more_workers_than_frames_is_one_frame_a_worker(small, tmp_path):
+    import imageio_ffmpeg
+
+    scenario, flight = small
+    path = render_video(
+        scenario, flight, flight, tmp_path / "v.mp4", seconds=0.25, fps=12, width=160, height=90,
+        workers=4,
+    )  # fmt: skip
+    assert imageio_ffmpeg.count_frames_and_secs(str(path))[0] == 3

@@ -124,7 +124,7 @@ def render_video(
         "height": height, "quality": quality, "threaded": threaded,
         "nearest": min(p.distance for p in poses),  # the terrain is drawn for the closest view
     }  # fmt: skip
-    count = 1 if model is not None else workers or default_workers(n)
+    count = 1 if model is not None else min(n, workers or default_workers(n))
     with atomic_path(path) as tmp:
         if count == 1:
             render_block(job, 0, n, tmp, progress=progress)
