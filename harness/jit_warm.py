@@ -36,7 +36,6 @@ class Warmup:
 
     def __init__(self, proc: subprocess.Popen | None):
         self._proc = proc
-        self.started = time.perf_counter()
         self.waited_s = 0.0
 
     def wait(self, timeout: float = WAIT_S) -> bool:

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..figures.style import uav_color
 
-__all__ = ["blend", "label_overlay", "legend_overlay", "text_overlay"]
+__all__ = ["blend", "blend_labels", "label_overlay", "legend_overlay", "text_overlay"]
 
 
 @functools.lru_cache(maxsize=8)
@@ -86,4 +86,14 @@ def blend(img: np.ndarray, overlay: np.ndarray, x: int, y: int) -> np.ndarray:
     a = ov[..., 3:4].astype(np.float32) / 255.0
     region = img[y0:y1, x0:x1]
     region[:] = (region * (1 - a) + ov[..., :3] * a + 0.5).astype(np.uint8)
+    return img
+
+
+def blend_labels(img: np.ndarray, names, pixels: np.ndarray, size: int) -> np.ndarray:
+    """Each name's ``label_overlay`` with its bottom-left corner at its pixel (column, row) of
+    ``pixels`` (K, 2); NaN pixels (behind the camera) skipped."""
+    for name, (x, y) in zip(names, pixels, strict=True):
+        if np.isfinite(x) and np.isfinite(y):
+            sprite = label_overlay(name, size)
+            blend(img, sprite, int(x), int(y) - sprite.shape[0])
     return img

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..figures.style import uav_color
 from .camera import CameraPose, formation_pose, overview_pose
-from .overlays import blend, label_overlay
+from .overlays import blend_labels
 from .sky import SkyBands, hidden_bodies
 from .style import TERRAIN_FLAT_RGBA, RenderStyle
 from .terrain import pixel_size, terrain_box, terrain_fills_view
@@ -257,8 +257,7 @@ class SceneRenderer:
             self._sky.add(scene, self.width / self.height)
         pix = 2.0 * math.tan(math.radians(self.model.vis.global_.fovy) / 2) / self.height
         cam = pose.position
-        self._labels: list[tuple[str, np.ndarray]] = []
-        self._markers(p, v, cam, pix, self.style.labels if labels is None else labels)
+        names = self._markers(p, v, cam, pix, self.style.labels if labels is None else labels)
         if targets is not None:
             self._targets(np.asarray(targets, float), cam, pix)
         if flown:
@@ -271,13 +270,9 @@ class SceneRenderer:
                 rgba[3] = self.style.planned_alpha
                 self._polyline(pts, rgba, self.style.planned_px)
         img = self._renderer.render(out=out)
-        if self._labels:
-            size = max(10, round(self.height / 34))
-            at = self.project(np.array([q for _, q in self._labels]))
-            for (name, _), (x, y) in zip(self._labels, at, strict=True):
-                if np.isfinite(x) and np.isfinite(y):
-                    sprite = label_overlay(name, size)
-                    blend(img, sprite, int(x), int(y) - sprite.shape[0])
+        if names:
+            at = self.project(np.array([q for _, q in names]))
+            blend_labels(img, [n for n, _ in names], at, max(10, round(self.height / 34)))
         return img
 
     def project(self, points: np.ndarray) -> np.ndarray:
@@ -326,7 +321,9 @@ class SceneRenderer:
 
     def _markers(
         self, p: np.ndarray, v: np.ndarray, cam: np.ndarray, pix: float, labels: bool
-    ) -> None:
+    ) -> list[tuple[str, np.ndarray]]:
+        """Add the markers; return the names to blend after the render, beside which points."""
+        names: list[tuple[str, np.ndarray]] = []
         s = self.style
         sc = self._renderer.scene.camera[0]
         offset = np.asarray(sc.up, float) + 0.7 * np.cross(np.asarray(sc.forward, float), sc.up)
@@ -336,7 +333,7 @@ class SceneRenderer:
             scale = pix * max(float(np.linalg.norm(p[i] - cam)), 1.0)
             r = s.marker_px * scale
             if (g := self._new_geom()) is None:
-                return
+                return names
             mujoco.mjv_initGeom(g, _SPHERE, np.array([r, r, r]), p[i], _EYE, self._colors[i])
             self._flat(g)
             speed = float(np.linalg.norm(v[i]))
@@ -346,7 +343,8 @@ class SceneRenderer:
                 mujoco.mjv_connector(g, _ARROW, 0.35 * r, p[i], tip)
                 self._flat(g)
             if labels:  # beside the marker, not over it; blended after the render (overlays)
-                self._labels.append((str(name), p[i] + 1.3 * r * offset))
+                names.append((str(name), p[i] + 1.3 * r * offset))
+        return names
 
     @staticmethod
     def _flat(g) -> None:
