@@ -180,10 +180,10 @@ class PlannerParams:
     # lies within d_safe of an obstacle (planner.targets.band_targets); true folds whole arms
     # past weather cylinders and keeps moved targets target_margin away (targets.fold_arms)
     fold_arms: bool = False
-    # m, targets kept this far inside the box: room for a wingman's overshoot of its clamped
-    # target, so that it never meets the box's hard envelope (or the last resort's projection,
-    # planner.constraints) at the wall
-    box_margin: float = field(default=1.25, metadata={"ge": 0.0})
+    # m, targets kept this far inside the box (0: up to the wall; the clamp's rounding is the
+    # wingman's own stopping room, planner.targets.box_widths, and the planner's hard envelope
+    # brakes it at the wall). A margin moves every slot within it of the wall off its slot.
+    box_margin: float = field(default=0.0, metadata={"ge": 0.0})
 
     # Arm folding (planner.targets.fold_arms, Remark 1): an arm of the V that would cut into a
     # weather cylinder folds back toward the leader's wake, at most to fold_min_deg from the

@@ -43,10 +43,12 @@ from .loop_kernel import (
     _NSUB,
     _NTICKS,
     _STEP,
+    _SUB,
     A_WIDTH,
     CONTACT,
     DONE,
     END,
+    NONFINITE,
     mj_step_address,
     ncon_offset,
     run,
@@ -126,7 +128,8 @@ def warm(u: int = 1) -> None:
     outside the flight's loop)."""
     shapes = _shapes(u, 1, 1, 1, 2)
     arrays = _checked([np.zeros(shape) for shape in shapes], shapes)
-    run(*arrays, np.zeros(A_WIDTH, np.int64), 0, 0)  # kn = 0: returns at once
+    mj_in = tuple(np.zeros(n) for n in (7, 6, 0, 4, 6, 6))  # MjInputs.arrays' types
+    run(*arrays, mj_in, np.zeros(A_WIDTH, np.int64), 0, 0)  # kn = 0: returns at once
 
 
 _CALLBACKS = ("control", "passive", "act_bias", "act_dyn", "act_gain", "contactfilter",
@@ -150,7 +153,8 @@ class CompiledTick:
 
     fast: ``FastCascade``; est: ``Estimator`` or None; extra: ``Disturber`` or None; drag:
     ``RotorDrag`` or None; uavs: ``StateViews`` (MjData's views); stats: ``TickStats``;
-    crashes: ``CrashMonitor`` (its box, ``last_good`` and ``hold``); force: (U, 4) the rotors'
+    crashes: ``CrashMonitor`` (its box, ``last_good`` and ``hold``); inputs:
+    ``flight.mj_inputs.MjInputs`` (checked before each physics step); force: (U, 4) the rotors'
     ``MjData.actuator_force``; m, d: the flight's MjModel and MjData. Per chunk ``load(...)``
     with the chunk's references and the streams' draws, then ``fly(k0, kn, t0, dt)`` flies its
     ticks and their physics steps (``flight.loop_kernel.run``); at each log sample the truth
@@ -166,6 +170,7 @@ class CompiledTick:
         uavs,
         stats,
         crashes,
+        inputs,
         force,
         m,
         d,
@@ -237,7 +242,8 @@ class CompiledTick:
         a[_NTICKS], a[_NLOG], a[_NSUB] = n_ticks, n_log, n_sub
         a[_STEP], a[_M], a[_D], a[_NCON] = mj_step_address(), m._address, d._address, ncon_offset()
         self._md = m, d  # alive while the kernel holds their addresses
-        self._args = (*self._arrays, a)
+        self._args = (*self._arrays, inputs.arrays, a)
+        self.inputs, self._dt_phys = inputs, m.opt.timestep
         self.uavs, self.stats, self.crashes = uavs, stats, crashes
 
     def load(self, kn: int, spin=None, yaw_rate=None) -> None:
@@ -281,6 +287,12 @@ class CompiledTick:
                 crashes.contacts(self._md[1], t)
                 self.crashed(crashes.crashed)
                 phase = 1
+                continue
+            if event == NONFINITE:  # before physics step sub of tick j
+                sub = int(a[_SUB])
+                crashes.nonfinite_inputs(self.inputs, t + sub * self._dt_phys)
+                self.crashed(crashes.crashed)
+                phase = 3 + sub
                 continue
             if event & 2:  # the sample's state is not all well
                 np.copyto(uavs.cos_tilt, stats.r22[j])

@@ -1,7 +1,8 @@
 """Crash detection, per UAV, never hidden, and the freeze of a crashed UAV.
 
 Crashes: terrain contact (any contact: UAVs collide with nothing else), flip (tilt over 90 deg),
-non-finite state or control ("nan"), or leaving the world box grown by ``BOX_MARGIN``. From its
+non-finite state, control or any other input of a physics step ("nan", ``flight.mj_inputs``:
+looked at before every step), or leaving the world box grown by ``BOX_MARGIN``. From its
 crash on a UAV is frozen (its collisions off, its rotors stopped, its pose held at rest; the
 others fly on). Contacts are checked every control tick; flip, non-finite state and the box at
 every log sample.
@@ -87,3 +88,14 @@ class CrashMonitor:
     def nonfinite_ctrl(self, t: float) -> None:
         for i in np.flatnonzero(~np.all(np.isfinite(self.uavs.ctrl), axis=1)):
             self.crash(int(i), "nan", t)
+
+    def nonfinite_inputs(self, inputs, t: float) -> None:
+        """Before a physics step: every UAV owning a non-finite MjData input (``inputs``, a
+        ``flight.mj_inputs.MjInputs``) crashes ("nan") and is frozen at its last good pose, its
+        rotors' states, controls and applied forces zeroed, so that MuJoCo steps only finite
+        numbers."""
+        bad, _ = inputs.offenders()
+        for i in bad:
+            self.crash(int(i), "nan", t)
+            inputs.zero(int(i))
+        self.freeze()

@@ -14,7 +14,8 @@ physics steps in one compiled call (``flight.compiled``, numba: MuJoCo's C ``mj_
 from compiled code, Python entered once per chunk and at crash events); ``compiled=False``
 flies the numpy reference (``FastCascade`` and the plant's numpy objects, the reference (cubic
 Hermite of the plan, ``flight.reference``) and its feed-forward computed for a chunk of ticks
-at once, one ``mujoco.mj_step`` call a tick), the same flight to rounding (a test holds them
+at once, one ``mujoco.mj_step`` call a physics step, each after the check of its inputs,
+``flight.mj_inputs``), the same flight to rounding (a test holds them
 to 1e-9). Contacts (``d.ncon``, of the last physics step) are looked at every tick,
 everything else at the log samples.
 
@@ -48,6 +49,7 @@ from .control import make_law
 from .crashes import CrashMonitor
 from .disturbances import Disturber, is_disturbed, perturb_model
 from .fast_cascade import FastCascade
+from .mj_inputs import MjInputs
 from .plant import Estimator, RotorDrag, sensing_of
 from .record import Flight
 from .reference import check_plan, heading, hermite
@@ -133,7 +135,8 @@ def fly(
     xmat_of_quat(uavs.qpos, xmat)
     sensing = sensing_of(scenario)
 
-    dt_ctrl = n_sub * m.opt.timestep
+    dt_phys = m.opt.timestep
+    dt_ctrl = n_sub * dt_phys
     n_samples = math.floor((t_plan[-1] - t_plan[0]) / fp.log_dt + 1e-9) + 1
     n_ticks = (n_samples - 1) * n_log  # the last sample is taken at tick n_ticks
     t0 = float(t_plan[0])
@@ -145,6 +148,7 @@ def fly(
     force = d.actuator_force[a0 : a0 + 4 * u].reshape(u, 4)  # gain act + bias, force-limited
 
     crashes = CrashMonitor(m, uavs, idx, scenario.world)
+    inputs = MjInputs(m, d, idx)
     extra = Disturber(scenario, uavs, frame, dt_ctrl) if disturbed else None
     noisy = sensing.active
     est = None
@@ -188,6 +192,7 @@ def fly(
             uavs,
             stats,
             crashes,
+            inputs,
             force,
             m,
             d,
@@ -262,7 +267,10 @@ def fly(
                     drag.apply(extra.velocity if extra is not None else None, crashes.crashed)
                 if forced:
                     apply_force(uavs.qfrc, xmat, com)
-                step(m, d, n_sub)
+                for sub in range(n_sub):  # MuJoCo steps only finite inputs (flight.mj_inputs)
+                    if not inputs.finite():
+                        crashes.nonfinite_inputs(inputs, t0 + k * dt_ctrl + sub * dt_phys)
+                    step(m, d)
             stats.add(min(kn, n_ticks - k0))  # the last sample's tick is not flown
             _peaks(acc, k0, n_log, ref_a_peak)
         if progress is not None:

@@ -29,6 +29,7 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
+from .mj_inputs import MAXVAL
 from .tick_kernel import (
     _CHI,
     _CLO,
@@ -48,14 +49,24 @@ from .tick_kernel import (
     _clip,
 )
 
-__all__ = ["A_WIDTH", "CONTACT", "DONE", "END", "mj_step_address", "ncon_offset", "run"]
+__all__ = [
+    "A_WIDTH",
+    "CONTACT",
+    "DONE",
+    "END",
+    "NONFINITE",
+    "mj_step_address",
+    "ncon_offset",
+    "run",
+]
 
 # run's a (int64): the loop's integers.
-_KN, _K0, _NTICKS, _NLOG, _NSUB, _STEP, _M, _D, _NCON = range(9)
-A_WIDTH = 9
+_KN, _K0, _NTICKS, _NLOG, _NSUB, _STEP, _M, _D, _NCON, _SUB = range(10)
+A_WIDTH = 10
 # run's events (the low 3 bits of its result; the tick's index j above them): 1, 2, 3 are
-# _body's bits (a rotor ctrl not finite, the sample's state not all well).
-END, CONTACT, DONE = 0, 4, 5
+# _body's bits (a rotor ctrl not finite, the sample's state not all well); NONFINITE: before
+# physics step a[_SUB] of tick j, some input of the step is not finite (flight.mj_inputs).
+END, CONTACT, DONE, NONFINITE = 0, 4, 5, 6
 
 
 @intrinsic
@@ -186,21 +197,35 @@ def _reference(tp, pp, vp, prm, inp, lg, j, k, s, n_log):
                 lg[ip, i, _LREF + 9] = peak
 
 
+@njit(error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
+def _finite(arrays):
+    """Whether every entry of the 1-D arrays is finite and below MAXVAL in magnitude
+    (``flight.mj_inputs.MjInputs.finite``)."""
+    for x in arrays:
+        for i in range(x.shape[0]):
+            if not abs(x[i]) < MAXVAL:
+                return False
+    return True
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
 def run(
     qpos, qvel, ctrl, frc, inp, sbuf, st, ring, prm, lg, force, last_good, noise, gusts, hold,
-    tp, pp, vp, acc, a, j, phase,
+    tp, pp, vp, acc, mj_in, a, j, phase,
 ):  # fmt: skip
     """Fly ticks j, j + 1, ... of the chunk (tick k0 + j of the flight) until an event.
 
     ``_body``'s arrays, then hold (U, 7) (``CrashMonitor.hold``), the plan's t (N,), p and v
     (U, N, 3), acc (U, 3) (the tick statistics: clipped ticks, min R22, the chunk's largest
-    commanded thrust); a (int64): [kn (ticks in this chunk), k0, n_ticks,
+    commanded thrust), mj_in (the flat MjData arrays a physics step reads,
+    ``flight.mj_inputs.MjInputs.arrays``); a (int64): [kn (ticks in this chunk), k0, n_ticks,
     n_log, n_sub, mj_step's address, the mjModel's and the mjData's, ncon's offset in the
-    mjData]. phase: where tick j starts: 0 (the reference, the freeze, the contacts), 1 (the
-    tick), 2 (its statistics and the physics steps). Returns 8 j + the event: END (j = kn),
+    mjData, the physics step of a NONFINITE event]. phase: where tick j starts: 0 (the
+    reference, the freeze, the contacts), 1 (the tick), 2 (its statistics and the physics
+    steps), 3 + s (its physics steps from step s on). Returns 8 j + the event: END (j = kn),
     CONTACT (at phase 0 of j), 1-3 (``_body``'s bits, after the tick of j), DONE (tick j is
-    the flight's last, n_ticks: its sample logged, no physics after it).
+    the flight's last, n_ticks: its sample logged, no physics after it), NONFINITE (before
+    physics step a[_SUB] of tick j, an input is not finite: MuJoCo is never handed one).
     """
     u = qpos.shape[0]
     kn, k0, n_ticks, n_log, n_sub = a[_KN], a[_K0], a[_NTICKS], a[_NLOG], a[_NSUB]
@@ -227,7 +252,7 @@ def run(
                 return 8 * j + bad
         if k == n_ticks:
             return 8 * j + DONE
-        for i in range(u):  # TickStats.add: clipped, min R22, the chunk's top thrust
+        for i in range(u if phase <= 2 else 0):  # TickStats.add: clipped, min R22, top thrust
             clipped = False
             command = 0.0
             for c in range(4):
@@ -245,7 +270,10 @@ def run(
                 if command != command or top != top
                 else (command if command > top else top)
             )
-        for _ in range(n_sub):
+        for sub in range(phase - 3 if phase > 3 else 0, n_sub):
+            if not _finite(mj_in):
+                a[_SUB] = sub
+                return 8 * j + NONFINITE
             _mj_step(step, m, d)
         j += 1
         phase = 0

@@ -32,7 +32,15 @@ from terrain.scenario_world import world_of
 
 from .quadrotor import BUILTINS, Airframe, actuator_name, airframe, load_spec
 
-__all__ = ["UavIndex", "build_model", "build_spec", "finish_model", "hfield_arrays", "uav_index"]
+__all__ = [
+    "UavIndex",
+    "build_model",
+    "build_spec",
+    "finish_model",
+    "hfield_arrays",
+    "in_subtree",
+    "uav_index",
+]
 
 _TERRAIN_CONTYPE = 1  # terrain: contype 1, conaffinity 0
 _UAV_CONAFFINITY = 1  # quadrotor collision geoms: contype 0, conaffinity 1 (terrain only)
@@ -321,7 +329,7 @@ def uav_index(model: mujoco.MjModel, names, frame: Airframe) -> UavIndex:
         if min(ids) < 0:
             raise ValueError(f"UAV {name!r}: actuators {frame.actuators} not all in the model")
         acts.append(ids)
-        mine = np.flatnonzero(_in_subtree(model, b)[model.geom_bodyid])
+        mine = np.flatnonzero(in_subtree(model, b)[model.geom_bodyid])
         owner[mine] = i
         geoms.append(mine)
     return UavIndex(
@@ -334,7 +342,7 @@ def uav_index(model: mujoco.MjModel, names, frame: Airframe) -> UavIndex:
     )
 
 
-def _in_subtree(model: mujoco.MjModel, root: int) -> np.ndarray:
+def in_subtree(model: mujoco.MjModel, root: int) -> np.ndarray:
     """(nbody,) bool, bodies in the subtree of ``root``."""
     inside = np.zeros(model.nbody, bool)
     inside[root] = True

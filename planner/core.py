@@ -49,6 +49,7 @@ import numpy as np
 from contract.planning import Limits, PlannerParams, Remedies
 
 from . import fields, formation, targets
+from .constraints import envelope_brake
 from .dynamics import (
     HardBounds,
     additional_force,
@@ -280,6 +281,8 @@ def wingmen_references(s: LoopState, m: Mission, dt: float) -> WingmanTargets:
             band=m.params.d_safe,
             lo=space.lo,
             hi=space.hi,
+            speed=np.maximum(np.abs(s.v[1:]), np.abs(s.v[0])),  # the wingman's or its slot's
+            brake=envelope_brake(m.limits),
         )
         return WingmanTargets(target, raw, moved, s.fold)
     return WingmanTargets(raw, raw, np.zeros(raw.shape[0], bool), s.fold)

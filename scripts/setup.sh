@@ -28,8 +28,18 @@ fi
 if [ ! -x .venv/bin/python ]; then
   python3 -m venv .venv
 fi
-.venv/bin/python -m pip install -q --upgrade pip >/dev/null 2>&1 || true
-.venv/bin/python -m pip install -q -e ".${extras}"
+# the exact versions (and hashes) CI tests, from the lock; then the project itself, nothing more
+# (`bash scripts/lock.sh` refreshes the locks from pyproject.toml's ranges; UAVFORM_UNLOCKED=1
+# installs the newest releases the ranges allow instead, for trying a new MuJoCo or numba)
+lock=requirements/run.lock
+if [ -n "$extras" ]; then lock=requirements/test.lock; fi
+if [ -n "${UAVFORM_UNLOCKED:-}" ]; then
+  echo "setup: UAVFORM_UNLOCKED set: the newest releases pyproject.toml's ranges allow, not the lock"
+  .venv/bin/python -m pip install -q -e ".${extras}"
+else
+  .venv/bin/python -m pip install -q --require-hashes --no-deps -r "$lock"
+  .venv/bin/python -m pip install -q --no-deps --no-build-isolation -e .
+fi
 # numba's compile of the planner's and the flight's kernels into its cache (__pycache__ beside
 # them), once here rather than in the first run (about 9 s; a failure only defers it to that run)
 .venv/bin/python -m harness.jit_warm planner flight || echo "setup: numba's cache not warmed"

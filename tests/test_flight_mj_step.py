@@ -56,7 +56,9 @@ def test_the_same_warnings_are_counted():
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET  # as fly() does
     a, b = mujoco.MjData(m), mujoco.MjData(m)
     for d in (a, b):
-        d.qvel[0] = np.nan  # a non-finite velocity: mjWARN_BADQVEL, BADQACC, ...
+        # a huge but finite velocity (above mjMAXVAL): mjWARN_BADQVEL, with nothing non-finite
+        # handed to MuJoCo (some releases end the process on a NaN qvel with contacts)
+        d.qvel[0] = 1e11
     config = mujoco.MjLogConfig.get()
     to_file, config.logto_file = config.logto_file, False  # no MUJOCO_LOG.TXT here
     config.set()
@@ -66,10 +68,11 @@ def test_the_same_warnings_are_counted():
     finally:
         config.logto_file = to_file
         config.set()
-    bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
+    bad = int(mujoco.mjtWarning.mjWARN_BADQVEL)
     assert a.warning.number[bad] > 0
     np.testing.assert_array_equal(a.warning.number, b.warning.number)
-    assert np.isnan(b.qpos).any()  # the NaN shows; nothing was reset
+    np.testing.assert_array_equal(a.qpos, b.qpos)
+    assert b.qvel[0] > 1e10  # nothing was reset
 
 
 def test_ncon_is_read_where_ncon_offset_says():
