@@ -82,7 +82,7 @@ def constrain_step(
     first, measured from terrain + clearance). lo, hi (3,): the box.
     """
     a = clip_acceleration(a, limits.a_horizontal, limits.a_vertical)
-    brake = envelope_brake(limits)
+    brake = 0.5 * min(limits.a_horizontal, limits.a_vertical)
     v_new = v + dt * a
     v_top = np.hypot(limits.v_horizontal, limits.v_vertical)  # m/s, the fastest a UAV flies
     slack = v_top * v_top / (2.0 * brake) + 2.0 * v_top * dt  # m: envelopes farther are slack
@@ -98,12 +98,6 @@ def constrain_step(
         v_new = np.clip(v_new, -down, up)
     v_new = clip_velocity(v_new, limits.v_horizontal, limits.v_vertical)
     return clip_acceleration((v_new - v) / dt, limits.a_horizontal, limits.a_vertical)
-
-
-def envelope_brake(limits) -> float:
-    """m/s^2, the deceleration the hard envelopes (obstacles, the box) leave a UAV for stopping:
-    half its smaller acceleration limit (``planner.kernel_hard`` computes the same)."""
-    return 0.5 * min(limits.a_horizontal, limits.a_vertical)
 
 
 SAFETY_BAND = 10.0  # m: positions whose predicted gap exceeds floor + this are not re-queried

@@ -3,7 +3,7 @@
 One step k, for positions p (U, 3) and velocities v (U, 3) (row 0 the leader). Each remedy of
 ``method = "uavform"`` is a switch of ``[planner.remedies]`` (``contract.planning.Remedies``);
 with all of them off (``method = "paper"``) the step is the paper's method as printed
-(PAPER.md section 1, "As printed"):
+(docs/method.md, "As printed"):
 
 1. References r (U, 3) (``planner.steering``): the leader's is the mission target T, or (the
    ``guide_path`` remedy) a point running along the guide path (``planner.guide``); wingman
@@ -49,7 +49,6 @@ import numpy as np
 from contract.planning import Limits, PlannerParams, Remedies
 
 from . import fields, formation, targets
-from .constraints import envelope_brake
 from .dynamics import (
     HardBounds,
     additional_force,
@@ -137,7 +136,7 @@ class Mission:
             lo=lo + prm.box_margin,
             hi=hi - prm.box_margin,
         )
-        floor = 1.0 / math.sqrt(2.0 * prm.l_rep)  # A: the UAVs stay outside it (PAPER.md 1)
+        floor = 1.0 / math.sqrt(2.0 * prm.l_rep)  # A: the UAVs stay outside it (docs/method.md)
         return cls(
             params=prm,
             remedies=rem,
@@ -281,8 +280,6 @@ def wingmen_references(s: LoopState, m: Mission, dt: float) -> WingmanTargets:
             band=m.params.d_safe,
             lo=space.lo,
             hi=space.hi,
-            speed=np.maximum(np.abs(s.v[1:]), np.abs(s.v[0])),  # the wingman's or its slot's
-            brake=envelope_brake(m.limits),
         )
         return WingmanTargets(target, raw, moved, s.fold)
     return WingmanTargets(raw, raw, np.zeros(raw.shape[0], bool), s.fold)

@@ -82,11 +82,11 @@ def _magnitude(gap, k, l, d_safe, cap):
 # numba keys the cache of ``steps`` on this file alone: this digest of the other kernel files
 # (sha256 of kernel_geometry.py, kernel_hard.py and kernel_layout.py, in that order, its first
 # 16 hex digits) changes this file whenever they change (tests/test_compiled_planner.py checks it)
-SOURCES_DIGEST = "570213b06bbe2c31"
+SOURCES_DIGEST = "31766c39ff05d2b5"
 
 
 @njit(**INNER)
-def _references(prm, p, v, frame, lead, slot, zones, coef, grid, raw, wt, moved, ref):
+def _references(prm, p, frame, lead, slot, zones, coef, grid, raw, wt, moved, ref):
     """1. T*_i of Eq. 8 (raw), the wingmen's targets (wt, moved) and all references (ref)."""
     n_w = slot.shape[0]
     cp, sp = math.cos(frame[0]), math.sin(frame[0])
@@ -97,7 +97,7 @@ def _references(prm, p, v, frame, lead, slot, zones, coef, grid, raw, wt, moved,
         raw[w, 1] = p[0, 1] + (sx * (ct * sp) + sy * cp + sz * (-st * sp))
         raw[w, 2] = p[0, 2] + (sx * st + sy * 0.0 + sz * ct)
     if prm[RELOC] != 0.0:
-        band_targets(raw, wt, moved, zones, coef, grid, prm[CLEAR], prm[DSAFE], prm, v)
+        band_targets(raw, wt, moved, zones, coef, grid, prm[CLEAR], prm[DSAFE], prm)
     else:
         for w in range(n_w):
             moved[w] = 0.0
@@ -274,7 +274,7 @@ def steps(prm, ist, p, v, a, frame, lead, hist, gap, normal, at, supplied, due, 
     length = gs[gs.shape[0] - 1]
     k = ist[K_NEXT]
     while k < n_max:
-        _references(prm, p, v, frame, lead, slot, zones, coef, grid, raw, wt, moved, ref)
+        _references(prm, p, frame, lead, slot, zones, coef, grid, raw, wt, moved, ref)
         flags = _proximity(prm, p, gap, normal, at, supplied, due, zones, gaps, fresh, tmp)
         if flags < 0:
             ist[K_NEXT], ist[STATUS] = k, NEED_TERRAIN

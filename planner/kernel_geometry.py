@@ -20,12 +20,11 @@ import math
 
 from numba import njit
 
-from .kernel_layout import AH, AV, DT, INNER, LEASH, REFACC, SPLINE, THI, TLO, WAIT, WAITLAG
+from .kernel_layout import DT, INNER, LEASH, REFACC, SPLINE, THI, TLO, WAIT, WAITLAG
 
 ON_BOUNDARY = 1e-9  # terrain.zones._ON_BOUNDARY
 SOFT_WIDTH = 20.0  # planner.targets.SOFT_WIDTH
-STOP_ROOM = 0.75  # planner.targets.STOP_ROOM
-BOX_MIN_WIDTH = 0.25  # planner.targets.BOX_MIN_WIDTH
+BOX_SOFT_WIDTH = 6.0  # planner.targets.BOX_SOFT_WIDTH
 MOVED_TOL = 0.01  # planner.targets.MOVED_TOL
 GOLDEN = 2.399963229728653  # planner.fields._unit_or_default
 
@@ -175,11 +174,9 @@ def guide_at(gs, gc, gcap, gtan, gpts, spline, s, out):
 
 
 @njit(**INNER)
-def band_targets(raw, out, moved, zones, coef, grid, clearance, band, prm, v):
+def band_targets(raw, out, moved, zones, coef, grid, clearance, band, prm):
     """``planner.targets.band_targets``: the targets (W, 3) into out, moved (W,) 0/1; the box
-    less its margin is prm[TLO:TLO + 3], prm[THI:THI + 3] (``planner.kernel``'s layout), the
-    larger of each wingman's and the leader's speeds (v (U, 3)) sets the clamp's widths
-    (``targets.box_widths``)."""
+    less its margin is prm[TLO:TLO + 3], prm[THI:THI + 3] (``planner.kernel``'s layout)."""
     n_w = raw.shape[0]
     margin = max(band - SOFT_WIDTH, 0.0)
     n_z = zones.shape[0]
@@ -245,14 +242,11 @@ def band_targets(raw, out, moved, zones, coef, grid, clearance, band, prm, v):
         for w in range(n_w):
             ground = moved[w]
             out[w, 2] = ground + soft_floor(out[w, 2] - ground, 0.0, SOFT_WIDTH)
-    brake = 0.5 * min(prm[AH], prm[AV])  # planner.constraints.envelope_brake
     for w in range(n_w):  # the box (identity where far from it)
         d2 = 0.0
         for j in range(3):
-            s = max(abs(v[1 + w, j]), abs(v[0, j]))  # the wingman's speed or the leader's
-            width = max(BOX_MIN_WIDTH, STOP_ROOM * s * s / brake)
-            top = soft_ceiling(out[w, j], prm[THI + j], width)
-            out[w, j] = -soft_ceiling(-top, -prm[TLO + j], width)
+            top = soft_ceiling(out[w, j], prm[THI + j], BOX_SOFT_WIDTH)
+            out[w, j] = -soft_ceiling(-top, -prm[TLO + j], BOX_SOFT_WIDTH)
             d2 += (out[w, j] - raw[w, j]) ** 2
         moved[w] = 1.0 if math.sqrt(d2) > MOVED_TOL else 0.0
 

@@ -1,6 +1,6 @@
 """Where the wingmen are steered when their virtual targets fall in an obstacle (Remark 1).
 
-PAPER.md Remark 1: a virtual target T*_i = p_lead + R S_i can fall inside a zone or under the
+Chen et al. 2014, Remark 1: a virtual target T*_i = p_lead + R S_i can fall inside a zone or under the
 terrain; the paper lets repulsion fight attraction there. We move the target instead, always
 continuously (so its finite-difference velocity and acceleration, the wingman's feed-forward,
 stay bounded), and flag the wingman as under influence while its target is moved:
@@ -294,43 +294,27 @@ def band_targets(
     band: float,
     lo: np.ndarray,
     hi: np.ndarray,
-    speed: np.ndarray,
-    brake: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The targets of ``target_relocation`` (without ``[planner] fold_arms``): T*_i (W, 3) of
-    Eq. 8 moved only where the slot itself lies within ``band`` m (d_safe) of an obstacle, or
-    outside the box, or within what its wingman needs to stop at the box's wall.
+    Eq. 8 moved only where the slot itself lies within ``band`` m (d_safe) of an obstacle.
 
     Out of the domes radially, away from the weather cylinders' axes, above the terrain
     (all with ``soft_floor`` to a gap of band - SOFT_WIDTH, so a slot farther than ``band`` is
     not moved at all and a moved target returns to its slot as the slot clears), and into the
-    box less ``[planner] box_margin`` (lo, hi) with ``soft_ceiling``, whose half-width on each
-    axis is the wingman's stopping room (``box_widths``: speed (W, 3) m/s along that axis, the
-    larger of the wingman's and the leader's (which carries the slot: a width from the wingman's
-    speed alone would narrow as it brakes and stop the target short),
-    ``brake`` m/s^2 the deceleration the planner's hard envelope allows at the wall). A slot
-    farther inside than that room is not moved; one at the wall by 0.19 of the room. The steps
-    the harness excuses (a slot within d_safe of an obstacle, or outside the box) and those
-    stopping rooms are then the only steps where a wingman is steered elsewhere than to its
-    rigid slot. Returns (targets (W, 3), moved (W,)).
+    box less ``[planner] box_margin`` (lo, hi), with ``soft_ceiling`` of half-width
+    BOX_SOFT_WIDTH: a slot more than box_margin + BOX_SOFT_WIDTH inside the box is not
+    moved, one at the wall by about 1.5 m). The steps the harness excuses
+    (a slot within d_safe of an obstacle, or outside the box) are then the only steps where a
+    wingman is steered elsewhere than to its rigid slot. Returns (targets (W, 3), moved (W,)).
     """
     margin = max(band - SOFT_WIDTH, 0.0)
     out = zones.push_out_of_cylinders(zones.push_out_of_domes(raw, margin), margin)
     ground = surface_height(out[:, :2]) + clearance + margin
     if np.any(out[:, 2] - ground < SOFT_WIDTH):
         out[:, 2] = ground + soft_floor(out[:, 2] - ground, 0.0, SOFT_WIDTH)
-    width = box_widths(speed, brake)
-    if np.any(out - lo < width) or np.any(hi - out < width):
-        out = -soft_ceiling(-soft_ceiling(out, hi, width), -lo, width)
+    if np.any(out - lo < BOX_SOFT_WIDTH) or np.any(hi - out < BOX_SOFT_WIDTH):
+        out = -soft_ceiling(-soft_ceiling(out, hi, BOX_SOFT_WIDTH), -lo, BOX_SOFT_WIDTH)
     return out, np.linalg.norm(out - raw, axis=-1) > MOVED_TOL
-
-
-def box_widths(speed: np.ndarray, brake: float) -> np.ndarray:
-    """Half-widths (m) of the box's rounded clamp (``soft_ceiling``) for wingmen moving at
-    ``speed`` m/s along each axis: a target that enters it at that speed decelerates by at most
-    0.75 v^2 / w = ``brake`` (so it never asks for more than the planner's envelope at the wall
-    allows), never narrower than BOX_MIN_WIDTH."""
-    return np.maximum(BOX_MIN_WIDTH, STOP_ROOM * np.square(speed) / brake)
 
 
 def soft_ceiling(x, ceiling, width: float):
@@ -347,14 +331,12 @@ def soft_ceiling(x, ceiling, width: float):
     return np.where(x <= x0, x, blend)
 
 
-# The box's rounded clamp in band_targets (soft_ceiling) is as wide as the wingman's stopping
-# room: a target sliding into it at speed v decelerates by at most 0.75 v^2 / w, its jerk at
-# most 1.5 v^3 / w^2 (a plain clip would stop it in one step and the wingman would overshoot
-# into the box's wall), so w = STOP_ROOM v^2 / brake keeps that deceleration at brake; a slot
-# at the wall is moved by 0.1875 w, one farther inside than w not at all (the harness excuses
-# only slots outside the box)
-STOP_ROOM = 0.75
-BOX_MIN_WIDTH = 0.25  # m, the narrowest clamp (a wingman at rest at the wall)
+# m, half-width of the box's rounded clamp in band_targets (soft_ceiling): a target sliding
+# into it at the cruise speed of 5 m/s decelerates by at most 0.75 v^2 / w = 3.1 m/s^2 with a
+# jerk of at most 1.5 v^3 / w^2 = 5.2 m/s^3 (a plain clip would stop it in one step and the
+# wingman would overshoot into the box's wall), while a slot inside the box is moved by about
+# 1.5 m at most (the harness excuses only slots outside the box)
+BOX_SOFT_WIDTH = 6.0
 
 
 # m: a target moved by less is not counted as moved: float noise of the placement, and a tenth
