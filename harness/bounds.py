@@ -61,12 +61,49 @@ def _row(name, value, limit, ok, kind, why=None) -> dict[str, Any]:
 
 def _upper(name, value, limit, kind, slack=0.0, why=None) -> dict[str, Any]:
     ok = value is not None and value <= limit * (1.0 + slack)
-    return _row(name, value, limit, ok, kind, why)
+    return _row(name, value, limit, ok, kind, why or beyond(value, limit, "above"))
 
 
 def _lower(name, value, limit, kind, slack=0.0) -> dict[str, Any]:
     ok = value is not None and value >= limit * (1.0 - slack)
-    return _row(name, value, limit, ok, kind)
+    return _row(name, value, limit, ok, kind, beyond(value, limit, "below"))
+
+
+def beyond(value, limit, side: str) -> str:
+    """The plain reason of a failed row: the value against its limit."""
+    if value is None:
+        return "nothing to measure it on"
+    return f"{format_value(value)} is {side} the limit {format_value(limit)}"
+
+
+def _crashed(metrics: dict[str, Any]) -> str | None:
+    """Which UAVs crashed, when and why ("wingman2 at 0.9 s (nan)")."""
+    hits = [
+        f"{name} at {format_value(row['crash_time'])} s ({row['crash_reason']})"
+        for name, row in metrics.get("per_uav", {}).items()
+        if row.get("crash_time") is not None
+    ]
+    return "crashed: " + ", ".join(hits) if hits else None
+
+
+def row_values(row: dict[str, Any]) -> tuple[str, str]:
+    """A bounds row's value and limit as people read them (``format_value``); a formation
+    value that is missing because a wingman never formed reads "never formed"."""
+    never = row["value"] is None and "never formed" in row.get("why", "")
+    return format_value(row["value"], "never formed" if never else "none"), format_value(
+        row["limit"]
+    )
+
+
+def format_value(value: Any, missing: str = "none") -> str:
+    """A bounds-table value for people: 4 significant digits, ``missing`` for None."""
+    if value is None:
+        return missing
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
 
 
 def _formation_rows(scenario, metrics: dict[str, Any]) -> list[dict[str, Any]]:
@@ -123,7 +160,7 @@ def score_bounds(scenario, metrics: dict[str, Any]) -> list[dict[str, Any]]:
             "bound" if given is not None else "default bound",
         ),
         *_formation_rows(scenario, metrics),
-        _upper("crashes", metrics["crashes"], 0, "flight"),
+        _upper("crashes", metrics["crashes"], 0, "flight", why=_crashed(metrics)),
     ]
     for key, limit in (
         ("planned_v_horizontal_max", lim.v_horizontal),

@@ -13,6 +13,7 @@ import traceback
 from pathlib import Path
 
 from . import cli_compare, cli_export, cli_view
+from .bounds import row_values
 from .cli_guard import (
     OneLineParser,
     check_campaign_folder,
@@ -251,8 +252,13 @@ def _cmd_campaign(args, bars) -> int:
 
 
 def _cmd_bench(args, bars) -> int:
-    from .bench import report_text, run_bench
+    from .bench import SCRIPTS, report_text, run_bench
 
+    if not SCRIPTS.is_dir():  # an installed wheel: the benchmarks time the source's scenarios
+        raise _InputError(
+            f"the benchmarks ship with the source only ({SCRIPTS} is not here): run "
+            "uavform bench from a clone of the repository (bash scripts/setup.sh)"
+        )
     if args.out:
         check_out_file(args.out)
     # --out is written after each benchmark (atomically), and the JSON is printed whatever
@@ -269,11 +275,9 @@ def _print_bounds(out: Path, metrics: dict) -> int:
     """Print the bounds table and where the run is; the exit code its bounds give."""
     print(f"{'bound':<30} {'value':>12} {'limit':>10}  result")
     for row in metrics["bounds"]:
-        value = row["value"]
-        shown = f"{value:.3f}" if isinstance(value, float) else str(value)
-        print(
-            f"{row['name']:<30} {shown:>12} {row['limit']!s:>10}  {'pass' if row['pass'] else 'FAIL'}"
-        )
+        value, limit = row_values(row)
+        verdict = "pass" if row["pass"] else "FAIL" + (f": {row['why']}" if "why" in row else "")
+        print(f"{row['name']:<30} {value:>12} {limit:>10}  {verdict}")
     print(f"wrote {out}")
     return EXIT_OK if all(r["pass"] for r in metrics["bounds"]) else EXIT_BOUND_FAILED
 

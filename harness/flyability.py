@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from .bounds import has_obstacles
+from .bounds import beyond, has_obstacles
 
 __all__ = [
     "STABLE_ACCEL",
@@ -152,5 +152,8 @@ def flyability_bounds(scenario, metrics: dict[str, Any]) -> list[dict[str, Any]]
             ok = value is None or value <= limit  # None: no stable flight to score
         else:
             ok = value is not None and value <= limit
-        rows.append({"name": key, "value": value, "limit": limit, "pass": bool(ok), "kind": kind})
+        row = {"name": key, "value": value, "limit": limit, "pass": bool(ok), "kind": kind}
+        if not ok:
+            row["why"] = beyond(value, limit, "below" if key == "thrust_margin_min" else "above")
+        rows.append(row)
     return rows

@@ -8,15 +8,7 @@ from typing import Any
 
 from contract.atomic import save_text
 
-from .bounds import default_bounds
-
-
-def _fmt(value: Any) -> str:
-    if isinstance(value, bool) or value is None:
-        return str(value)
-    if isinstance(value, float):
-        return f"{value:.3f}"
-    return str(value)
+from .bounds import default_bounds, format_value, row_values
 
 
 def _paper_rows(scenario, m: dict[str, Any]) -> list[tuple[str, str, str]]:
@@ -36,7 +28,7 @@ def _paper_rows(scenario, m: dict[str, Any]) -> list[tuple[str, str, str]]:
             (
                 "formation error once formed (to the rigid Eq. 8 slot)",
                 "below 2 m (Fig. 13)",
-                f"{_fmt(m['formation_error_max'])} m planned, {_fmt(m['flown_formation_error_max'])} m flown",
+                f"{format_value(m['formation_error_max'])} m planned, {format_value(m['flown_formation_error_max'])} m flown",
             )
         )
         rows.append(
@@ -55,7 +47,7 @@ def _paper_rows(scenario, m: dict[str, Any]) -> list[tuple[str, str, str]]:
             (
                 "formation error to the rigid Eq. 8 slot, outside the geometric exclusions",
                 "below 8 m (Fig. 18)",
-                f"{_fmt(m['formation_error_max'])} m planned, {_fmt(m['flown_formation_error_max'])} m flown; "
+                f"{format_value(m['formation_error_max'])} m planned, {format_value(m['flown_formation_error_max'])} m flown; "
                 f"largest excused share {m['formation_excused_share']:.0%}",
             )
         )
@@ -171,13 +163,12 @@ def write_report(
         verdict = (
             "pass" if row["pass"] else "**FAIL**" + (f": {row['why']}" if "why" in row else "")
         )
-        lines.append(
-            f"| {row['name']} ({row['kind']}) | {_fmt(row['value'])} | {_fmt(row['limit'])} | "
-            f"{verdict} |"
-        )
+        value, limit = row_values(row)
+        lines.append(f"| {row['name']} ({row['kind']}) | {value} | {limit} | {verdict} |")
+    taken = ", ".join(f"`{key}` {format_value(v)}" for key, v in defaults.items())
     lines += [
         "",
-        f"Bounds the scenario leaves out take the paper's claims: {defaults}.",
+        f"Bounds the scenario leaves out take the paper's claims: {taken}.",
         "",
         "## The paper's results beside ours",
         "",
@@ -194,18 +185,18 @@ def write_report(
         "the scenario's `[formation]` (never the planner's own steering point). A wingman has "
         f"formed at the first time it stays within {b.formed_within:g} m of its slot for "
         f"{b.formed_hold:g} s; it is scored from the end of that hold, except on steps that "
-        f"geometry excuses (PAPER.md Remark 1): the slot or the wingman within {b.excuse_obstacle:g} m "
+        f"geometry excuses (Chen et al. 2014, Remark 1): the slot or the wingman within {b.excuse_obstacle:g} m "
         f"of the terrain's clearance floor or of a no-fly zone, within {uav_radius:g} m of another UAV, or the slot "
         "outside the box.",
         "",
         *(_excluded(m) or ["- (no wingmen)"]),
         "",
-        f"Planned: max {_fmt(m['formation_error_max'])} m, p95 {_fmt(m['formation_error_p95'])} m, "
-        f"rms {_fmt(m['formation_error_rms'])} m. Flown (the flown wingman against the flown "
-        f"leader and the planned frame): max {_fmt(m['flown_formation_error_max'])} m, p95 "
-        f"{_fmt(m['flown_formation_error_p95'])} m. Shape error (translation- and "
-        f"rotation-invariant, no exclusions, once all formed): {_fmt(m['formation_shape_error_max'])} m "
-        f"planned, {_fmt(m['flown_formation_shape_error_max'])} m flown.",
+        f"Planned: max {format_value(m['formation_error_max'])} m, p95 {format_value(m['formation_error_p95'])} m, "
+        f"rms {format_value(m['formation_error_rms'])} m. Flown (the flown wingman against the flown "
+        f"leader and the planned frame): max {format_value(m['flown_formation_error_max'])} m, p95 "
+        f"{format_value(m['flown_formation_error_p95'])} m. Shape error (translation- and "
+        f"rotation-invariant, no exclusions, once all formed): {format_value(m['formation_shape_error_max'])} m "
+        f"planned, {format_value(m['flown_formation_shape_error_max'])} m flown.",
         "",
         "## Per UAV",
         "",
@@ -220,10 +211,10 @@ def write_report(
         )
         lines.append(
             f"| {name} | {row['tracking_error_max']:.3f} | {row['tracking_error_rms']:.3f} | "
-            f"{_fmt(row.get('formation_error_max', '-'))} | "
-            f"{_fmt(row.get('flown_formation_error_max', '-'))} | "
-            f"{_fmt(row.get('formation_time', '-'))} | "
-            f"{_fmt(row.get('formation_excused_share', '-'))} | "
+            f"{format_value(row.get('formation_error_max', '-'))} | "
+            f"{format_value(row.get('flown_formation_error_max', '-'))} | "
+            f"{format_value(row.get('formation_time', '-'))} | "
+            f"{format_value(row.get('formation_excused_share', '-'))} | "
             f"{row['path_length']:.0f} | {crash} |"
         )
     lines += ["", "## Figures", ""]
