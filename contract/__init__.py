@@ -5,4 +5,10 @@ table: ``world``, ``planning``, ``flight``, ``scoring``), its reader (``read_sce
 checks only; the complete loader is ``harness.inputs.load_scenario``), the one error for bad
 input (``contract.errors.ScenarioError``) and atomic file writes (``contract.atomic``).
 Standard library and numpy only: every stage may import it, it imports no stage.
+
+Each key of a table is documented beside its field: the field's trailing comment, or else the
+comment lines right above it, written ``UNIT, meaning`` (``-``: no unit; ``fraction``, ``count``,
+``factor``, ``ratio``: a pure number). ``docs/scenario.md``, the reference of every key, is
+generated from them, the types, the defaults and the range metadata
+(``python scripts/scenario_reference.py``).
 """

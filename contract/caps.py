@@ -28,18 +28,25 @@ GIB = 1024**3
 class Caps:
     """``[caps]``: documented ceilings; raise one on purpose to run a bigger job."""
 
-    memory_gb: float = field(default=4.0, metadata={"gt": 0.0})  # GiB, estimated peak memory
-    uavs: int = field(default=64, metadata={"ge": 1})  # UAVs in one scenario
-    terrain_cells: int = field(default=16_000_000, metadata={"ge": 4})  # height-grid nodes
-    # (also the samples of a DEM file, read from its header before loading)
-    terrain_work: float = field(default=2.0e9, metadata={"gt": 0.0})  # peaks x grid nodes
-    plan_steps: float = field(default=5.0e7, metadata={"gt": 0.0})  # planner steps x UAVs
-    riccati_steps: float = field(default=1.0e6, metadata={"gt": 0.0})  # horizon / dt
-    guide_cells: float = field(default=2.0e7, metadata={"gt": 0.0})  # cells of the guide grid
-    flight_steps: float = field(default=2.0e9, metadata={"gt": 0.0})  # physics steps x UAVs
-    frames: int = field(default=100_000, metadata={"ge": 1})  # video frames (seconds x fps)
-    frame_pixels: int = field(default=3840 * 2160, metadata={"ge": 256})  # width x height
-    runs: int = field(default=100_000, metadata={"ge": 1})  # runs of one campaign
+    memory_gb: float = field(default=4.0, metadata={"gt": 0.0})  # GiB, the estimated peak memory
+    uavs: int = field(default=64, metadata={"ge": 1})  # count, UAVs in one scenario
+    # count, nodes of the height grid over the box (span / resolution + 1, squared), and the
+    # samples a DEM file's header may declare (read before the file is loaded)
+    terrain_cells: int = field(default=16_000_000, metadata={"ge": 4})
+    # count, peaks x grid nodes (the cost of summing the Gaussian peaks)
+    terrain_work: float = field(default=2.0e9, metadata={"gt": 0.0})
+    # count, planner steps x UAVs: (t_max / dt + 1) x U
+    plan_steps: float = field(default=5.0e7, metadata={"gt": 0.0})
+    # count, steps of the Riccati recursion: horizon / dt
+    riccati_steps: float = field(default=1.0e6, metadata={"gt": 0.0})
+    # count, cells of the guide path's 3-D grid (grid_xy, grid_z)
+    guide_cells: float = field(default=2.0e7, metadata={"gt": 0.0})
+    # count, physics steps x UAVs: t_max / physics_dt x U
+    flight_steps: float = field(default=2.0e9, metadata={"gt": 0.0})
+    frames: int = field(default=100_000, metadata={"ge": 1})  # count, frames of a video (s x fps)
+    # count, pixels of one video frame (width x height)
+    frame_pixels: int = field(default=3840 * 2160, metadata={"ge": 256})
+    runs: int = field(default=100_000, metadata={"ge": 1})  # count, runs of one campaign
 
 
 # Bytes each stage keeps per item (upper bounds, rounded up):

@@ -16,11 +16,17 @@ from .errors import ScenarioError
 class FlightParams:
     """``[flight]``: physics and control rates, the quadrotor model, the controller mode."""
 
-    quadrotor: str = "os4"  # a built-in parameter set ("os4", "os4_x"), or an MJCF path
+    # -, a built-in airframe ("os4", "os4_x"), or the path of an MJCF quadrotor (relative to the
+    # scenario's folder)
+    quadrotor: str = "os4"
     physics_dt: float = field(default=0.002, metadata={"gt": 0.0})  # s, MuJoCo timestep
-    control_dt: float = field(default=0.01, metadata={"gt": 0.0})  # s, controller period (100 Hz)
-    log_dt: float = field(default=0.1, metadata={"gt": 0.0})  # s, period of the flight.npz samples
-    controller: Literal["default", "paper"] = "default"  # see flight.control
+    # s, controller period (100 Hz); a whole multiple of physics_dt
+    control_dt: float = field(default=0.01, metadata={"gt": 0.0})
+    # s, period of the flight.npz samples; a whole multiple of control_dt
+    log_dt: float = field(default=0.1, metadata={"gt": 0.0})
+    # the outer loop (flight.control): "default" adds feed-forward, drag compensation and tilt
+    # bounds to the paper's cascaded PD (Eqs. 29-32); "paper": the equations as printed
+    controller: Literal["default", "paper"] = "default"
     yaw: Literal["zero", "velocity"] = "zero"  # yaw reference: 0, or along the horizontal velocity
     integral: bool = False  # default controller only: add a position integral (anti-windup)
     # "realistic": rotor lag, per-axis and rotor drag, sensing noise and latency (flight.plant);
@@ -43,21 +49,33 @@ class Disturbances:
     """
 
     wind: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m/s, steady wind, world ENU
-    gust_sigma: float = field(default=0.0, metadata={"ge": 0.0})  # m/s, rms of each gust axis
-    gust_length: float = field(default=200.0, metadata={"gt": 0.0})  # m, Dryden length scale
-    mass_error: float = field(default=0.0, metadata={"gt": -1.0})  # fraction, true = nominal*(1+e)
-    inertia_error: float = field(default=0.0, metadata={"gt": -1.0})  # fraction
-    thrust_error: float = field(default=0.0, metadata={"gt": -1.0})  # fraction of b (and d)
+    # m/s, rms of each gust axis (Dryden)
+    gust_sigma: float = field(default=0.0, metadata={"ge": 0.0})
+    gust_length: float = field(default=200.0, metadata={"gt": 0.0})  # m, the gusts' length scale
+    # fraction, error e of the true mass: true = nominal * (1 + e); the controller keeps nominal
+    mass_error: float = field(default=0.0, metadata={"gt": -1.0})
+    # fraction, error of the true inertia, as mass_error
+    inertia_error: float = field(default=0.0, metadata={"gt": -1.0})
+    # fraction, error of the true rotors' gain (thrust b and drag torque d), as mass_error
+    thrust_error: float = field(default=0.0, metadata={"gt": -1.0})
     # Sensing: white noise (std, per axis, each control tick) on the state the controller reads,
     # and the age of the position and velocity it reads. None: the plant's default
     # (flight.plant.sensing_of: RTK-GNSS and a tactical-grade IMU on the realistic plant, exact
     # on the ideal one).
-    noise_position: float | None = field(default=None, metadata={"ge": 0.0})  # m
-    noise_velocity: float | None = field(default=None, metadata={"ge": 0.0})  # m/s
-    noise_attitude: float | None = field(default=None, metadata={"ge": 0.0})  # rad
-    noise_rate: float | None = field(default=None, metadata={"ge": 0.0})  # rad/s, body rates
-    latency: float | None = field(default=None, metadata={"ge": 0.0})  # s, of position, velocity
-    start_jitter: float = field(default=0.0, metadata={"ge": 0.0})  # m, std of start offsets
+
+    # m, std of the position noise (per axis, each control tick); None: the plant's level
+    noise_position: float | None = field(default=None, metadata={"ge": 0.0})
+    # m/s, std of the velocity noise; None: the plant's level
+    noise_velocity: float | None = field(default=None, metadata={"ge": 0.0})
+    # rad, std of the attitude (Euler angles) noise; None: the plant's level
+    noise_attitude: float | None = field(default=None, metadata={"ge": 0.0})
+    # rad/s, std of the body rates' noise; None: the plant's level
+    noise_rate: float | None = field(default=None, metadata={"ge": 0.0})
+    # s, age of the position and velocity read (rounded to whole control periods); None: the
+    # plant's level
+    latency: float | None = field(default=None, metadata={"ge": 0.0})
+    # m, std per axis of a random offset of each start (drawn from the seed)
+    start_jitter: float = field(default=0.0, metadata={"ge": 0.0})
 
 
 # The ranges of [campaign], by the Disturbances field each one draws (see CampaignParams).
@@ -77,20 +95,32 @@ class CampaignParams:
     one more range does not change the values drawn for the others.
     """
 
-    wind_speed: _Range = field(default=None, metadata={"ge": 0.0, "range": True})  # m/s
-    # deg, the direction the wind blows towards, counter-clockwise from east (ENU)
+    # m/s, [low, high] of the steady wind's horizontal speed
+    wind_speed: _Range = field(default=None, metadata={"ge": 0.0, "range": True})
+    # deg, [low, high] of the direction the wind blows towards, counter-clockwise from east (ENU);
+    # read with wind_speed only
     wind_direction: tuple[float, float] = field(default=(0.0, 360.0), metadata={"range": True})
-    gust_sigma: _Range = field(default=None, metadata={"ge": 0.0, "range": True})  # m/s
-    mass_error: _Range = field(default=None, metadata={"gt": -1.0, "range": True})  # fraction
-    inertia_error: _Range = field(default=None, metadata={"gt": -1.0, "range": True})  # fraction
-    thrust_error: _Range = field(default=None, metadata={"gt": -1.0, "range": True})  # fraction
-    noise_position: _Range = field(default=None, metadata={"ge": 0.0, "range": True})  # m
-    noise_velocity: _Range = field(default=None, metadata={"ge": 0.0, "range": True})  # m/s
-    noise_attitude: _Range = field(default=None, metadata={"ge": 0.0, "range": True})  # rad
-    noise_rate: _Range = field(default=None, metadata={"ge": 0.0, "range": True})  # rad/s
-    latency: _Range = field(default=None, metadata={"ge": 0.0, "range": True})  # s
-    start_jitter: _Range = field(default=None, metadata={"ge": 0.0, "range": True})  # m
-    timeout: float = field(default=1800.0, metadata={"gt": 0.0})  # s of wall time per run
+    # m/s, [low, high] of [disturbances] gust_sigma
+    gust_sigma: _Range = field(default=None, metadata={"ge": 0.0, "range": True})
+    # fraction, [low, high] of [disturbances] mass_error
+    mass_error: _Range = field(default=None, metadata={"gt": -1.0, "range": True})
+    # fraction, [low, high] of [disturbances] inertia_error
+    inertia_error: _Range = field(default=None, metadata={"gt": -1.0, "range": True})
+    # fraction, [low, high] of [disturbances] thrust_error
+    thrust_error: _Range = field(default=None, metadata={"gt": -1.0, "range": True})
+    # m, [low, high] of [disturbances] noise_position
+    noise_position: _Range = field(default=None, metadata={"ge": 0.0, "range": True})
+    # m/s, [low, high] of [disturbances] noise_velocity
+    noise_velocity: _Range = field(default=None, metadata={"ge": 0.0, "range": True})
+    # rad, [low, high] of [disturbances] noise_attitude
+    noise_attitude: _Range = field(default=None, metadata={"ge": 0.0, "range": True})
+    # rad/s, [low, high] of [disturbances] noise_rate
+    noise_rate: _Range = field(default=None, metadata={"ge": 0.0, "range": True})
+    # s, [low, high] of [disturbances] latency
+    latency: _Range = field(default=None, metadata={"ge": 0.0, "range": True})
+    # m, [low, high] of [disturbances] start_jitter
+    start_jitter: _Range = field(default=None, metadata={"ge": 0.0, "range": True})
+    timeout: float = field(default=1800.0, metadata={"gt": 0.0})  # s, wall time allowed per run
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -1,7 +1,8 @@
 """Parameters of the planner: the ``[formation]``, ``[limits]`` and ``[planner]`` tables.
 
 Pure data, validated once by the scenario loader (``contract.scenario``): field metadata states
-the range checks ("gt", "ge", "le", "ordered"). The coefficients are those of PAPER.md section 1.
+the range checks ("gt", "ge", "le", "ordered"). The coefficients are those of the method of
+Chen et al. 2014: its potential fields (Sec. 2.1) and its optimal control (Eqs. 3, 9-26).
 """
 
 from __future__ import annotations
@@ -15,26 +16,34 @@ from typing import Literal
 class FormationSpec:
     """``[formation]``: slots of the wingmen in the leader's virtual velocity frame.
 
-    Frame of the slots: x forward along the leader's velocity, y left, z up (PAPER.md Eqs. 5-8).
+    Frame of the slots: x forward along the leader's velocity, y left, z up (Chen et al. 2014,
+    Eqs. 5-8).
     "herringbone": the V of the paper's Fig. 2, wingmen alternating left and right arms, each
     arm ``spacing`` apart, the arms ``angle_deg`` apart. "custom": ``slots`` given explicitly.
     """
 
-    shape: Literal["herringbone", "custom"] = "herringbone"
-    spacing: float = field(default=200.0, metadata={"gt": 0.0})  # m between neighbours on an arm
-    angle_deg: float = field(default=120.0, metadata={"gt": 0.0, "lt": 180.0})  # deg, apex angle
-    slots: tuple[tuple[float, float, float], ...] | None = None  # m, body-frame offsets (custom)
+    shape: Literal["herringbone", "custom"] = "herringbone"  # the paper's V, or slots as given
+    # m, the distance between neighbours on an arm of the V
+    spacing: float = field(default=200.0, metadata={"gt": 0.0})
+    # deg, the angle between the V's arms
+    angle_deg: float = field(default=120.0, metadata={"gt": 0.0, "lt": 180.0})
+    # m, one [x, y, z] offset from the leader per wingman, in slot order, in the slot frame;
+    # shape = "custom" only (and needed there)
+    slots: tuple[tuple[float, float, float], ...] | None = None
 
 
 @dataclass(frozen=True)
 class Limits:
     """``[limits]``: performance bounds of every UAV (paper Sec. 6.1, 7.1)."""
 
-    v_horizontal: float = field(default=10.0, metadata={"gt": 0.0})  # m/s
-    v_vertical: float = field(default=5.0, metadata={"gt": 0.0})  # m/s
-    a_horizontal: float = field(default=10.0, metadata={"gt": 0.0})  # m/s^2
-    a_vertical: float = field(default=10.0, metadata={"gt": 0.0})  # m/s^2
-    separation: float = field(default=20.0, metadata={"gt": 0.0})  # m, inter-UAV safe radius
+    v_horizontal: float = field(default=10.0, metadata={"gt": 0.0})  # m/s, largest horiz. speed
+    v_vertical: float = field(default=5.0, metadata={"gt": 0.0})  # m/s, largest vertical speed
+    # m/s^2, largest horizontal acceleration
+    a_horizontal: float = field(default=10.0, metadata={"gt": 0.0})
+    # m/s^2, largest vertical acceleration
+    a_vertical: float = field(default=10.0, metadata={"gt": 0.0})
+    # m, the inter-UAV safe radius: no two UAVs closer, once they have been this far apart
+    separation: float = field(default=20.0, metadata={"gt": 0.0})
 
 
 @dataclass(frozen=True)
@@ -42,8 +51,8 @@ class Remedies:
     """``[planner.remedies]``: the additions of ``method = "uavform"`` to the paper's method.
 
     Each is a switch (true: on). With every one off, ``uavform`` plans exactly what
-    ``method = "paper"`` plans (PAPER.md section 1, "As printed"); ``method = "paper"`` ignores
-    this table. What each one replaces:
+    ``method = "paper"`` plans (Chen et al. 2014 as printed); ``method = "paper"`` ignores
+    this table. Every default but ``frame_smoothing`` is on. What each one replaces:
 
     - ``guide_path``: the leader is attracted to a point running along a global guide path
       (``planner.guide``, the dead-zone remedy) instead of straight to the target T.
@@ -68,8 +77,6 @@ class Remedies:
       leader's velocity (held below ``frame_speed_min``) as Eqs. 5-8 have it. Off by default:
       the guide path is smooth and slows in turns (``turn_slowdown``), so the rigid frame of
       Eqs. 5-8 is flyable, and it is the frame the harness scores against.
-
-    Every default but ``frame_smoothing`` is on.
     """
 
     guide_path: bool = True
@@ -95,7 +102,7 @@ class Remedies:
 
 @dataclass(frozen=True)
 class PlannerParams:
-    """``[planner]``: time step and the field and cost coefficients (PAPER.md section 1).
+    """``[planner]``: time step and the field and cost coefficients (Chen et al. 2014).
 
     Groups: the point-mass model (Eq. 1), the potential fields (Sec. 2.1), the cost and the
     Riccati horizon (Eqs. 3, 9-26), the smoothness of the command, the mission logic (cruise,
@@ -106,48 +113,67 @@ class PlannerParams:
     ``planner``, each with the reason for its value.
     """
 
-    # "paper": the method as printed (PAPER.md section 1, "As printed"), nothing added;
-    # "uavform": the paper's method with the remedies switched on in [planner.remedies].
+    # "paper": the method as printed in Chen et al. 2014, nothing added; "uavform": the paper's
+    # method with the remedies switched on in [planner.remedies]
     method: Literal["paper", "uavform"] = "uavform"
-    remedies: Remedies = field(default_factory=Remedies)
+    remedies: Remedies = field(default_factory=Remedies)  # the switches, read by "uavform" only
+
     # The lengths below are those of a formation whose separation is REFERENCE_SEPARATION
     # (20 m, the paper's): the planner multiplies each by length_scale (SCALED says which and
-    # how; the field strengths follow, so the peak forces stay the same). None: [limits]
-    # separation / 20 m, so a 300 m world with 5 m separation gets a quarter of every range.
-    # 1: the values as written.
+    # how; the field strengths follow, so the peak forces stay the same).
+
+    # factor, multiplies the planner's lengths (SCALED: d_safe, d_att, grid_xy, ...; the field
+    # strengths follow); None: [limits] separation / 20 m, so a 300 m world with 5 m separation
+    # gets a quarter of every range; 1: the values as written
     length_scale: float | None = field(default=None, metadata={"gt": 0.0})
-    dt: float = field(default=0.1, metadata={"gt": 0.0})  # s, planner time step
-    t_max: float = field(default=4000.0, metadata={"gt": 0.0})  # s, give up (failure) after this
+    dt: float = field(default=0.1, metadata={"gt": 0.0})  # s, planner time step; at most t_max
+    # s, the plan fails if not done by then
+    t_max: float = field(default=4000.0, metadata={"gt": 0.0})
 
     # Point-mass model, Eq. 1: a = q + u - kz v.
-    kz: float = field(default=0.02, metadata={"ge": 0.0})  # 1/s, drag coefficient
+    kz: float = field(default=0.02, metadata={"ge": 0.0})  # 1/s, the drag coefficient kz of Eq. 1
 
     # Repulsion of terrain and zones (Sec. 2.1): F = 2 k_rep l_rep d exp(-l_rep d^2) along the
     # outward normal, d the gap to the obstacle (to terrain + clearance for the terrain), acting
     # for d < d_safe. Peak at A = 1/sqrt(2 l_rep) = 20 m, of 0.607 k_rep / A = 8 m/s^2.
-    k_rep: float = field(default=264.0, metadata={"gt": 0.0})  # m^2/s^2, k_phi
-    l_rep: float = field(default=1.25e-3, metadata={"gt": 0.0})  # 1/m^2, l_phi
-    d_safe: float = field(default=80.0, metadata={"gt": 0.0})  # m, range of the repulsion
+
+    # m^2/s^2, strength of the obstacles' repulsion (k_phi)
+    k_rep: float = field(default=264.0, metadata={"gt": 0.0})
+    # 1/m^2, decay of the obstacles' repulsion (l_phi)
+    l_rep: float = field(default=1.25e-3, metadata={"gt": 0.0})
+    # m, range of the obstacles' repulsion
+    d_safe: float = field(default=80.0, metadata={"gt": 0.0})
 
     # Inter-UAV repulsion (Sec. 3.3), on wingmen only, same form in the gap d = |p_i - p_j| -
     # separation, acting for d < d_safe_uav. Peak at A = 10 m, of 8 m/s^2.
-    k_rep_uav: float = field(default=132.0, metadata={"gt": 0.0})  # m^2/s^2
-    l_rep_uav: float = field(default=5.0e-3, metadata={"gt": 0.0})  # 1/m^2
-    d_safe_uav: float = field(default=40.0, metadata={"gt": 0.0})  # m, beyond the separation
+
+    # m^2/s^2, strength of the inter-UAV repulsion
+    k_rep_uav: float = field(default=132.0, metadata={"gt": 0.0})
+    # 1/m^2, decay of the inter-UAV repulsion
+    l_rep_uav: float = field(default=5.0e-3, metadata={"gt": 0.0})
+    # m, range of the inter-UAV repulsion, beyond the separation
+    d_safe_uav: float = field(default=40.0, metadata={"gt": 0.0})
 
     # Attraction: F = 2 k_att (T - p) within d_att of the target, constant magnitude
-    # 2 k_att d_att (conic) outside it (our choice; PAPER.md section 1). With the Riccati gain
-    # a far UAV closes in at about d_att / horizon = 8 m/s (riccati.approach_speed).
-    k_att: float = field(default=2.0e-3, metadata={"gt": 0.0})  # 1/s^2, k_y
-    d_att: float = field(default=80.0, metadata={"gt": 0.0})  # m, quadratic-to-conic radius
+    # 2 k_att d_att (conic) outside it (our choice: the paper's formula is garbled). With the
+    # Riccati gain a far UAV closes in at about d_att / horizon = 8 m/s (riccati.approach_speed).
+
+    # 1/s^2, strength of the attraction (k_y)
+    k_att: float = field(default=2.0e-3, metadata={"gt": 0.0})
+    # m, the attraction's quadratic-to-conic radius
+    d_att: float = field(default=80.0, metadata={"gt": 0.0})
 
     # Cost of Eq. 3 and its Riccati solution (Eqs. 9-26): receding horizon of `horizon` seconds
     # with the terminal condition p(n) = target (hard, as a terminal weight), G frozen. Only
     # beta / alpha matters: the larger, the gentler the additional force (more APF-like).
-    alpha: float = field(default=1.0, metadata={"gt": 0.0})  # 1/m^2, weight of |p(k+1) - p(k)|^2
-    beta: float = field(default=0.05, metadata={"gt": 0.0})  # s^4/m^2, weight of |u(k)|^2
-    horizon: float = field(default=10.0, metadata={"gt": 0.0})  # s, Riccati horizon n dt
-    u_max: float = field(default=2.5, metadata={"gt": 0.0})  # m/s^2, per-axis bound (Eq. 24)
+
+    # 1/m^2, cost weight of |p(k+1) - p(k)|^2
+    alpha: float = field(default=1.0, metadata={"gt": 0.0})
+    beta: float = field(default=0.05, metadata={"gt": 0.0})  # s^4/m^2, cost weight of |u(k)|^2
+    # s, the Riccati horizon n dt of the frozen gain (frozen_gain)
+    horizon: float = field(default=10.0, metadata={"gt": 0.0})
+    # m/s^2, per-axis bound of the additional control force (Eq. 24)
+    u_max: float = field(default=2.5, metadata={"gt": 0.0})
     # s, the receding horizon of the paper's state-dependent gain (no frozen_gain): long enough
     # that its first gain no longer changes (doubling it moves the gain by < 0.2 % for every
     # G; tests/test_gain_schedule.py), with P(n)^-1 = 0 at its end (planner.gain_schedule)
@@ -157,63 +183,92 @@ class PlannerParams:
     # (planner.steering.reference_motion): the speed approaches a limit exponentially instead
     # of hitting the hard clip; the finite-difference acceleration of the references is
     # low-passed (0: not filtered).
-    jerk_max: float = field(default=5.0, metadata={"gt": 0.0})  # m/s^3, per axis, on the command
-    speed_tau: float = field(default=1.0, metadata={"gt": 0.0})  # s, approach to a speed limit
-    ff_tau: float = field(default=0.3, metadata={"ge": 0.0})  # s, low-pass of the references' acc.
+
+    # m/s^3, per-axis bound of the command's rate of change (jerk_bound)
+    jerk_max: float = field(default=5.0, metadata={"gt": 0.0})
+    # s, time constant of the speed's approach to its limit (speed_governor)
+    speed_tau: float = field(default=1.0, metadata={"gt": 0.0})
+    # s, time constant of the low-pass on the references' acceleration (feed_forward; 0: none)
+    ff_tau: float = field(default=0.3, metadata={"ge": 0.0})
 
     # Mission logic: the leader's reference runs along the guide path at a fraction of the
     # limits, slows while it lags or while a wingman is behind its slot, and stops at T.
-    cruise_fraction: float = field(default=0.5, metadata={"gt": 0.0, "le": 1.0})  # of the limits
-    ref_accel: float = field(default=0.1, metadata={"gt": 0.0})  # m/s^2, the reference's dv/dt
-    leash: float = field(default=15.0, metadata={"gt": 0.0})  # m, leader lag that halts its ref
-    wait_lag: float = field(default=150.0, metadata={"gt": 0.0})  # m, wingman lag that halts it
-    frame_speed_min: float = field(default=1.0, metadata={"gt": 0.0})  # m/s, at-rest blend speed
-    frame_accel: float = field(default=2.0e-4, metadata={"gt": 0.0})  # rad/s^2, frame ang. accel
-    # rad/s, the frame's rate never exceeds this (a small formation's bound; a large one's is
-    # set by its slots' extra speed, planner.formation.frame_rate_max)
+
+    # fraction, the leader's reference cruises at this share of the speed limits
+    cruise_fraction: float = field(default=0.5, metadata={"gt": 0.0, "le": 1.0})
+    # m/s^2, how fast the leader's reference changes its speed
+    ref_accel: float = field(default=0.1, metadata={"gt": 0.0})
+    # m, the leader's own lag behind its reference: from half of it the reference slows, at it
+    # the reference halts (formation_wait)
+    leash: float = field(default=15.0, metadata={"gt": 0.0})
+    # m, the farthest wingman's lag behind its slot: from half of it the leader's reference
+    # slows, at it the reference halts (formation_wait)
+    wait_lag: float = field(default=150.0, metadata={"gt": 0.0})
+    # m/s, below this leader speed the slot frame holds its last direction (frame_smoothing:
+    # blends in the guide path's tangent)
+    frame_speed_min: float = field(default=1.0, metadata={"gt": 0.0})
+    # rad/s^2, the slot frame's largest angular acceleration (frame_smoothing)
+    frame_accel: float = field(default=2.0e-4, metadata={"gt": 0.0})
+    # rad/s, the slot frame's rate never exceeds this (frame_smoothing; a small formation's
+    # bound, a large one's is set by its slots' extra speed, planner.formation.frame_rate_max)
     frame_rate_cap: float = field(default=0.2, metadata={"gt": 0.0})
-    frame_tau: float = field(default=20.0, metadata={"gt": 0.0})  # s, frame's final approach
+    # s, frame's final approach (smoothing)
+    frame_tau: float = field(default=20.0, metadata={"gt": 0.0})
     # m, how far moved virtual targets keep from zones and above terrain + clearance: d_safe +
     # the 20 m of planner.targets.soft_floor, so a wingman at its target feels no repulsion
     target_margin: float = field(default=100.0, metadata={"ge": 0.0})
-    # the relocation of target_relocation: false (default) moves a target only while its slot
+    # -, the relocation of target_relocation: false (default) moves a target only while its slot
     # lies within d_safe of an obstacle (planner.targets.band_targets); true folds whole arms
     # past weather cylinders and keeps moved targets target_margin away (targets.fold_arms)
     fold_arms: bool = False
-    # m, targets kept this far inside the box (0: up to the wall; the clamp's rounding is the
-    # wingman's own stopping room, planner.targets.box_widths, and the planner's hard envelope
-    # brakes it at the wall). A margin moves every slot within it of the wall off its slot.
-    box_margin: float = field(default=0.0, metadata={"ge": 0.0})
+    # m, targets kept this far inside the box: room for a wingman's overshoot of its clamped
+    # target, so that it never meets the box's hard envelope (or the last resort's projection,
+    # planner.constraints) at the wall
+    box_margin: float = field(default=1.25, metadata={"ge": 0.0})
 
     # Arm folding (planner.targets.fold_arms, Remark 1): an arm of the V that would cut into a
     # weather cylinder folds back toward the leader's wake, at most to fold_min_deg from the
     # backward axis (negative: past it, onto the other side; the default is 30 deg short of
     # the herringbone's other arm), following with a critically damped second-order response
     # of bandwidth fold_omega whose outermost slot moves with at most fold_speed, fold_accel.
-    fold_omega: float = field(default=0.5, metadata={"gt": 0.0})  # rad/s
-    fold_speed: float = field(default=4.0, metadata={"gt": 0.0})  # m/s
-    fold_accel: float = field(default=0.5, metadata={"gt": 0.0})  # m/s^2
-    fold_min_deg: float = field(default=-30.0, metadata={"ge": -90.0, "lt": 90.0})  # deg
+
+    # rad/s, bandwidth of an arm's fold (fold_arms)
+    fold_omega: float = field(default=0.5, metadata={"gt": 0.0})
+    # m/s, top speed of a folding arm's outermost slot (fold_arms)
+    fold_speed: float = field(default=4.0, metadata={"gt": 0.0})
+    # m/s^2, top acceleration of a folding arm's outermost slot (fold_arms)
+    fold_accel: float = field(default=0.5, metadata={"gt": 0.0})
+    # deg, the farthest an arm folds, from the backward axis (negative: past it; fold_arms)
+    fold_min_deg: float = field(default=-30.0, metadata={"ge": -90.0, "lt": 90.0})
 
     # Global guide path (planner.guide): Dijkstra on a 3-D grid, then string pulling; the
     # margin is halved until a path exists (narrow passages).
-    grid_xy: float = field(default=50.0, metadata={"gt": 0.0})  # m, horizontal cell
-    grid_z: float = field(default=25.0, metadata={"gt": 0.0})  # m, vertical cell
-    # m, its gap to obstacles; None: d_safe + the formation's reach (its largest slot distance),
-    # so that the whole rigid formation passes clear of the repulsion bands where there is room
+
+    # m, the guide grid's horizontal cell
+    grid_xy: float = field(default=50.0, metadata={"gt": 0.0})
+    grid_z: float = field(default=25.0, metadata={"gt": 0.0})  # m, the guide grid's vertical cell
+    # m, the guide path's gap to obstacles; None: d_safe + the formation's reach (its largest
+    # slot distance), so that the whole rigid formation passes clear of the repulsion bands
+    # where there is room
     guide_margin: float | None = field(default=None, metadata={"ge": 0.0})
-    # slow the leader's reference in the guide path's turns so that the outermost slot of the
+    # -, slow the leader's reference in the guide path's turns so that the outermost slot of the
     # rigid formation stays within 80 % of the speed limits (planner.guide.turn_cap)
     turn_slowdown: bool = True
-    guide_radius: float = field(default=300.0, metadata={"gt": 0.0})  # m, arcs at its corners
+    # m, radius of the arcs at the guide path's corners
+    guide_radius: float = field(default=300.0, metadata={"gt": 0.0})
 
     # Ends of the mission.
-    settle_speed: float = field(default=0.05, metadata={"gt": 0.0})  # m/s, "at rest"
-    arrive_tol: float = field(default=1.0, metadata={"gt": 0.0})  # m, leader at the target
-    # the planner's own "in its slot" test (Plan.formed_time; the harness scores with its own
-    # [bounds] formed_within and formed_hold instead)
-    settle_tol: float = field(default=0.1, metadata={"gt": 0.0})  # m, wingman at its target
-    settle_hold: float = field(default=20.0, metadata={"ge": 0.0})  # s, ... staying there
+
+    # m/s, the plan ends once the leader has arrived and every UAV is slower than this
+    settle_speed: float = field(default=0.05, metadata={"gt": 0.0})
+    arrive_tol: float = field(default=1.0, metadata={"gt": 0.0})  # m, the leader arrives this close
+    # The planner's own "in its slot" test (Plan.formed_time; the harness scores with its own
+    # [bounds] formed_within and formed_hold instead).
+
+    # m, a wingman is in its slot this close to its target (Plan.formed_time)
+    settle_tol: float = field(default=0.1, metadata={"gt": 0.0})
+    # s, ... for this long (Plan.formed_time)
+    settle_hold: float = field(default=20.0, metadata={"ge": 0.0})
 
     def at_scale(self, limits: Limits) -> PlannerParams:
         """These parameters with the lengths of SCALED multiplied by ``length_scale`` (None:

@@ -9,9 +9,11 @@ This is the schema and the checks that need nothing but the keys (types, ranges,
 rules, the flight's rate ratios, safe UAV names, every length of the geometry at most
 ``MAX_LENGTH``, a target apart from the leader's start). The file itself must be a regular file
 of at most ``MAX_SCENARIO_BYTES`` (a FIFO or a device is refused, never read); a UTF-8
-byte-order mark is ignored. The checks that need the terrain built (a start under the clearance floor, a target
-inside a zone) come after it, in ``harness.inputs.load_scenario``, which is what users call
-(``uavform.load_scenario``). The world a scenario flies over is ``terrain.world_of(scenario)``.
+byte-order mark is ignored. The checks that need the terrain built (a start under the
+clearance floor, a target inside a zone) come after it, in ``harness.inputs.load_scenario``,
+which is what users call (``uavform.load_scenario``). The world a scenario flies over is
+``terrain.world_of(scenario)``. Every key is documented in ``docs/scenario.md``, generated
+from these dataclasses by ``scripts/scenario_reference.py``.
 """
 
 from __future__ import annotations
@@ -45,26 +47,34 @@ __all__ = ["UAV", "Scenario", "Target", "parse_scenario", "read_scenario", "scen
 class UAV:
     """``[[uav]]``: one vehicle; the first listed is the leader."""
 
+    # -, a letter, then up to 31 letters, digits, "_" or "-"; unique among the UAVs
     name: str
-    start: tuple[float, float, float]  # m, world ENU
+    # m, [east, north, up] in the box, at least [terrain] clearance above the terrain and
+    # outside every zone
+    start: tuple[float, float, float]
 
 
 @dataclass(frozen=True)
 class Target:
     """``[target]``: the mission target of the group (the leader's goal)."""
 
-    position: tuple[float, float, float]  # m, world ENU
+    # m, [east, north, up] in the box, at least [planner] d_safe (scaled) above terrain +
+    # clearance and from every zone, farther than [planner] arrive_tol from the leader's start
+    position: tuple[float, float, float]
 
 
 @dataclass(frozen=True)
 class Scenario:
     """One mission, completely. Field names are the scenario file's keys."""
 
-    name: str
+    # -, the mission's name (any text without control characters; the run folder's name)
+    name: str = field(metadata={"doc_default": "the file's name without its extension"})
     world: WorldBox
     uav: tuple[UAV, ...]
     target: Target
-    seed: int = 0
+    # -, every random draw derives from it (seeded peaks, gusts, noise, start jitter; run
+    # i of a campaign uses seed + i)
+    seed: int = field(default=0, metadata={"ge": 0})
     terrain: TerrainSpec = field(default_factory=TerrainSpec)
     zones: tuple[Zone, ...] = ()
     formation: FormationSpec = field(default_factory=FormationSpec)
@@ -77,6 +87,7 @@ class Scenario:
     caps: Caps = field(default_factory=Caps)
     # Where relative paths (terrain file, quadrotor MJCF) are resolved; not a scenario key.
     base_dir: str = field(default=".", metadata={"internal": True})
+    # The file the scenario was read from, for messages; not a scenario key.
     source: str = field(default="<memory>", metadata={"internal": True})
 
     @property
@@ -204,7 +215,8 @@ def parse_scenario(
                 from_table(item, v, f"[[{name}]] #{i + 1}") for i, v in enumerate(value)
             )
         elif name in ("name", "seed"):
-            meta = {"ge": 0} if name == "seed" else None  # numpy's SeedSequence needs >= 0
+            # numpy's SeedSequence needs >= 0 (the range of the field's metadata)
+            meta = {"ge": 0} if name == "seed" else None
             kwargs[name] = convert(int if name == "seed" else str, value, name, meta)
         else:
             kwargs[name] = from_table(_HINTS[name], value, f"[{name}]")

@@ -1,4 +1,4 @@
-"""The formation's slots S_i, as the ``[formation]`` table defines them (PAPER.md section 2).
+"""The formation's slots S_i, as ``[formation]`` defines them (Chen et al. 2014, Eqs. 5-8).
 
 One definition, read by the planner (to steer) and by the harness (to judge): it is the
 contract's geometry, not anything a planner decides. Frame of the slots (the virtual velocity

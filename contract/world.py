@@ -16,24 +16,25 @@ class GeoOrigin:
 
     x, y of the frame are the azimuthal equidistant projection about (lat, lon) (east and north,
     metres, see ``terrain.geo``); z is the height in ``datum`` minus ``alt``. ``datum`` names
-    the vertical datum of the heights (a raster's own, recorded when the raster says it; ""
+    the vertical datum of the heights (a raster's own, recorded when the raster says it; absent
     when unknown: heights as the DEM stores them).
     """
 
     lat: float = field(metadata={"ge": -90.0, "le": 90.0})  # deg, WGS84 latitude
     lon: float = field(metadata={"ge": -180.0, "le": 180.0})  # deg, WGS84 longitude
     alt: float = 0.0  # m, the height of z = 0 in the vertical datum
-    datum: str | None = None  # the heights' vertical datum, e.g. "EGM96 height"; None: unknown
+    # -, the heights' vertical datum, e.g. "EGM96 height"; None: unknown (heights as stored)
+    datum: str | None = None
 
 
 @dataclass(frozen=True)
 class WorldBox:
     """The planning box; leaving it is a planner failure."""
 
-    x: tuple[float, float] = field(metadata={"ordered": True})  # m, [min, max] east
-    y: tuple[float, float] = field(metadata={"ordered": True})  # m, [min, max] north
-    z: tuple[float, float] = field(metadata={"ordered": True})  # m, [min, max] up
-    # The frame's place on the Earth; None: not geo-referenced (a raster terrain then puts it at
+    x: tuple[float, float] = field(metadata={"ordered": True})  # m, the box's [min, max] east
+    y: tuple[float, float] = field(metadata={"ordered": True})  # m, the box's [min, max] north
+    z: tuple[float, float] = field(metadata={"ordered": True})  # m, the box's [min, max] up
+    # the frame's place on the Earth; None: not geo-referenced (a raster terrain then puts it at
     # the south-west corner of the raster, or of its window, at alt 0: see terrain.raster)
     origin: GeoOrigin | None = None
 
@@ -50,9 +51,9 @@ class WorldBox:
 class Peak:
     """One Gaussian bump: height * exp(-((x - x0)^2 + (y - y0)^2) / (2 sigma^2))."""
 
-    x: float  # m, centre east
-    y: float  # m, centre north
-    height: float  # m, may be negative (a valley)
+    x: float  # m, the bump's centre, east
+    y: float  # m, the bump's centre, north
+    height: float  # m, the bump's height above base (negative: a valley)
     sigma: float = field(metadata={"gt": 0.0})  # m, standard deviation of the bump
 
 
@@ -69,25 +70,32 @@ class TerrainSpec:
     nearest valid neighbour unless more than ``nodata_max`` of the window's cells are nodata.
     """
 
+    # the surface: a plane at base, Gaussian peaks on it, or heights read from path
     kind: Literal["flat", "peaks", "file"] = "flat"
-    resolution: float = field(default=25.0, metadata={"gt": 0.0})  # m between height samples
+    # m, the spacing of the height grid's samples; at most half the box's shorter side
+    resolution: float = field(default=25.0, metadata={"gt": 0.0})
     clearance: float = field(
         default=30.0, metadata={"ge": 0.0}
     )  # m, lowest allowed height above the surface
     base: float = 0.0  # m, the height of the flat surface / the plane the peaks stand on
-    peaks: tuple[Peak, ...] | None = None  # explicit bumps (kind = "peaks")
-    count: int = field(default=12, metadata={"ge": 0})  # number of seeded bumps
-    height: tuple[float, float] = field(default=(200.0, 900.0), metadata={"ordered": True})  # m
+    # the bumps, listed (kind = "peaks" only); None: count bumps drawn from the seed
+    peaks: tuple[Peak, ...] | None = None
+    count: int = field(default=12, metadata={"ge": 0})  # count, bumps drawn when peaks is absent
+    # m, [low, high] of the drawn bumps' heights (drawn uniformly)
+    height: tuple[float, float] = field(default=(200.0, 900.0), metadata={"ordered": True})
+    # m, [low, high] of the drawn bumps' sigmas (drawn uniformly)
     sigma: tuple[float, float] = field(
         default=(150.0, 500.0), metadata={"ordered": True, "gt": 0.0}
-    )  # m
-    path: str | None = None  # kind = "file": .npy or raster path, against the scenario's folder
-    # kind = "file", a raster: [col_off, row_off, width, height] in pixels (rasterio's Window;
-    # row 0 is the raster's first row, its north edge for a north-up raster); None: all of it
+    )
+    # -, kind = "file" only (and needed there): a .npy or raster file, relative to the scenario's
+    # folder
+    path: str | None = None
+    # px, kind = "file", a raster: the part read, [col_off, row_off, width, height] (rasterio's
+    # Window; row 0 is the raster's first row, its north edge for a north-up raster); None: all
     window: tuple[int, int, int, int] | None = field(default=None, metadata={"ge": 0})
-    nodata_max: float = field(
-        default=0.05, metadata={"ge": 0.0, "le": 1.0}
-    )  # share of nodata cells in the window above which a raster is refused
+    # fraction, the share of the window's cells that may be nodata (filled from their nearest
+    # valid cell); a raster with more is refused
+    nodata_max: float = field(default=0.05, metadata={"ge": 0.0, "le": 1.0})
 
 
 @dataclass(frozen=True)
@@ -98,9 +106,8 @@ class Zone:
     "weather": a vertical cylinder of ``radius`` around ``center`` from z[0] to z[1].
     """
 
-    kind: Literal["radar", "weather"]
-    center: tuple[float, float]  # m, (x, y)
-    radius: float = field(metadata={"gt": 0.0})  # m
-    z: tuple[float, float] | None = field(
-        default=None, metadata={"ordered": True}
-    )  # m, weather only
+    kind: Literal["radar", "weather"]  # a dome standing on the terrain, or a cylinder
+    center: tuple[float, float]  # m, [east, north] of the dome's or the cylinder's axis
+    radius: float = field(metadata={"gt": 0.0})  # m, radius of the dome or the cylinder
+    # m, [bottom, top] of a weather cylinder (needed there; a radar dome takes none)
+    z: tuple[float, float] | None = field(default=None, metadata={"ordered": True})
