@@ -1,4 +1,4 @@
-"""flight: the plans flown in MuJoCo (PAPER.md section 3).
+"""flight: the plans flown in MuJoCo (Chen et al. 2014, Sec. 5).
 
 ``flight.loop.fly(scenario, plan) -> Flight``: the reference (cubic Hermite of the plan,
 ``flight.reference``), the cascaded PD controllers (``flight.control``) and the Eq. 28 mixer

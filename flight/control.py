@@ -1,4 +1,4 @@
-"""The cascaded controllers of PAPER.md section 3 (Eqs. 29-32): the control law and its gains.
+"""The cascaded controllers of Chen et al. 2014, Sec. 5 (Eqs. 29-32): the control law and its gains.
 
 ``make_law`` turns an airframe and a mode into a ``ControlLaw`` (every gain and bound the tick
 needs); ``flight.cascade.cascade`` is one tick written plainly (the reference implementation) and

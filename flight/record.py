@@ -1,4 +1,4 @@
-"""The logged flight (SPEC.md ``flight.npz``): what ``flight.loop.fly`` returns and saves."""
+"""The logged flight (``flight.npz``, docs/commands.md): what ``flight.loop.fly`` returns and saves."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ __all__ = ["Flight"]
 
 @dataclass(frozen=True, eq=False)
 class Flight:
-    """The logged flight, every log_dt, UAV axis first (SPEC.md ``flight.npz``), and what the
+    """The logged flight, every log_dt, UAV axis first (``flight.npz``), and what the
     loop accumulated at the control rate (the fields after crash_reason)."""
 
     t: np.ndarray  # (M,) s

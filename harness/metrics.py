@@ -176,7 +176,7 @@ def formation_metrics(scenario, j: Judgement, names, prefix: str, bound: float):
 
 
 def compute_metrics(scenario, plan, flight) -> dict[str, Any]:
-    """Every metric of SPEC.md plus per-UAV breakdowns and the bounds table."""
+    """Every metric (docs/scoring.md) plus per-UAV breakdowns and the bounds table."""
     names = list(plan.names)
     world = world_of(scenario)
     track = tracking_errors(flight)

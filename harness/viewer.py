@@ -155,7 +155,7 @@ def _free_joints(model, qadr) -> list[int]:
 
 
 def _extend_view(model, scenario) -> None:
-    """Clip planes for a kilometre-wide scene (MUJOCO_NOTES: znear/zfar scale with extent)."""
+    """Clip planes for a kilometre-wide scene (MuJoCo scales znear/zfar with the extent)."""
     w = scenario.world
     extent = float(model.stat.extent) or 1.0
     model.vis.map.znear = 0.5 / extent

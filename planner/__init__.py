@@ -1,4 +1,4 @@
-"""The paper's planner (PAPER.md sections 1-2): NumPy/SciPy, never MuJoCo.
+"""The paper's planner (Chen et al. 2014, Secs. 2-4): NumPy/SciPy, never MuJoCo.
 
 ``plan(scenario) -> Plan`` (``planner.api``); ``planner.core.run`` is the loop of named steps
 (``steering``, ``dynamics``, ``formation``, ``riccati``, ``constraints``), the reference of its

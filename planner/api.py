@@ -1,6 +1,6 @@
 """The planner's public API: ``plan(scenario) -> Plan``, ``Plan.save``/``Plan.load``.
 
-``plan`` runs the built-in planner of ``[planner] method`` (PAPER.md sections 1-2): every UAV a
+``plan`` runs the built-in planner of ``[planner] method`` (Chen et al. 2014, Secs. 2-4): every UAV a
 point mass (Eq. 1) under the potential fields and the Riccati additional force, the wingmen
 steered to their virtual targets on the leader's virtual velocity rigid body (Eqs. 5-8);
 ``"paper"`` as printed, ``"uavform"`` with the remedies of ``[planner.remedies]`` (the leader
@@ -38,9 +38,9 @@ class PlanningError(RuntimeError):
 class Plan:
     """Planned trajectories of U UAVs, sampled uniformly at ``dt``. World ENU, SI units.
 
-    ``target`` holds the point each UAV was steered to at each step, as SPEC.md fixes it: the
+    ``target`` holds the point each UAV was steered to at each step, as ``plan.npz`` defines it: the
     mission target T for the leader; for wingman i its virtual target T*_i(k) (moved out of
-    obstacles and into the box where it fell outside, PAPER.md Remark 1). The leader's own
+    obstacles and into the box where it fell outside, the paper's Remark 1). The leader's own
     moving reference on the global guide path (the dead-zone remedy, ``planner.guide``), which
     ends at T, is kept apart in ``guide``.
     """
@@ -133,7 +133,7 @@ def plan(scenario, *, progress=None, world=None) -> Plan:
         raise PlanningError(_message_at(names[i], trace.t[k], trace.p[i, k], "left the world box"))
     target = np.array(trace.target, dtype=float)
     guide = None if trace.guide is None else target[0].copy()
-    target[0] = np.asarray(scenario.target.position, dtype=float)  # SPEC.md: T for the leader
+    target[0] = np.asarray(scenario.target.position, dtype=float)  # plan.npz: T for the leader
     return Plan(
         t=trace.t,
         names=tuple(names),

@@ -41,7 +41,7 @@ class HardBounds:
 
     world: object  # terrain.world.World, for the exact checks of the last resort
     clearance: float  # m, above the terrain
-    floor: float  # m, the least gap to an obstacle: A = 1/sqrt(2 l_rep) (PAPER.md sec. 1)
+    floor: float  # m, the least gap to an obstacle: A = 1/sqrt(2 l_rep) (paper Sec. 2.1)
     lo: np.ndarray  # (3,) m, the world box
     hi: np.ndarray  # (3,) m
 
@@ -110,7 +110,7 @@ def additional_force(
 def scheduled_force(
     q: np.ndarray, e: np.ndarray, w: np.ndarray, jacobian, n: int, params: PlannerParams
 ) -> np.ndarray:
-    """u (U, 3) m/s^2: the additional force as printed (PAPER.md section 1, "As printed").
+    """u (U, 3) m/s^2: the additional force as printed (docs/method.md, "As printed").
 
     G(k) = q / e per axis (Eq. 11, ``gain_schedule.state_map``) for the whole potential force
     q (U, 3) m/s^2 at the errors e = p - T (U, 3) m; ``jacobian``: a callable giving the force's

@@ -1,4 +1,4 @@
-"""The artificial potential fields of PAPER.md section 1 (paper Sec. 2.1, 3.3).
+"""The artificial potential fields of Chen et al. 2014 (Sec. 2.1, 3.3).
 
 Repulsion, phi(d) = k exp(-l d^2), force magnitude |F| = 2 k l |d| exp(-l d^2) along the
 outward normal of the nearest obstacle point, acting only for gaps d < d_safe. Its peak is at

@@ -1,4 +1,4 @@
-"""The formation of PAPER.md section 2: slots, the virtual velocity rigid body, virtual targets.
+"""The formation of Chen et al. 2014, Sec. 3: slots, the virtual velocity rigid body, virtual targets.
 
 Slot frame (the virtual velocity rigid body, Eqs. 5-7): x forward along the leader's velocity,
 y left (horizontal: no roll), z up, built from the yaw psi and the inclination theta of the

@@ -1,6 +1,6 @@
 """The paper's additional control force as printed: G(k) of Eq. 11 recomputed every step.
 
-PAPER.md section 1, "As printed": the whole potential force q (attraction and repulsion) is
+As printed (docs/method.md): the whole potential force q (attraction and repulsion) is
 written as a state-dependent linear map of the error e = p - T, per axis,
 
     q_j(k) = G_j(k) e_j(k),   G_j(k) = q_j(k) / e_j(k)                         (Eqs. 10-11)

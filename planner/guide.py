@@ -1,6 +1,6 @@
 """The global guide path: our remedy for the APF's dead zone (local minima).
 
-**Remedy, in short (quoted by the README).** The leader is not attracted straight to the mission
+**Remedy, in short (quoted in docs/method.md).** The leader is not attracted straight to the mission
 target T. It is attracted to a reference point that moves along a *guide path*, computed once
 before the flight: Dijkstra's shortest path on a 3-D grid of the box whose free cells keep the
 terrain clearance and the zones at a margin, then shortened by line-of-sight string pulling
@@ -11,7 +11,7 @@ of a collision-free path that reaches T. Why this remedy rather than a tangentia
 force: those are heuristics that only postpone the trap (they can circle inside a U-shaped
 obstacle) and make the path longer, whereas a global path removes the local minima by
 construction, and because it is a near-shortest path the leader's path stays close to the
-shortest collision-free one (PAPER.md section 4's dead-zone claim, measured here).
+shortest collision-free one (the paper's dead-zone claim, Sec. 7.2, measured here).
 
 Frame: world ENU, metres. Pure numpy/scipy; the world is a ``terrain.world.World``.
 """

@@ -1,4 +1,4 @@
-"""The additional control force: the optimal-control solution of PAPER.md section 1 (Eqs. 9-26).
+"""The additional control force: the optimal-control solution of Chen et al. 2014, Sec. 4 (Eqs. 9-26).
 
 The model (Eq. 1 with the potential force written as q = G p, Eq. 11, relative to the target):
 

@@ -24,8 +24,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = [ROOT / "scenarios" / "complex.toml", ROOT / "scenarios" / "simple.toml"]
-AIM_STEP_US = 40.0  # us a step (issue 14: 10x the numpy loop's 0.40 ms)
-AIM_SHARE = 0.2  # % of the simulated mission, CPU, JIT included (issue 14)
+AIM_STEP_US = 40.0  # us a step (the aim: 10x the numpy loop's 0.40 ms)
+AIM_SHARE = 0.2  # % of the simulated mission, CPU, JIT included (the aim)
 _JIT_PROBE = (
     "import time; t0 = time.perf_counter(); from planner import compiled; s = compiled.warm(); "
     "print(s, time.perf_counter() - t0)"

@@ -2,7 +2,7 @@
 
 In one process, side by side: ms per frame of ``SceneRenderer.frame`` at the video's default
 size for four renderers open together and taking turns frame by frame: the renderer before
-issue 14 (the full 221 x 181 terrain, paths at even strides), the full terrain with simplified
+the video's decimation (the full 221 x 181 terrain, paths at even strides), the full terrain with simplified
 paths, the terrain decimated for the video's nearest camera distance (the default) and no
 terrain (the heightfield hidden); the H.264 writer's cost per frame (fed frames already
 rendered); and ``render_video`` end to end, the default against the reference (full terrain,
@@ -198,7 +198,7 @@ def measure(
         scenario,
         flight,
         {
-            # before issue 14: the full grid, even-stride paths
+            # the renderer before the decimation: the full grid, even-stride paths
             "frame_ms_reference": {"model": full},
             "frame_ms_terrain_full": {"model": full, "terrain_distance": distance},
             "frame_ms_terrain": {"terrain_distance": distance},

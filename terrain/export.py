@@ -1,6 +1,6 @@
 """Export of the world: the arrays of a MuJoCo height field, and a triangle mesh (.glb, .stl).
 
-MuJoCo's height field (MUJOCO_NOTES.md): world height = geom z + size[2] * data, data in
+MuJoCo's height field: world height = geom z + size[2] * data, data in
 [0, 1], row 0 at the lowest y, columns along x; heights given through the spec are renormalised
 by the compiler with their own min and max, so the data here span [0, 1] exactly and the
 renormalisation changes nothing. No MuJoCo import here: ``mjcf/`` builds the model.

@@ -1,7 +1,7 @@
 """The compiled paths against their references on the complex mission, end to end: the numba
 planner loop (``planner.core.COMPILED``) and the numba flight loop (``flight.loop.COMPILED``)
 give the same plan, the same flight and every harness metric the same as the numpy references
-(issue 14: "the same scenario gives the same metrics with the compiled paths")."""
+(the aim: "the same scenario gives the same metrics with the compiled paths")."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The formation geometry (planner.formation, PAPER.md section 2, Eqs. 5-8)."""
+"""The formation geometry (planner.formation, Chen et al. 2014, Sec. 3, Eqs. 5-8)."""
 
 from __future__ import annotations
 

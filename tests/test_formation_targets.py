@@ -1,4 +1,4 @@
-"""Virtual targets moved out of obstacles (planner.targets, PAPER.md Remark 1)."""
+"""Virtual targets moved out of obstacles (planner.targets, the paper's Remark 1)."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Hostile quadrotor models: ``uavform plan`` and ``uavform run`` refuse them in the same way,
 in one line naming ``[flight] quadrotor``, before any planning step and writing nothing.
 
-The model check itself is ``mjcf.checks.check_model`` (issue 12), called from
+The model check itself is ``mjcf.checks.check_model``, called from
 ``harness.inputs.load_scenario``; these cases are skipped until it exists.
 """
 
@@ -14,7 +14,7 @@ from test_hostile import BASE, _no_work, _refused
 
 from mjcf.quadrotor import ASSETS
 
-pytest.importorskip("mjcf.checks", reason="the custom-model check (issue 12) is not merged yet")
+pytest.importorskip("mjcf.checks", reason="the custom-model check is not merged yet")
 
 __all__ = ["_no_work"]  # the autouse fixture that replaces the planner and the flight
 

@@ -1,4 +1,4 @@
-"""The house rules of ARCHITECTURE.md, checked on the source: arrows run one way, no circles.
+"""The house rules (docs/development.md), checked on the source: arrows run one way, no circles.
 
 The pipeline, each stage importing only the stages to its left (lazy imports inside functions
 count too):
@@ -19,7 +19,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 STAGES = ("contract", "terrain", "planner", "mjcf", "flight", "harness", "uavform")
 NO_MUJOCO = ("contract", "terrain", "planner")
-MAX_LINES = 400  # ARCHITECTURE.md: files stay small (under about 400 lines)
+MAX_LINES = 400  # docs/development.md: files stay small (under about 400 lines)
 
 
 def _module_name(path: Path) -> str:

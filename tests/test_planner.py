@@ -1,4 +1,4 @@
-"""The planner end to end on the paper's scenarios (planner.api, PAPER.md sections 1, 2, 4).
+"""The planner end to end on the paper's scenarios (planner.api, Chen et al. 2014, Secs. 2-4, 6-7).
 
 Tolerances are the issue's "done when" bounds; the measured values are far inside them.
 """
@@ -143,7 +143,7 @@ def test_plan_round_trips_through_npz(simple, tmp_path):
     back = Plan.load(path)
     assert back.names == pl.names and back.reached == pl.reached
     assert back.provenance == pl.provenance and back.provenance["planner"] == "uavform"
-    # SPEC.md: the leader's target row is the mission target T itself.
+    # plan.npz: the leader's target row is the mission target T itself.
     assert np.all(back.target[0] == np.asarray(simple[0].target.position))
     assert np.allclose(back.guide[-1], simple[0].target.position, atol=1e-6)
     for key in ("t", "p", "v", "a", "target", "influence", "formed_time", "guide"):

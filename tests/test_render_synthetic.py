@@ -1,4 +1,4 @@
-"""Synthetic run data of the shapes of SPEC.md, with known errors, for the figure, render and
+"""Synthetic run data of the shapes of a run folder's files, with known errors, for the figure, render and
 video tests (and a throwaway MuJoCo scene standing in for ``mjcf.scene.build_model``).
 
 The world: a 3 x 3 km box over two Gaussian hills, a radar dome and a weather cylinder; the

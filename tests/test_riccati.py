@@ -1,4 +1,4 @@
-"""The Riccati solution of the additional control force (planner.riccati, PAPER.md Eqs. 9-26)."""
+"""The Riccati solution of the additional control force (planner.riccati, Chen et al. 2014, Eqs. 9-26)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The scenario contract (SPEC.md): defaults filled in, every kind of bad input refused.
+"""The scenario contract (docs/inputs.md): defaults filled in, every kind of bad input refused.
 
 Bad input must give exit code 2 from the CLI, one line on stderr naming the file and the key,
 and no output files at all.

@@ -1,6 +1,6 @@
 """uavform: multi-UAV formation path planning (Chen et al. 2014) evaluated in MuJoCo.
 
-The public API of SPEC.md. Imports are lazy so that ``import uavform`` (and the scenario
+The public Python API (docs/python.md). Imports are lazy so that ``import uavform`` (and the scenario
 loader) never pulls in MuJoCo: only ``build_model``, ``fly`` and ``run`` do.
 """
 

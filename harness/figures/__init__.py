@@ -1,4 +1,4 @@
-"""The paper's figures of one run (PAPER.md section 4), drawn with matplotlib's Agg backend.
+"""The paper's figures of one run (Chen et al. 2014, Secs. 5-7), drawn with matplotlib's Agg backend.
 
 ``draw_figures(scenario, plan, flight, metrics, out_dir)`` writes into ``out_dir`` (a run's
 ``figures/`` folder) and returns the paths it wrote:

@@ -1,4 +1,4 @@
-"""``draw_figures``: all of a run's figures (PAPER.md section 4) into its ``figures/`` folder."""
+"""``draw_figures``: all of a run's figures (Chen et al. 2014, Secs. 5-7) into its ``figures/`` folder."""
 
 from __future__ import annotations
 

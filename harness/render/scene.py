@@ -10,8 +10,8 @@ Scale: the scene is kilometres wide and a quadrotor half a metre, so each UAV al
 render-only marker (a sphere of ``RenderStyle.marker_px`` pixels, a heading arrow, its name) in
 its colour (``harness.figures.uav_color``), and paths are drawn as pixel-wide lines
 (``mjGEOM_LINE``: a capsule per segment costs ~0.15 ms on llvmpipe, a line almost nothing).
-The near and far planes are set per frame from the camera distance (MUJOCO_NOTES: the model's
-``vis.map.znear/zfar`` are multiples of ``stat.extent``). Shadows are off by default: on
+The near and far planes are set per frame from the camera distance (MuJoCo takes the model's
+``vis.map.znear/zfar`` as multiples of ``stat.extent``). Shadows are off by default: on
 llvmpipe the shadow pass more than doubles the cost of a frame, and over kilometres its map is
 too coarse to show anything. The renderer writes ``model.vis`` (offscreen size, clip planes).
 """
