@@ -35,8 +35,9 @@ def test_the_console_and_the_report_of_a_crash(tmp_path, capsys):
 
     test_fly_a_plan_that_drives_one_uav_non_finite_exits_1(tmp_path, capsys)
     # (its own capsys read took the output: fly again into a second folder for the table)
-    from harness.cli import main
     from test_flight_nonfinite import SMALL
+
+    from harness.cli import main
 
     code = main(["-q", "fly", str(SMALL), "--plan", str(tmp_path / "plan.npz"),
                  "--out", str(tmp_path / "again")])  # fmt: skip
