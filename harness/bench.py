@@ -4,7 +4,7 @@ Each benchmark lives in ``scripts/bench_*.py`` with a ``measure(quick: bool) -> 
 that times the fast path and its reference side by side in the same process, so that ratios
 are meaningful on a shared, noisy machine. This module only collects them.
 
-Each benchmark's ``table`` lists its rows of the README's Performance table (``row``): what was
+Each benchmark's ``table`` lists its rows of the Performance table (docs/performance.md) (``row``): what was
 measured, the figure, the ratio to its reference, and the timestep, UAVs and worlds it was
 measured with; ``scripts/perf_table.py`` turns a saved report into that Markdown table.
 ``write_report`` saves a report atomically and returns its text, so that a caller can print

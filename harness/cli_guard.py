@@ -105,7 +105,7 @@ def error_line(err: BaseException, known: tuple[type[BaseException], ...]) -> st
     elif isinstance(err, MemoryError):
         text = (
             "out of memory: the job needs more than this machine has "
-            "(README, 'Scenario files': [caps] keeps the estimate within bounds)"
+            "(docs/inputs.md, [caps]: keeps the estimate within bounds)"
         )
     elif isinstance(err, RecursionError):
         text = "the input is nested too deeply"

@@ -1,11 +1,11 @@
-"""The README's Performance table, regenerated from a ``uavform bench --out FILE`` report.
+"""The Performance table of docs/performance.md, regenerated from a ``uavform bench`` report.
 
     python scripts/perf_table.py BENCH.json            # print the Markdown table
-    python scripts/perf_table.py BENCH.json --write README.md
+    python scripts/perf_table.py BENCH.json --write docs/performance.md
 
 Each benchmark's ``table`` rows (``harness.bench.row``) become lines of the table in the
 report's order; the terrain benchmark, which has no rows of its own, gets one from its
-figures. ``--write`` replaces what lies between the README's ``<!-- perf-table -->`` and
+figures. ``--write`` replaces what lies between the file's ``<!-- perf-table -->`` and
 ``<!-- /perf-table -->`` markers (atomically) and nothing else.
 """
 
@@ -108,7 +108,12 @@ def replace_between_markers(text: str, table: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("report", type=Path, help="a uavform bench --out JSON file")
-    ap.add_argument("--write", type=Path, default=None, help="a README with the markers")
+    ap.add_argument(
+        "--write",
+        type=Path,
+        default=None,
+        help="a Markdown file with the markers (docs/performance.md)",
+    )
     args = ap.parse_args(argv)
     table = markdown(json.loads(args.report.read_text()))
     if args.write is None:

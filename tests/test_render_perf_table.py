@@ -1,5 +1,5 @@
 """The Performance table comes from the bench report: ``harness.bench`` rows and atomic report
-files, ``scripts/perf_table.py`` turning a report into Markdown between the README's markers."""
+files, ``scripts/perf_table.py`` turning a report into Markdown between a Markdown file's markers (docs/performance.md)."""
 
 from __future__ import annotations
 

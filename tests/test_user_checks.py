@@ -1,4 +1,4 @@
-"""What a user's own pytest file looks like (the README shows this one): the ``uavform_run``
+"""What a user's own pytest file looks like (docs/python.md shows this one): the ``uavform_run``
 fixture of the installed pytest plugin runs a scenario once per session and caches it; the
 assertion helpers name the failing bound."""
 
