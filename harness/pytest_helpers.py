@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from .bounds import beyond, format_value
+
 
 def _metrics(result_or_metrics: Any) -> dict:
     return getattr(result_or_metrics, "metrics", result_or_metrics)
@@ -22,12 +24,17 @@ def assert_bounds(result_or_metrics: Any, *, only: tuple[str, ...] | None = None
         rows = [r for r in rows if r["name"] in only]
     failed = [r for r in rows if not r["pass"]]
     if failed:
-        text = "; ".join(
-            f"{r['name']} = {r['value']} (limit {r['limit']}"
-            + (f": {r['why']})" if "why" in r else ")")
-            for r in failed
-        )
+        text = "; ".join(_failure(r) for r in failed)
         raise AssertionError(f"{len(failed)} bound(s) failed: {text}")
+
+
+def _failure(row: dict) -> str:
+    """``name = value (limit L)``, with the row's reason where it says more than that."""
+    value, limit = row["value"], row["limit"]
+    why = row.get("why")
+    plain = {beyond(value, limit, side) for side in ("above", "below")}
+    reason = f": {why}" if why and why not in plain else ""
+    return f"{row['name']} = {format_value(value)} (limit {format_value(limit)}{reason})"
 
 
 def assert_metric(

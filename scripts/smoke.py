@@ -48,13 +48,23 @@ def build(venv: Path, pins: list[str]) -> Path:
     reqs = unbounded(meta["dependencies"] + meta["optional-dependencies"]["test"])
     pinned = {re.split(r"[=<>!~ ]", p, maxsplit=1)[0].lower() for p in pins}
     reqs = [r for r in reqs if re.split(r"[\[;]", r)[0].lower() not in pinned] + pins
-    subprocess.run([sys.executable, "-m", "venv", "--clear", str(venv)], check=True)
+    print(f"smoke: building {venv} with the newest releases", flush=True)
+    _quiet([sys.executable, "-m", "venv", "--clear", str(venv)])
     py = venv / "bin" / "python"
     pip = [str(py), "-m", "pip", "install", "-q", "--disable-pip-version-check"]
-    subprocess.run([*pip, "--upgrade", "pip", "setuptools>=77"], check=True)
-    subprocess.run([*pip, *reqs], check=True)
-    subprocess.run([*pip, "--no-deps", "--no-build-isolation", "-e", str(ROOT)], check=True)
+    _quiet([*pip, "--upgrade", "pip", "setuptools>=77"])
+    _quiet([*pip, *reqs])
+    _quiet([*pip, "--no-deps", "--no-build-isolation", "-e", str(ROOT)])
     return py
+
+
+def _quiet(cmd: list[str]) -> None:
+    """Run a setup step, its output shown only when it fails."""
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        for line in (r.stdout + r.stderr).splitlines()[-20:]:
+            print(f"  | {line}", file=sys.stderr)
+        raise subprocess.CalledProcessError(r.returncode, cmd)
 
 
 def versions(py: str) -> str:

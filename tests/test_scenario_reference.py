@@ -160,7 +160,7 @@ def test_the_reference_holds_the_known_keys():
         ("[[uav]]", "start", "m"),
     ):
         assert found[(title, name)].unit == unit, (title, name)
-    assert found[("[planner]", "box_margin")].default == "0.0"
+    assert found[("[planner]", "box_margin")].default == "1.25"
     assert found[("[flight]", "physics_dt")].range == "> 0"
     assert {s.title for s in SECTIONS} >= {
         "[world]",
