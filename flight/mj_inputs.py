@@ -21,6 +21,7 @@ from mjcf.scene import in_subtree
 __all__ = ["FIELDS", "MAXVAL", "MjInputs"]
 
 MAXVAL = 1e10  # mjMAXVAL (mujoco/mjmodel.h): larger magnitudes are "huge values" to MuJoCo
+_MAXVAL2 = MAXVAL * MAXVAL
 FIELDS = ("qpos", "qvel", "act", "ctrl", "qfrc_applied", "xfrc_applied")
 
 
@@ -50,9 +51,11 @@ class MjInputs:
         self.owners = (qpos, dof, act, actuator, dof, np.repeat(body, 6))
 
     def finite(self) -> bool:
-        """Whether every entry is finite and below MAXVAL in magnitude."""
+        """Whether every entry is finite and below MAXVAL in magnitude: a sum of squares below
+        MAXVAL^2 says so at once (a NaN makes it NaN); only a larger one is looked at entry by
+        entry."""
         for x in self.arrays:
-            if x.size and not np.abs(x).max() < MAXVAL:
+            if not x.dot(x) < _MAXVAL2 and not np.abs(x).max() < MAXVAL:
                 return False
         return True
 
