@@ -4,11 +4,12 @@ MuJoCo is never given a non-finite state or input: before every ``mj_step`` the 
 compiled loop, ``flight.loop_kernel``, and the numpy reference, ``flight.loop``) checks that
 every entry of ``qpos``, ``qvel``, ``act``, ``ctrl``, ``qfrc_applied`` and ``xfrc_applied`` is
 finite and below ``MAXVAL`` in magnitude (MuJoCo's own ``mjMAXVAL``, beyond which it calls a
-simulation unstable: a position of 1e300 m is no flight either). Where one is not, the UAV owning it crashes (reason ``"nan"``) and is frozen at its last
-good pose with its rotors' states, controls and applied forces zeroed
-(``CrashMonitor.nonfinite_inputs``) before the step, and the others fly on. Nothing relies on
-MuJoCo's auto-reset (``fly`` disables it) or its warnings for this: some
-MuJoCo releases end the process on a non-finite state instead of warning.
+simulation unstable: a position of 1e300 m is no flight either). Where one is not, the UAV
+owning it crashes (reason ``"nan"``) and is frozen at its last good pose with its rotors'
+states, controls and applied forces zeroed (``CrashMonitor.nonfinite_inputs``) before the step,
+and the others fly on. Nothing relies on MuJoCo's auto-reset (``fly`` disables it) or its
+warnings for this: some MuJoCo releases end the process on a non-finite state instead of
+warning.
 """
 
 from __future__ import annotations

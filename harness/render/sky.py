@@ -27,7 +27,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from mjcf.scene import SKY_HORIZON, SKY_ZENITH
+from mjcf.scene import SKY_HORIZON, SKY_ZENITH, in_subtree
 
 __all__ = ["BANDS", "EMISSION", "SkyBands", "hidden_bodies", "sky_colour"]
 
@@ -110,23 +110,13 @@ def hidden_bodies(
     joints = {int(model.jnt_qposadr[j]): j for j in range(model.njnt)}
     for adr in qpos_adr:
         root = int(model.jnt_bodyid[joints[int(adr)]])
-        geoms = [
-            g for g in range(model.ngeom) if _in_subtree(model, int(model.geom_bodyid[g]), root)
-        ]
+        geoms = np.flatnonzero(in_subtree(model, root)[model.geom_bodyid]).tolist()
         if not geoms:
             continue
         reach = max(_reach(model, g, root) for g in geoms)  # m, from the body's origin
         if 2.0 * reach < min_px * pixel:
             out.extend(geoms)
     return out
-
-
-def _in_subtree(model: mujoco.MjModel, body: int, root: int) -> bool:
-    while body > 0:
-        if body == root:
-            return True
-        body = int(model.body_parentid[body])
-    return False
 
 
 def _reach(model: mujoco.MjModel, geom: int, root: int) -> float:
