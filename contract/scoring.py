@@ -1,8 +1,8 @@
 """Parameters of the scoring: the ``[bounds]`` table.
 
 Pure data, validated once by the scenario loader (``contract.scenario``). What each bound
-measures is ``harness.metrics``'s business (and ``harness.rigid``'s for the formation). These
-radii and tolerances belong to the harness, never to a planner: a plug-in planner has none.
+measures is the ``scoring`` stage's business (``scoring.rigid``'s for the formation). These
+radii and tolerances belong to the scorer, never to a planner: a plug-in planner has none.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 @dataclass(frozen=True)
 class Bounds:
     """``[bounds]``: what the run is scored against; None means "the default" (see
-    ``harness.metrics.default_bounds``) for the default bounds, "not scored" for the optional."""
+    ``scoring.limits.default_bounds``) for the default bounds, "not scored" for the optional."""
 
     # m, largest |flown - planned position| of any UAV; None: 2 m (the paper's claim)
     tracking_error_max: float | None = field(default=None, metadata={"gt": 0.0})
@@ -68,7 +68,7 @@ class Bounds:
     # limit (excused ones included)
     formation_time_in_bound: float | None = field(default=None, metadata={"ge": 0.0, "le": 1.0})
 
-    # Flyability (harness.flyability), scored only where given except tracking_error_stable_max,
+    # Flyability (scoring.flyability), scored only where given except tracking_error_stable_max,
     # which defaults to 1 m on scenarios with obstacles (the paper's "stable flight" claim).
 
     # m, 95th percentile of the tracking error |p - ref_p| over the logged samples

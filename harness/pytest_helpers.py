@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from .bounds import beyond, format_value
+from scoring.results import Scores, as_scores
+from scoring.verdicts import Verdict, beyond, format_value
 
 
-def _metrics(result_or_metrics: Any) -> dict:
-    return getattr(result_or_metrics, "metrics", result_or_metrics)
+def _scores(result_or_metrics: Any) -> Scores:
+    """The scores of a run result, a ``Scores`` or a metrics.json dict."""
+    return as_scores(getattr(result_or_metrics, "metrics", result_or_metrics))
 
 
 def assert_bounds(result_or_metrics: Any, *, only: tuple[str, ...] | None = None) -> None:
@@ -16,25 +18,23 @@ def assert_bounds(result_or_metrics: Any, *, only: tuple[str, ...] | None = None
 
     only: check just these bound names (e.g. ``("tracking_error_max",)``).
     """
-    rows = _metrics(result_or_metrics)["bounds"]
+    rows = _scores(result_or_metrics).bounds
     if only is not None:
-        missing = set(only) - {r["name"] for r in rows}
+        missing = set(only) - {r.name for r in rows}
         if missing:
             raise AssertionError(f"no such bound: {sorted(missing)}")
-        rows = [r for r in rows if r["name"] in only]
-    failed = [r for r in rows if not r["pass"]]
+        rows = tuple(r for r in rows if r.name in only)
+    failed = [r for r in rows if not r.passed]
     if failed:
         text = "; ".join(_failure(r) for r in failed)
         raise AssertionError(f"{len(failed)} bound(s) failed: {text}")
 
 
-def _failure(row: dict) -> str:
+def _failure(row: Verdict) -> str:
     """``name = value (limit L)``, with the row's reason where it says more than that."""
-    value, limit = row["value"], row["limit"]
-    why = row.get("why")
-    plain = {beyond(value, limit, side) for side in ("above", "below")}
-    reason = f": {why}" if why and why not in plain else ""
-    return f"{row['name']} = {format_value(value)} (limit {format_value(limit)}{reason})"
+    plain = {beyond(row.value, row.limit, side) for side in ("above", "below")}
+    reason = f": {row.why}" if row.why and row.why not in plain else ""
+    return f"{row.name} = {format_value(row.value)} (limit {format_value(row.limit)}{reason})"
 
 
 def assert_metric(
@@ -45,8 +45,9 @@ def assert_metric(
     above: float | None = None,
     uav: str | None = None,
 ) -> float:
-    """Check one metric (optionally one UAV's) against a limit; return its value."""
-    m = _metrics(result_or_metrics)
+    """Check one metric of metrics.json by its key (optionally one UAV's, a key of its
+    ``per_uav`` entry) against a limit; return its value."""
+    m = _scores(result_or_metrics).to_json()
     source = m["per_uav"][uav] if uav is not None else m
     if name not in source:
         raise AssertionError(

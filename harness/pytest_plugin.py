@@ -15,10 +15,14 @@ from pathlib import Path
 
 import pytest
 
+from .run_folder import RunFolder
+
 
 def pytest_addoption(parser):
     group = parser.getgroup("uavform")
-    group.addoption("--uavform-video", action="store_true", help="render flight.mp4 in uavform_run")
+    group.addoption(
+        "--uavform-video", action="store_true", help=f"render {RunFolder.VIDEO} in uavform_run"
+    )
     group.addoption(
         "--uavform-keep", default=None, help="keep uavform_run's run folders under this path"
     )

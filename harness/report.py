@@ -7,87 +7,98 @@ from pathlib import Path
 from typing import Any
 
 from contract.atomic import save_text
+from scoring.limits import default_bounds
+from scoring.results import Scores, as_scores
+from scoring.verdicts import format_value
 
-from .bounds import default_bounds, format_value, row_values
+from .run_folder import RunFolder
+
+Row = tuple[str, str, str]  # (result, the paper's claim, measured here)
 
 
-def _paper_rows(scenario, m: dict[str, Any]) -> list[tuple[str, str, str]]:
-    """(result, the paper's claim, measured here) for each result the paper reports."""
-    obstacles = bool(scenario.zones) or scenario.terrain.kind != "flat"
-    lim = scenario.limits
-    rows = []
-    if not obstacles:
-        rows.append(
-            (
-                "leader's path",
-                "a straight line (Fig. 12)",
-                f"largest lateral deviation from the start-target segment {m['leader_lateral_deviation_max']:.3f} m",
-            )
-        )
-        rows.append(
-            (
-                "formation error once formed (to the rigid Eq. 8 slot)",
-                "below 2 m (Fig. 13)",
-                f"{format_value(m['formation_error_max'])} m planned, {format_value(m['flown_formation_error_max'])} m flown",
-            )
-        )
-        rows.append(
-            ("path-following error", "below 2 m (Fig. 14)", f"{m['tracking_error_max']:.3f} m")
-        )
-    else:
-        rows.append(
-            (
-                "leader reaches the target, no dead zone",
-                "yes (Fig. 16)",
-                f"{'yes' if m['leader_reached'] else 'NO'}; arrival error {m['planned_arrival_error']:.3f} m planned, "
-                f"{m['leader_arrival_error']:.3f} m flown",
-            )
-        )
-        rows.append(
-            (
-                "formation error to the rigid Eq. 8 slot, outside the geometric exclusions",
-                "below 8 m (Fig. 18)",
-                f"{format_value(m['formation_error_max'])} m planned, {format_value(m['flown_formation_error_max'])} m flown; "
-                f"largest excused share {m['formation_excused_share']:.0%}",
-            )
-        )
-        rows.append(
-            (
-                "path-following error",
-                "below 1 m in stable flight, strong oscillation in repulsion zones (Fig. 20)",
-                f"{m['tracking_error_max']:.3f} m over the whole flight (rms {m['tracking_error_rms']:.3f} m)",
-            )
-        )
-        rows.append(
-            (
-                "no-fly zones and terrain",
-                "avoided",
-                f"deepest zone penetration {m['zone_penetration_max']:.3f} m, least clearance {m['min_clearance']:.1f} m (flown)",
-            )
-        )
-    rows.append(
+def _formation_pair(m: Scores) -> str:
+    """The largest formation error, planned and flown."""
+    return (
+        f"{format_value(m.planned.formation_error_max)} m planned, "
+        f"{format_value(m.flown.formation_error_max)} m flown"
+    )
+
+
+def _open_rows(m: Scores) -> list[Row]:
+    """The paper's results without obstacles (Figs. 12-14)."""
+    return [
+        (
+            "leader's path",
+            "a straight line (Fig. 12)",
+            f"largest lateral deviation from the start-target segment {m.leader_lateral_deviation_max:.3f} m",
+        ),
+        (
+            "formation error once formed (to the rigid Eq. 8 slot)",
+            "below 2 m (Fig. 13)",
+            _formation_pair(m),
+        ),
+        ("path-following error", "below 2 m (Fig. 14)", f"{m.tracking.tracking_error_max:.3f} m"),
+    ]
+
+
+def _obstacle_rows(m: Scores) -> list[Row]:
+    """The paper's results with terrain or no-fly zones (Figs. 16-20)."""
+    return [
+        (
+            "leader reaches the target, no dead zone",
+            "yes (Fig. 16)",
+            f"{'yes' if m.leader_reached else 'NO'}; arrival error {m.planned_arrival_error:.3f} m planned, "
+            f"{m.leader_arrival_error:.3f} m flown",
+        ),
+        (
+            "formation error to the rigid Eq. 8 slot, outside the geometric exclusions",
+            "below 8 m (Fig. 18)",
+            f"{_formation_pair(m)}; largest excused share {m.planned.formation_excused_share:.0%}",
+        ),
+        (
+            "path-following error",
+            "below 1 m in stable flight, strong oscillation in repulsion zones (Fig. 20)",
+            f"{m.tracking.tracking_error_max:.3f} m over the whole flight (rms {m.tracking.tracking_error_rms:.3f} m)",
+        ),
+        (
+            "no-fly zones and terrain",
+            "avoided",
+            f"deepest zone penetration {m.flown_safety.zone_penetration_max:.3f} m, least clearance {m.flown_safety.min_clearance:.1f} m (flown)",
+        ),
+    ]
+
+
+def _limit_rows(scenario, m: Scores) -> list[Row]:
+    """The paper's limits (Table 1, Sec. 3.3) against the plan and the flight."""
+    lim, k = scenario.limits, m.planned_kinematics
+    rows = [
         (
             "speeds within limits",
             f"{lim.v_horizontal:g} m/s horizontal, {lim.v_vertical:g} m/s vertical",
-            f"{m['planned_v_horizontal_max']:.3f} m/s, {m['planned_v_vertical_max']:.3f} m/s (planned)",
-        )
-    )
-    rows.append(
+            f"{k.v_horizontal_max:.3f} m/s, {k.v_vertical_max:.3f} m/s (planned)",
+        ),
         (
             "accelerations within limits",
             f"{lim.a_horizontal:g} m/s² horizontal, {lim.a_vertical:g} m/s² vertical",
-            f"{m['planned_a_horizontal_max']:.3f} m/s², {m['planned_a_vertical_max']:.3f} m/s² (planned)",
-        )
-    )
-    if m.get("min_separation") is not None:
+            f"{k.a_horizontal_max:.3f} m/s², {k.a_vertical_max:.3f} m/s² (planned)",
+        ),
+    ]
+    if m.flown_safety.min_separation is not None:
         rows.append(
             (
                 "collision avoidance between UAVs",
                 f"safe radius {lim.separation:g} m (Sec. 3.3)",
-                f"least separation once apart {m['min_separation']:.2f} m flown, {m['planned_min_separation']:.2f} m planned",
+                f"least separation once apart {m.flown_safety.min_separation:.2f} m flown, {m.planned_safety.min_separation:.2f} m planned",
             )
         )
     return rows
+
+
+def _paper_rows(scenario, m: Scores) -> list[Row]:
+    """(result, the paper's claim, measured here) for each result the paper reports."""
+    obstacles = bool(scenario.zones) or scenario.terrain.kind != "flat"
+    head = _obstacle_rows(m) if obstacles else _open_rows(m)
+    return head + _limit_rows(scenario, m)
 
 
 def _spans(spans: list[list[float]]) -> str:
@@ -98,23 +109,41 @@ def _spans(spans: list[list[float]]) -> str:
     return f"{len(spans)} interval(s), {total:.1f} s ({shown})"
 
 
-def _excluded(m: dict[str, Any]) -> list[str]:
+def _excluded(m: Scores) -> list[str]:
     lines = []
-    for name, row in m["per_uav"].items():
-        ex = row.get("formation_excused")
-        if ex is None:
+    for uav in m.per_uav:
+        if uav.planned is None:
             continue
-        formed = row["formation_time"]
+        formed = uav.planned.formation_time
         formed_txt = (
             f"formed at {formed:.1f} s" if formed is not None else "**never formed**: not scored"
         )
+        ex = uav.planned.formation_excused
         reasons = [f"{reason}: {_spans(spans)}" for reason, spans in ex.items() if spans]
         excused = "; ".join(reasons) if reasons else "nothing excused"
         lines.append(
-            f"- **{name}**: {formed_txt}; excused {row['formation_excused_share']:.1%} of the "
-            f"mission ({excused})."
+            f"- **{uav.name}**: {formed_txt}; excused {uav.planned.formation_excused_share:.1%} "
+            f"of the mission ({excused})."
         )
     return lines
+
+
+def _uav_row(uav) -> str:
+    """A row of the per-UAV table ("-" where a number is a wingman's only)."""
+    crash = "none" if uav.crash_time is None else f"{uav.crash_reason} at {uav.crash_time:.1f} s"
+    p, f = uav.planned, uav.flown  # None for the leader
+    cells = [
+        "-" if p is None else p.formation_error_max,
+        "-" if f is None else f.formation_error_max,
+        "-" if p is None else p.formation_time,
+        "-" if p is None else p.formation_excused_share,
+    ]
+    return (
+        f"| {uav.name} | {uav.tracking.tracking_error_max:.3f} | "
+        f"{uav.tracking.tracking_error_rms:.3f} | "
+        + "".join(f"{format_value(c)} | " for c in cells)
+        + f"{uav.path_length:.0f} | {crash} |"
+    )
 
 
 def _planner_line(prov: dict[str, Any] | None) -> str:
@@ -135,49 +164,56 @@ def _relative(path: Path, folder: Path) -> Path:
     return path.relative_to(folder) if path.is_relative_to(folder) else path
 
 
-def write_report(
-    scenario, metrics: dict[str, Any], out: Path, *, figures: Iterable[Path], video: bool
-) -> Path:
-    """Write ``out/report.md`` and return its path."""
-    m = metrics
-    defaults = default_bounds(scenario)
-    b = scenario.bounds
-    uav_radius = 2 * scenario.limits.separation if b.excuse_uav is None else b.excuse_uav
-    lines = [
+def _header(scenario, m: Scores) -> list[str]:
+    """The title, what was run, and which planner planned it."""
+    return [
         f"# uavform run: {scenario.name}",
         "",
         f"Scenario `{scenario.source}` (seed {scenario.seed}), {len(scenario.uav)} UAVs "
         f"({', '.join(scenario.names)}), terrain `{scenario.terrain.kind}`, {len(scenario.zones)} no-fly zone(s), "
         f"planner dt {scenario.planner.dt:g} s, physics dt {scenario.flight.physics_dt:g} s, "
         f"controller `{scenario.flight.controller}` at {1 / scenario.flight.control_dt:g} Hz, "
-        f"quadrotor `{Path(scenario.flight.quadrotor).name}`. Mission time {m['mission_time']:.1f} s.",
+        f"quadrotor `{Path(scenario.flight.quadrotor).name}`. Mission time {m.mission_time:.1f} s.",
         "",
-        f"Planner: {_planner_line(m.get('planner'))}.",
+        f"Planner: {_planner_line(m.planner)}.",
         "",
+    ]
+
+
+def _bounds_section(scenario, m: Scores) -> list[str]:
+    """The bounds table, and which bounds took the paper's claims by default."""
+    lines = [
         "## Bounds",
         "",
         "| bound | value | limit | result |",
         "| --- | ---: | ---: | --- |",
     ]
-    for row in m["bounds"]:
-        verdict = (
-            "pass" if row["pass"] else "**FAIL**" + (f": {row['why']}" if "why" in row else "")
-        )
-        value, limit = row_values(row)
-        lines.append(f"| {row['name']} ({row['kind']}) | {value} | {limit} | {verdict} |")
+    for row in m.bounds:
+        verdict = "pass" if row.passed else "**FAIL**" + (f": {row.why}" if row.why else "")
+        value, limit = row.shown()
+        lines.append(f"| {row.name} ({row.kind}) | {value} | {limit} | {verdict} |")
+    defaults = default_bounds(scenario)
     taken = ", ".join(f"`{key}` {format_value(v)}" for key, v in defaults.items())
-    lines += [
-        "",
-        f"Bounds the scenario leaves out take the paper's claims: {taken}.",
-        "",
+    return lines + ["", f"Bounds the scenario leaves out take the paper's claims: {taken}.", ""]
+
+
+def _paper_section(scenario, m: Scores) -> list[str]:
+    """The paper's results beside ours, as a table."""
+    return [
         "## The paper's results beside ours",
         "",
         "| result | Chen et al. 2014 | measured here |",
         "| --- | --- | --- |",
-    ]
-    lines += [f"| {a} | {b} | {c} |" for a, b, c in _paper_rows(scenario, m)]
-    lines += [
+        *(f"| {a} | {b} | {c} |" for a, b, c in _paper_rows(scenario, m)),
         "",
+    ]
+
+
+def _formation_section(scenario, m: Scores) -> list[str]:
+    """How the formation error was judged: the rule, each wingman's exclusions, the totals."""
+    b = scenario.bounds
+    uav_radius = 2 * scenario.limits.separation if b.excuse_uav is None else b.excuse_uav
+    return [
         "## How the formation error was judged",
         "",
         "Formation error is the distance of each wingman to its rigid Eq. 8 slot T*_i = p_L + "
@@ -191,33 +227,30 @@ def write_report(
         "",
         *(_excluded(m) or ["- (no wingmen)"]),
         "",
-        f"Planned: max {format_value(m['formation_error_max'])} m, p95 {format_value(m['formation_error_p95'])} m, "
-        f"rms {format_value(m['formation_error_rms'])} m. Flown (the flown wingman against the flown "
-        f"leader and the planned frame): max {format_value(m['flown_formation_error_max'])} m, p95 "
-        f"{format_value(m['flown_formation_error_p95'])} m. Shape error (translation- and "
-        f"rotation-invariant, no exclusions, once all formed): {format_value(m['formation_shape_error_max'])} m "
-        f"planned, {format_value(m['flown_formation_shape_error_max'])} m flown.",
+        f"Planned: max {format_value(m.planned.formation_error_max)} m, p95 {format_value(m.planned.formation_error_p95)} m, "
+        f"rms {format_value(m.planned.formation_error_rms)} m. Flown (the flown wingman against the flown "
+        f"leader and the planned frame): max {format_value(m.flown.formation_error_max)} m, p95 "
+        f"{format_value(m.flown.formation_error_p95)} m. Shape error (translation- and "
+        f"rotation-invariant, no exclusions, once all formed): {format_value(m.planned.formation_shape_error_max)} m "
+        f"planned, {format_value(m.flown.formation_shape_error_max)} m flown.",
         "",
+    ]
+
+
+def _uav_section(m: Scores) -> list[str]:
+    """The per-UAV table."""
+    return [
         "## Per UAV",
         "",
         "| UAV | tracking max (m) | tracking rms (m) | formation max (m) | flown formation max (m) | formed at (s) | excused | path (m) | crash |",
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+        *(_uav_row(uav) for uav in m.per_uav),
     ]
-    for name, row in m["per_uav"].items():
-        crash = (
-            "none"
-            if row["crash_time"] is None
-            else f"{row['crash_reason']} at {row['crash_time']:.1f} s"
-        )
-        lines.append(
-            f"| {name} | {row['tracking_error_max']:.3f} | {row['tracking_error_rms']:.3f} | "
-            f"{format_value(row.get('formation_error_max', '-'))} | "
-            f"{format_value(row.get('flown_formation_error_max', '-'))} | "
-            f"{format_value(row.get('formation_time', '-'))} | "
-            f"{format_value(row.get('formation_excused_share', '-'))} | "
-            f"{row['path_length']:.0f} | {crash} |"
-        )
-    lines += ["", "## Figures", ""]
+
+
+def _media_section(out: Path, figures: Iterable[Path], video: bool) -> list[str]:
+    """Each figure (linked relative to ``out``), and the video when there is one."""
+    lines = ["", "## Figures", ""]
     for fig in figures:
         rel = _relative(Path(fig), Path(out))
         lines += [f"### {rel.stem.replace('_', ' ')}", "", f"![{rel.stem}]({rel.as_posix()})", ""]
@@ -225,9 +258,30 @@ def write_report(
         lines += [
             "## Video",
             "",
-            "[flight.mp4](flight.mp4): the flight rendered offscreen through EGL.",
+            f"[{RunFolder.VIDEO}]({RunFolder.VIDEO}): the flight rendered offscreen through EGL.",
             "",
         ]
-    path = out / "report.md"
+    return lines
+
+
+def write_report(
+    scenario,
+    scores: Scores | dict[str, Any],
+    out: Path,
+    *,
+    figures: Iterable[Path],
+    video: bool,
+) -> Path:
+    """Write ``out/report.md`` and return its path; ``scores`` a ``Scores`` or a metrics.json dict."""
+    m = as_scores(scores)
+    lines = [
+        *_header(scenario, m),
+        *_bounds_section(scenario, m),
+        *_paper_section(scenario, m),
+        *_formation_section(scenario, m),
+        *_uav_section(m),
+        *_media_section(out, figures, video),
+    ]
+    path = out / RunFolder.REPORT
     save_text(path, "\n".join(lines) + "\n")
     return path

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from types import SimpleNamespace
 
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
 from test_render_synthetic import (
+    SLOTS,
     TRACK_ERR,
     formation_magnitude,
     make_flight,
@@ -25,21 +27,60 @@ from harness.figures import (
     tracking_error_series,
     uav_color,
 )
+from harness.setup import load_setup
+from scoring import Verdict, compute_metrics
 
-METRICS = {
-    "tracking_error_max": 0.3,
-    "bounds": [
-        {"name": "tracking_error_max", "value": 0.3, "limit": 1.5, "pass": True},
-        {"name": "formation_error_max", "value": 2.9, "limit": 2.5, "pass": False},
-    ],
-}
+BOUNDS = (
+    Verdict("tracking_error_max", 0.3, 1.5, True, "bound"),
+    Verdict("formation_error_max", 2.9, 2.5, False, "bound"),
+)
+
+
+def synthetic_setup(n_uav: int = 5):
+    """The synthetic mission (``test_render_synthetic``) as a checked ``Setup``: its box, starts,
+    target, zones and slots, over the same two peaks."""
+    sc = make_scenario(n_uav)
+    zones = [{"kind": z.kind, "center": list(z.center), "radius": z.radius}
+             | ({"z": list(z.z)} if z.z else {}) for z in sc.zones]  # fmt: skip
+    peaks = [{"x": 2400.0, "y": 900.0, "height": 500.0, "sigma": 350.0},
+             {"x": 700.0, "y": 2300.0, "height": 350.0, "sigma": 300.0}]  # fmt: skip
+    data = {
+        "name": sc.name,
+        "world": {"x": list(sc.world.x), "y": list(sc.world.y), "z": list(sc.world.z)},
+        "terrain": {"kind": "peaks", "resolution": 50.0, "peaks": peaks},
+        "zones": zones,
+        "formation": {"shape": "custom", "slots": SLOTS[: n_uav - 1].tolist()},
+        "uav": [{"name": u.name, "start": list(u.start)} for u in sc.uav],
+        "target": {"position": list(sc.target.position)},
+        "bounds": {"tracking_error_max": 1.0, "formation_error_max": 2.0},
+    }
+    return load_setup(data, airframe=False)
+
+
+def rigid_case():
+    """test_rigid's two-UAV run (the wingman 12 m behind after 250 s, a weather cell beside
+    its path): the setup, the plan, the flight and the scores."""
+    from test_rigid import behind
+    from test_rigid import run as rigid_run
+    from test_rigid import scenario as rigid_scenario
+
+    cell = {"kind": "weather", "center": [1500.0, 60.0], "radius": 30.0, "z": [0.0, 1000.0]}
+    setup = load_setup(rigid_scenario(zones=[cell]), airframe=False)
+    plan, flight = rigid_run(behind(12.0, after=250.0))
+    return setup, plan, flight, compute_metrics(setup.scenario, setup.world, plan, flight)
+
+
+@pytest.fixture(scope="module")
+def scores():
+    """Real scores whose bounds table is ``BOUNDS``."""
+    return dataclasses.replace(rigid_case()[3], bounds=BOUNDS)
 
 
 @pytest.fixture(scope="module")
 def run():
-    scenario = make_scenario()
-    plan = make_plan(scenario)
-    return scenario, plan, make_flight(plan)
+    setup = synthetic_setup()
+    plan = make_plan(make_scenario())
+    return setup, plan, make_flight(plan)
 
 
 def test_formation_series_without_a_scenario_is_the_planners_steering_error(run):
@@ -57,17 +98,9 @@ def test_formation_series_without_a_scenario_is_the_planners_steering_error(run)
 
 
 def test_formation_series_with_a_scenario_is_what_the_metrics_score():
-    from test_rigid import behind
-    from test_rigid import run as rigid_run
-    from test_rigid import scenario as rigid_scenario
-
-    from harness.metrics import compute_metrics
-
-    cell = {"kind": "weather", "center": [1500.0, 60.0], "radius": 30.0, "z": [0.0, 1000.0]}
-    sc = rigid_scenario(zones=[cell])
-    plan, flight = rigid_run(behind(12.0, after=250.0))
-    s = formation_error_series(plan, sc)
-    m = compute_metrics(sc, plan, flight)
+    setup, plan, _, scores = rigid_case()
+    s = formation_error_series(plan, setup)
+    m = scores.to_json()
     assert s.rigid
     assert np.nanmax(np.where(s.scored[0], s.error[0], np.nan)) == m["formation_error_max"]
     assert m["formation_error_max"] == pytest.approx(12.0)
@@ -99,9 +132,9 @@ def test_flying_state_of_the_straight_leader(run):
     np.testing.assert_allclose(f["az"], np.gradient(flight.v[..., 2], flight.t, axis=1))
 
 
-def test_bound_limit_prefers_metrics_then_fallback():
-    assert bound_limit(METRICS, "formation_error_max", 9.0) == 2.5
-    assert bound_limit(METRICS, "min_separation", 20.0) == 20.0
+def test_bound_limit_prefers_the_scores_then_fallback(scores):
+    assert bound_limit(scores, "formation_error_max", 9.0) == 2.5
+    assert bound_limit(scores, "min_separation", 20.0) == 20.0
     assert bound_limit(None, "tracking_error_max") is None
 
 
@@ -110,10 +143,11 @@ def test_uav_colours_are_the_palette():
     assert uav_color(len(PALETTE) + 3) == uav_color(3)
 
 
-def test_draw_figures_writes_whole_readable_pngs(run, tmp_path):
-    scenario, plan, flight = run
+@pytest.mark.parametrize("as_json", [False, True], ids=["Scores", "metrics.json"])
+def test_draw_figures_writes_whole_readable_pngs(run, scores, as_json, tmp_path):
+    setup, plan, flight = run
     out = tmp_path / "figures"
-    paths = draw_figures(scenario, plan, flight, METRICS, out)
+    paths = draw_figures(setup, plan, flight, scores.to_json() if as_json else scores, out)
     names = [p.name for p in paths]
     assert names == [
         "formation_error.png",
@@ -134,14 +168,15 @@ def test_draw_figures_writes_whole_readable_pngs(run, tmp_path):
 
 
 def test_draw_figures_of_a_plan_alone(run, tmp_path):
-    scenario, plan, _ = run
-    paths = draw_figures(scenario, plan, None, {}, tmp_path)
+    setup, plan, _ = run
+    paths = draw_figures(setup, plan, None, None, tmp_path)  # bound lines from [bounds]
     assert "tracking_error.png" not in [p.name for p in paths] and len(paths) == 4
 
 
 def test_a_lone_leader_draws_every_figure(tmp_path):
-    scenario = make_scenario(n_uav=1)
-    plan = make_plan(scenario)
-    paths = draw_figures(scenario, plan, make_flight(plan), {}, tmp_path)
+    setup = synthetic_setup(n_uav=1)
+    plan = make_plan(make_scenario(n_uav=1))
+    paths = draw_figures(setup, plan, make_flight(plan), None, tmp_path)
     assert len(paths) == 5 and all(p.stat().st_size > 10_000 for p in paths)
     assert formation_error_series(plan).error.shape == (0, len(plan.t))
+    assert formation_error_series(plan, setup).error.shape == (0, len(plan.t))

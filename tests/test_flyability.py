@@ -1,4 +1,4 @@
-"""harness.flyability on flights whose answers are known by construction."""
+"""scoring.flyability on flights whose answers are known by construction."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from contract.scenario import UAV, Scenario, Target
 from contract.scoring import Bounds
 from contract.world import TerrainSpec, WorldBox, Zone
 from flight.record import Flight
-from harness.flyability import flyability_bounds, flyability_metrics, stable_mask
+from scoring.flyability import flyability, flyability_bounds, stable_mask
 
 
 def scenario(*, zones=(), bounds=None):
@@ -77,24 +77,23 @@ def test_stable_window_excludes_the_start_and_five_seconds_after_a_manoeuvre():
 
 
 def test_metrics_per_uav_and_overall():
-    m = flyability_metrics(scenario(), known())
-    a, b = m["per_uav"]["a"], m["per_uav"]["b"]
-    assert a["tracking_error_stable_max"] == pytest.approx(0.4)
-    assert b["tracking_error_stable_max"] == pytest.approx(0.1)
-    assert a["rotor_saturation_share"] == pytest.approx(0.05) and b["rotor_saturation_share"] == 0
-    assert a["tracking_error_p95"] == pytest.approx(5.0)  # 100 of 301 samples at 5 m
-    assert m["overall"]["thrust_margin_min"] == pytest.approx(0.8)  # the least
-    assert m["overall"]["tilt_max"] == pytest.approx(0.5)  # the largest
-    assert m["overall"]["tracking_error_stable_max"] == pytest.approx(0.4)
+    overall, (a, b) = flyability(known())
+    assert a.tracking_error_stable_max == pytest.approx(0.4)
+    assert b.tracking_error_stable_max == pytest.approx(0.1)
+    assert a.rotor_saturation_share == pytest.approx(0.05) and b.rotor_saturation_share == 0
+    assert a.tracking_error_p95 == pytest.approx(5.0)  # 100 of 301 samples at 5 m
+    assert overall.thrust_margin_min == pytest.approx(0.8)  # the least
+    assert overall.tilt_max == pytest.approx(0.5)  # the largest
+    assert overall.tracking_error_stable_max == pytest.approx(0.4)
 
 
 def test_bounds_default_on_obstacles_only_and_given_ones():
     f = known()
     flat = scenario()
-    assert flyability_bounds(flat, flyability_metrics(flat, f)) == []
+    assert flyability_bounds(flat, flyability(f)[0]) == []
     hilly = scenario(zones=(Zone(kind="radar", center=(50.0, 50.0), radius=10.0),))
-    rows = flyability_bounds(hilly, flyability_metrics(hilly, f))
-    assert rows == [
+    rows = flyability_bounds(hilly, flyability(f)[0])
+    assert [r.to_json() for r in rows] == [
         {
             "name": "tracking_error_stable_max",
             "value": pytest.approx(0.4),
@@ -104,7 +103,7 @@ def test_bounds_default_on_obstacles_only_and_given_ones():
         }
     ]
     tight = scenario(bounds=Bounds(tracking_error_stable_max=0.3, thrust_margin_min=1.0))
-    rows = {r["name"]: r for r in flyability_bounds(tight, flyability_metrics(tight, f))}
+    rows = {r.name: r.to_json() for r in flyability_bounds(tight, flyability(f)[0])}
     assert not rows["tracking_error_stable_max"]["pass"]
     assert not rows["thrust_margin_min"]["pass"] and rows["thrust_margin_min"]["value"] == 0.8
 
@@ -114,7 +113,7 @@ def test_a_file_without_the_accumulators_scores_none():
     before = [x.name for x in dataclasses.fields(Flight)]
     before = before[: before.index("crash_reason") + 1]  # a flight.npz from before the plant
     old = Flight(**{k: getattr(f, k) for k in before})
-    m = flyability_metrics(scenario(), old)
-    assert m["overall"]["rotor_saturation_share"] is None
-    assert m["overall"]["tracking_error_stable_max"] is None
-    assert m["overall"]["tracking_error_p95"] == pytest.approx(5.0)
+    overall, _ = flyability(old)
+    assert overall.rotor_saturation_share is None
+    assert overall.tracking_error_stable_max is None
+    assert overall.tracking_error_p95 == pytest.approx(5.0)

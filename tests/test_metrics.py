@@ -7,15 +7,16 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from harness.inputs import scenario_from_dict
-from harness.metrics import (
+from contract.scenario import parse_scenario
+from harness.pytest_helpers import assert_bounds, assert_metric
+from scoring import (
     compute_metrics,
     intervals,
     leader_lateral_deviation,
     separations,
     tracking_errors,
 )
-from harness.pytest_helpers import assert_bounds, assert_metric
+from terrain.world import build_world
 
 SCEN = {
     "name": "m",
@@ -75,42 +76,48 @@ def synthetic(n: int = 101, track_err: float = 0.3, form_err: float = 0.4, excur
 
 @pytest.fixture(scope="module")
 def scenario():
-    return scenario_from_dict(SCEN)
+    return parse_scenario(SCEN, base_dir=".", source="<memory>", default_name="m")
+
+
+def score(scenario, plan, flight):
+    """The scores on the scenario's world, built here (the scorer is handed it)."""
+    world = build_world(scenario.world, scenario.terrain, scenario.zones, scenario.rng("terrain"))
+    return compute_metrics(scenario, world, plan, flight)
 
 
 def test_known_errors_are_measured(scenario):
     plan, flight = synthetic(track_err=0.3, form_err=0.4)
-    m = compute_metrics(scenario, plan, flight)
-    assert m["tracking_error_max"] == pytest.approx(0.3, rel=1e-9)
+    m = score(scenario, plan, flight)
+    assert m.tracking.tracking_error_max == pytest.approx(0.3, rel=1e-9)
     # rms of 0.3 sin(s) over the wingman and the leader, both the same: 0.3 / sqrt(2) for a
     # uniform sampling of [0, pi] (trapezoid-free mean, so compare with the sampled mean).
     s = 0.3 * np.sin(np.linspace(0, np.pi, 101))
-    assert m["tracking_error_rms"] == pytest.approx(np.sqrt(np.mean(s**2)), rel=1e-12)
+    assert m.tracking.tracking_error_rms == pytest.approx(np.sqrt(np.mean(s**2)), rel=1e-12)
     # Formed at 0 s (0.4 m < 1 m), scored from the end of the 10 s hold, nothing excused.
-    assert m["formation_error_max"] == pytest.approx(0.4, rel=1e-9)
-    assert m["per_uav"]["w1"]["formation_time"] == 0.0
-    assert m["per_uav"]["w1"]["formation_excused"] == {
-        r: [] for r in ("terrain", "zone", "uav", "box")
+    assert m.planned.formation_error_max == pytest.approx(0.4, rel=1e-9)
+    assert m.uav("w1").planned.formation_time == 0.0
+    assert m.uav("w1").planned.formation_excused == {
+        r: () for r in ("terrain", "zone", "uav", "box")
     }
     # The planner's influence flag does not excuse an excursion: the 30 m one is scored.
-    m30 = compute_metrics(scenario, *synthetic(excursion=30.0))
-    assert m30["formation_error_max"] == pytest.approx(np.hypot(30.0, 0.4), rel=1e-9)
-    assert m["min_separation"] == pytest.approx(50.0, abs=1.0)
-    assert m["min_clearance"] == pytest.approx(200.0, abs=1e-6)
-    assert m["zone_penetration_max"] == 0.0
-    assert m["per_uav"]["lead"]["planned_path_length"] == pytest.approx(1000.0, rel=1e-9)
+    m30 = score(scenario, *synthetic(excursion=30.0))
+    assert m30.planned.formation_error_max == pytest.approx(np.hypot(30.0, 0.4), rel=1e-9)
+    assert m.flown_safety.min_separation == pytest.approx(50.0, abs=1.0)
+    assert m.flown_safety.min_clearance == pytest.approx(200.0, abs=1e-6)
+    assert m.flown_safety.zone_penetration_max == 0.0
+    assert m.uav("lead").planned_path_length == pytest.approx(1000.0, rel=1e-9)
     # The flown path has the tracking bump: 2 * 0.3 m up and down again, at most.
-    assert 1000.0 < m["path_length"]["lead"] < 1000.0 + 0.6
-    assert m["mission_time"] == 100.0
-    assert m["leader_arrival_error"] == pytest.approx(0.0, abs=1e-9)
-    assert m["leader_lateral_deviation_max"] == pytest.approx(0.0, abs=1e-9)
+    assert 1000.0 < m.path_length["lead"] < 1000.0 + 0.6
+    assert m.mission_time == 100.0
+    assert m.leader_arrival_error == pytest.approx(0.0, abs=1e-9)
+    assert m.leader_lateral_deviation_max == pytest.approx(0.0, abs=1e-9)
     assert_bounds(m)
 
 
 def test_failed_bound_is_reported(scenario):
     plan, flight = synthetic(track_err=0.8)
-    m = compute_metrics(scenario, plan, flight)
-    failed = [r["name"] for r in m["bounds"] if not r["pass"]]
+    m = score(scenario, plan, flight)
+    failed = [r.name for r in m.failed]
     assert failed == ["tracking_error_max"]
     with pytest.raises(AssertionError, match=r"tracking_error_max = 0\.(8|79)\d* \(limit 0\.5\)"):
         assert_bounds(m)
@@ -124,11 +131,11 @@ def test_zone_penetration_and_crash(scenario):
     plan, flight = synthetic()
     flight.p[1, 50] = [500.0, 300.0, 200.0]  # the weather cell's axis: 50 m inside its wall
     flight.crash_time = np.array([np.nan, 60.0])
-    m = compute_metrics(scenario, plan, flight)
-    assert m["zone_penetration_max"] == pytest.approx(50.0, abs=1e-6)
-    assert m["crashes"] == 1
-    assert m["per_uav"]["w1"]["crash_time"] == 60.0
-    assert not next(r for r in m["bounds"] if r["name"] == "crashes")["pass"]
+    m = score(scenario, plan, flight)
+    assert m.flown_safety.zone_penetration_max == pytest.approx(50.0, abs=1e-6)
+    assert m.crashes == 1
+    assert m.uav("w1").crash_time == 60.0
+    assert not m.bound("crashes").passed
     # After a crash the tracking error is not scored.
     err = tracking_errors(flight)
     assert np.isnan(err[1, flight.t > 60.0]).all() and not np.isnan(err[0]).any()

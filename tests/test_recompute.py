@@ -1,9 +1,9 @@
 """metrics.json recomputed from the run's files alone, by formulas written out here.
 
-This file imports nothing of harness.metrics, harness.rigid or terrain: it reads scenario.json,
-terrain.npz, plan.npz and flight.npz as a user would, rebuilds the rigid Eq. 8 slots, the
-geometric exclusions, the forming test, the shape error, clearance, zone penetration and the
-arrival, and compares with what the run wrote, to 1e-6 m.
+The checks import nothing of scoring or terrain (only the fixture runs the pipeline's stages):
+they read scenario.json, terrain.npz, plan.npz and flight.npz as a user would, rebuild the rigid
+Eq. 8 slots, the geometric exclusions, the forming test, the shape error, clearance, zone
+penetration and the arrival, and compare with what the run wrote, to 1e-6 m.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.inputs import load_scenario
-from harness.run import fly_stage, plan_stage, write_world
+from harness import pipeline
+from harness.run_folder import RunFolder
 
 ROOT = Path(__file__).parents[1]
 TOL = 1e-6  # m
@@ -31,12 +31,14 @@ TOL = 1e-6  # m
     ],
 )
 def run_dir(request, tmp_path_factory):
-    scenario = load_scenario(ROOT / "scenarios" / f"{request.param}.toml")
-    out = tmp_path_factory.mktemp(request.param)
-    write_world(scenario, out)
-    plan = plan_stage(scenario, out)
-    fly_stage(scenario, plan, out)
-    return out
+    """A run's folder written stage by stage: the world, the plan, the flight, the scores."""
+    setup = pipeline.prepare(ROOT / "scenarios" / f"{request.param}.toml")
+    folder = RunFolder(tmp_path_factory.mktemp(request.param))
+    pipeline.world(setup, folder)
+    plan = pipeline.plan(setup, folder)
+    flight = pipeline.fly(setup, plan, folder)
+    pipeline.score(setup, plan, flight, folder)
+    return folder.path
 
 
 def bilinear(grid, x, y):
@@ -171,11 +173,11 @@ def check(m, key, want):
 
 
 def test_metrics_json_is_recomputed_from_the_files(run_dir):
-    sc = json.loads((run_dir / "scenario.json").read_text())
-    grid = dict(np.load(run_dir / "terrain.npz"))
-    plan = dict(np.load(run_dir / "plan.npz"))
-    flight = dict(np.load(run_dir / "flight.npz"))
-    m = json.loads((run_dir / "metrics.json").read_text())
+    sc = json.loads((run_dir / RunFolder.SCENARIO).read_text())
+    grid = dict(np.load(run_dir / RunFolder.TERRAIN))
+    plan = dict(np.load(run_dir / RunFolder.PLAN))
+    flight = dict(np.load(run_dir / RunFolder.FLIGHT))
+    m = json.loads((run_dir / RunFolder.METRICS).read_text())
     names = [str(n) for n in plan["names"]]
     start, target = np.array(sc["uav"][0]["start"]), np.array(sc["target"]["position"])
     offsets = slots_of(sc["formation"], len(names) - 1)

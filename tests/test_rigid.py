@@ -1,4 +1,4 @@
-"""The harness's own formation judgement (harness.rigid via harness.metrics), on synthetic runs
+"""The scorer's own formation judgement (scoring.rigid via scoring.compute_metrics), on synthetic runs
 whose answers are known: whatever the planner's `target`, `influence` or `formed_time` say."""
 
 from __future__ import annotations
@@ -9,9 +9,21 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from harness.inputs import scenario_from_dict
-from harness.metrics import compute_metrics
-from harness.rigid import frame_directions, frame_rotations, shape_errors
+from contract.scenario import parse_scenario
+from scoring import compute_metrics as score
+from scoring.rigid import frame_directions, frame_rotations, shape_errors
+from terrain.world import build_world
+
+
+def compute_metrics(sc, plan, flight) -> dict:
+    """metrics.json of the run, scored on the scenario's world (built here)."""
+    world = build_world(sc.world, sc.terrain, sc.zones, sc.rng("terrain"))
+    return score(sc, world, plan, flight).to_json()
+
+
+def scenario_from_dict(data):
+    return parse_scenario(data, base_dir=".", source="<memory>")
+
 
 SLOT = [0.0, 60.0, 0.0]  # the wingman 60 m to the leader's left (north, flying east)
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from harness.pytest_helpers import assert_bounds, assert_metric
+from scoring import Scores
 
 SMALL = Path(__file__).resolve().parents[1] / "scenarios" / "small.toml"
 
@@ -35,3 +36,12 @@ def test_the_run_is_cached_and_failures_name_the_bound(uavform_run):
         assert_metric(first, "tracking_error_max", below=1e-9, uav="lead")
     with pytest.raises(AssertionError, match="no such bound"):
         assert_bounds(first, only=("no_such_bound",))
+
+
+def test_the_helpers_take_a_result_its_scores_or_its_metrics_json(uavform_run):
+    result = uavform_run(SMALL)
+    scores = Scores.from_json(result.metrics)
+    for given in (result, scores, result.metrics):
+        assert_bounds(given, only=("tracking_error_max", "crashes"))
+        got = assert_metric(given, "tracking_error_max", below=0.5, uav="lead")
+        assert got == scores.uav("lead").tracking.tracking_error_max

@@ -1,7 +1,7 @@
 """The table of a campaign: the columns of ``runs.csv``, its rows as exact text, the summary.
 
 A row holds a run's index and seed, every value of its ``Disturbances`` (the wind also as a
-horizontal speed and direction), the scalar metrics of ``harness.metrics`` (``path_length`` as
+horizontal speed and direction), the scalar metrics of ``scoring`` (metrics.json keys; ``path_length`` as
 one ``path_length_<uav>`` column per UAV), the status, the names of the failed bounds, the
 error message, and ``wall_s`` (the run's wall time: the only column that differs between two
 campaigns of the same seeds). Floats are written by their shortest round-trip ``repr``, so a
@@ -21,6 +21,7 @@ import numpy as np
 
 from contract.atomic import atomic_path
 from contract.flight import Disturbances
+from scoring.results import Scores
 
 from .backends import RunTask
 
@@ -49,8 +50,11 @@ QUANTILE_METRICS = (
 QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
 
 
-def classify(metrics: dict[str, Any]) -> tuple[str, dict[str, Any]]:
-    """A run's status from its metrics, and the metric columns of its row."""
+def classify(metrics: Scores | dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """A run's status from its scores (a ``Scores`` or its metrics.json dict), and the metric
+    columns of its row (their metrics.json keys)."""
+    if isinstance(metrics, Scores):
+        metrics = metrics.to_json()
     values = {name: metrics.get(name) for name in METRICS}
     for uav, length in (metrics.get("path_length") or {}).items():
         values[f"path_length_{uav}"] = length

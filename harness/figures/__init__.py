@@ -1,6 +1,6 @@
 """The paper's figures of one run (Chen et al. 2014, Secs. 5-7), drawn with matplotlib's Agg backend.
 
-``draw_figures(scenario, plan, flight, metrics, out_dir)`` writes into ``out_dir`` (a run's
+``draw_figures(setup, plan, flight, scores, out_dir)`` writes into ``out_dir`` (a run's
 ``figures/`` folder) and returns the paths it wrote:
 
 - ``formation_error.png``, ``tracking_error.png``, ``flying_state.png``: the time series
@@ -8,10 +8,10 @@
 - ``paths_topdown.png``, ``paths_3d.png``: the paths over the terrain (``harness.figures.paths``).
 
 The modules: ``series`` (what is plotted, from the run's arrays, with the definitions of
-``harness.metrics``; ``field_of`` reads a result object or a mapping), ``style`` (the palette
+``scoring``; ``field_of`` reads a result object or a mapping), ``style`` (the palette
 ``uav_color``, shared with the MuJoCo renders and the video of ``harness.render``, the line
-styles, the Agg figure and atomic PNG helpers), ``surface`` (the terrain surface and its
-height), ``timeseries``, ``paths`` and ``draw`` (``draw_figures``).
+styles, the Agg figure and atomic PNG helpers), ``surface`` (the terrain surface of the setup's
+world), ``timeseries``, ``paths`` and ``draw`` (``draw_figures``).
 """
 
 from __future__ import annotations

@@ -28,13 +28,14 @@ def _zone_geometry(zone: Any) -> tuple[str, float, float, float]:
 
 
 def draw_paths_topdown(
-    scenario: Any, plan: Any, flight: Any, names: tuple[str, ...], path: Path
+    setup: Any, plan: Any, flight: Any, names: tuple[str, ...], path: Path
 ) -> Path:
+    scenario = field_of(setup, "scenario")
     world = field_of(scenario, "world")
     ratio = 1.0 if world is None else (world.y[1] - world.y[0]) / (world.x[1] - world.x[0])
     fig = new_figure(9.5, float(np.clip(7.5 * ratio + 1.0, 5.0, 12.0)))
     ax = fig.subplots()
-    surface = surface_of(scenario)
+    surface = surface_of(setup)
     if surface is not None:
         cs = ax.contourf(surface.x, surface.y, surface.z, levels=16, cmap=TERRAIN_CMAP, alpha=0.85)
         ax.contour(
@@ -83,12 +84,11 @@ def draw_paths_topdown(
     return save_figure(fig, path)
 
 
-def draw_paths_3d(
-    scenario: Any, plan: Any, flight: Any, names: tuple[str, ...], path: Path
-) -> Path:
+def draw_paths_3d(setup: Any, plan: Any, flight: Any, names: tuple[str, ...], path: Path) -> Path:
+    scenario = field_of(setup, "scenario")
     fig = new_figure(10, 8)
     ax = fig.add_subplot(projection="3d")
-    surface = surface_of(scenario)
+    surface = surface_of(setup)
     if surface is not None:
         sy = max(1, len(surface.y) // 70)
         sx = max(1, len(surface.x) // 70)
@@ -104,26 +104,7 @@ def draw_paths_3d(
             rstride=1,
             cstride=1,
         )
-    ang = np.linspace(0, 2 * np.pi, 40)
-    for zone in field_of(scenario, "zones", ()) or ():
-        kind, cx, cy, r = _zone_geometry(zone)
-        if kind == "radar":
-            base = float(grid_height(surface, cx, cy)) if surface is not None else 0.0
-            u, w = np.meshgrid(ang, np.linspace(0, np.pi / 2, 8))
-            ax.plot_wireframe(
-                cx + r * np.cos(u) * np.cos(w),
-                cy + r * np.sin(u) * np.cos(w),
-                base + r * np.sin(w),
-                color="darkred",
-                lw=0.4,
-                alpha=0.6,
-            )
-        else:
-            z0, z1 = field_of(zone, "z", (0.0, 0.0))
-            u, zz = np.meshgrid(ang, np.linspace(z0, z1, 6))
-            ax.plot_wireframe(
-                cx + r * np.cos(u), cy + r * np.sin(u), zz, color="navy", lw=0.4, alpha=0.6
-            )
+    _zones_3d(ax, scenario, surface)
     p_plan = np.asarray(field_of(plan, "p"), float)
     p_flown = None if flight is None else np.asarray(field_of(flight, "p"), float)
     for i, name in enumerate(names):
@@ -152,3 +133,27 @@ def draw_paths_3d(
     ax.set_title("Paths over the terrain (dashed: planned, solid: flown)")
     ax.legend(loc="upper left", fontsize=8)
     return save_figure(fig, path)
+
+
+def _zones_3d(ax, scenario: Any, surface: Any) -> None:
+    """The no-fly zones as wireframes: radar domes on the terrain, weather cylinders."""
+    ang = np.linspace(0, 2 * np.pi, 40)
+    for zone in field_of(scenario, "zones", ()) or ():
+        kind, cx, cy, r = _zone_geometry(zone)
+        if kind == "radar":
+            base = float(grid_height(surface, cx, cy)) if surface is not None else 0.0
+            u, w = np.meshgrid(ang, np.linspace(0, np.pi / 2, 8))
+            ax.plot_wireframe(
+                cx + r * np.cos(u) * np.cos(w),
+                cy + r * np.sin(u) * np.cos(w),
+                base + r * np.sin(w),
+                color="darkred",
+                lw=0.4,
+                alpha=0.6,
+            )
+        else:
+            z0, z1 = field_of(zone, "z", (0.0, 0.0))
+            u, zz = np.meshgrid(ang, np.linspace(z0, z1, 6))
+            ax.plot_wireframe(
+                cx + r * np.cos(u), cy + r * np.sin(u), zz, color="navy", lw=0.4, alpha=0.6
+            )

@@ -1,4 +1,4 @@
-"""What the figures plot, read from a run's arrays with the definitions of ``harness.metrics``.
+"""What the figures plot, read from a run's arrays with the definitions of ``scoring``.
 
 A plan or a flight is a result object or a mapping (an ``np.load`` of plan.npz, a dict):
 ``field_of`` reads either. The renders and the video read runs through it too.
@@ -12,10 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from contract.scenario import Scenario
-from terrain.scenario_world import world_of
-
-from ..rigid import judge_plan
+from contract.setup import Setup
+from scoring.results import Scores
+from scoring.rigid import judge_plan
 
 __all__ = [
     "FormationSeries",
@@ -38,10 +37,10 @@ def field_of(obj: Any, name: str, default: Any = None) -> Any:
 
 @dataclass(frozen=True)
 class FormationSeries:
-    """The formation error of the wingmen (W = U-1 rows), as ``harness.metrics`` scores it.
+    """The formation error of the wingmen (W = U-1 rows), as ``scoring`` scores it.
 
-    With a scenario: ``error`` is the distance to the harness's rigid Eq. 8 slot
-    (``harness.rigid``), ``before_formed`` the samples before the end of the forming hold,
+    With a setup (the scenario and its world): ``error`` is the distance to the scorer's rigid
+    Eq. 8 slot (``scoring.rigid``), ``before_formed`` the samples before the end of the forming hold,
     ``excused`` the geometric exclusions by reason, and ``steering`` the planner's own
     diagnostic |p_i - plan.target_i| (None where the plan has no ``target``). Without one (a plan
     alone, nothing to rebuild the slots from): ``error`` is that steering error, nothing is
@@ -64,8 +63,9 @@ class FormationSeries:
         return np.any(np.stack(list(self.excused.values())), axis=0)
 
 
-def formation_error_series(plan: Any, scenario: Any = None) -> FormationSeries:
-    """The wingmen's formation error over plan time, with the masks of what is not scored."""
+def formation_error_series(plan: Any, setup: Setup | None = None) -> FormationSeries:
+    """The wingmen's formation error over plan time, with the masks of what is not scored;
+    ``setup`` (``contract.setup.Setup``) gives the scenario and the world to judge on."""
     t = np.asarray(field_of(plan, "t"), float)
     p = np.asarray(field_of(plan, "p"), float)
     if p.ndim != 3 or p.shape[1] != t.shape[0]:
@@ -80,12 +80,12 @@ def formation_error_series(plan: Any, scenario: Any = None) -> FormationSeries:
         if target.shape != p.shape:
             raise ValueError(f"plan.p {p.shape} and plan.target {target.shape} must match")
         steering = np.linalg.norm(p - target, axis=-1)[1:]
-    if not isinstance(scenario, Scenario):
+    if not isinstance(setup, Setup):
         if steering is None:
             raise ValueError("a plan without `target` needs its scenario to draw the formation")
         none = np.zeros(steering.shape, bool)
         return FormationSeries(t, names[1:], steering, none, {}, ~none, steering, False)
-    j = judge_plan(scenario, world_of(scenario), _Arrays(t, p))
+    j = judge_plan(setup.scenario, setup.world, _Arrays(t, p))
     before = ~j.after_hold
     return FormationSeries(t, names[1:], j.distance, before, j.excused, j.scored, steering, True)
 
@@ -129,9 +129,7 @@ def flying_state_series(source: Any) -> dict[str, np.ndarray]:
     }
 
 
-def bound_limit(metrics: Mapping | None, name: str, fallback: float | None = None) -> float | None:
-    """The ``limit`` of the row ``name`` of ``metrics["bounds"]``, else ``fallback``."""
-    for row in (metrics or {}).get("bounds", []) or []:
-        if row.get("name") == name and row.get("limit") is not None:
-            return float(row["limit"])
-    return fallback
+def bound_limit(scores: Scores | None, name: str, fallback: float | None = None) -> float | None:
+    """The ``limit`` of the bounds row that judges ``name`` in ``scores``, else ``fallback``."""
+    row = None if scores is None else scores.bound(name)
+    return fallback if row is None or row.limit is None else float(row.limit)

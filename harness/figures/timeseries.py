@@ -32,8 +32,8 @@ EXCUSE_LABELS = {
 }
 
 
-def draw_formation_error(plan: Any, bound: float | None, path: Path, scenario: Any = None) -> Path:
-    s = formation_error_series(plan, scenario)
+def draw_formation_error(plan: Any, bound: float | None, path: Path, setup: Any = None) -> Path:
+    s = formation_error_series(plan, setup)
     n = max(len(s.names), 1)
     fig = new_figure(10, 1.2 + 2.1 * n)
     what = (
@@ -79,20 +79,25 @@ def draw_formation_error(plan: Any, bound: float | None, path: Path, scenario: A
         ax.set_ylim(bottom=0)
         ax.grid(alpha=0.3)
         ax.legend(loc="upper left", fontsize=7, ncols=3)
-        scored = s.scored[w]
-        if scored.any():
-            ins = ax.inset_axes((0.52, 0.24, 0.46, 0.58))
-            first = s.t[np.argmax(scored)]
-            ins.plot(s.t, np.where(scored, e, np.nan), color=uav_color(w + 1), lw=1.0)
-            top = float(np.nanmax(np.where(scored, e, np.nan)))
-            ins.set_ylim(0, 1.25 * max(top, bound or 0.0, 1e-3))
-            ins.set_xlim(first, s.t[-1])
-            add_bound_line(ins, bound, "")
-            ins.set_title(f"scored (formed, not excused): max {top:.2f} m", fontsize=8, pad=3)
-            ins.tick_params(labelsize=7)
-            ins.grid(alpha=0.3)
+        _scored_inset(ax, s.t, e, s.scored[w], bound, uav_color(w + 1))
     axes[-1].set_xlabel("time (s)")
     return save_figure(fig, path)
+
+
+def _scored_inset(ax, t: np.ndarray, e: np.ndarray, scored: np.ndarray, bound, color) -> None:
+    """An inset of the scored samples (formed, not excused), when there are any."""
+    if not scored.any():
+        return
+    ins = ax.inset_axes((0.52, 0.24, 0.46, 0.58))
+    first = t[np.argmax(scored)]
+    ins.plot(t, np.where(scored, e, np.nan), color=color, lw=1.0)
+    top = float(np.nanmax(np.where(scored, e, np.nan)))
+    ins.set_ylim(0, 1.25 * max(top, bound or 0.0, 1e-3))
+    ins.set_xlim(first, t[-1])
+    add_bound_line(ins, bound, "")
+    ins.set_title(f"scored (formed, not excused): max {top:.2f} m", fontsize=8, pad=3)
+    ins.tick_params(labelsize=7)
+    ins.grid(alpha=0.3)
 
 
 def draw_tracking_error(

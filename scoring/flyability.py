@@ -1,9 +1,9 @@
 """Flyability: could the airframe fly the plan? Scored from ``flight.npz``, never from what the
 controller says about itself.
 
-``flyability_metrics(scenario, flight)`` reads the control-rate accumulators of the flight
+``flyability(flight)`` reads the control-rate accumulators of the flight
 (``flight.tick_stats``: clipped ticks, the largest tilt, the least thrust margin) and the logged
-states, per UAV and overall (max over UAVs; min for ``thrust_margin_min``):
+states, per UAV and overall (max over UAVs; min for ``thrust_margin_min``), as ``Flyability``:
 
 - ``rotor_saturation_share``: share of control ticks (up to a crash) where some rotor's
   command lay outside its limits;
@@ -16,40 +16,59 @@ states, per UAV and overall (max over UAVs; min for ``thrust_margin_min``):
   UAV's reference acceleration exceeds ``STABLE_ACCEL`` (its control-rate peak between samples,
   ``ref_a_peak``). None where no sample is left.
 
-``flyability_bounds(scenario, metrics)`` gives rows like ``harness.metrics.score_bounds``:
+``flyability_bounds(scenario, overall)`` gives the ``Verdict`` rows:
 ``tracking_error_stable_max`` at most 1 m by default on scenarios with obstacles (zones or
 non-flat terrain), the other keys only where ``[bounds]`` gives them.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from .bounds import beyond, has_obstacles
+from .limits import has_obstacles
+from .verdicts import Verdict, beyond
 
 __all__ = [
     "STABLE_ACCEL",
     "STABLE_AFTER",
     "STABLE_DEFAULT_OBSTACLES",
     "STABLE_HOLD",
+    "Flyability",
+    "flyability",
     "flyability_bounds",
-    "flyability_metrics",
     "stable_mask",
+    "tracking_errors",
 ]
 
 STABLE_AFTER = 10.0  # s, the start excluded from stable flight
 STABLE_ACCEL = 2.0  # m/s^2, a reference acceleration above it is a manoeuvre
 STABLE_HOLD = 5.0  # s, excluded after each manoeuvre
 STABLE_DEFAULT_OBSTACLES = 1.0  # m, the paper's "under 1 m in stable flight" (complex scenario)
-KEYS = (
-    "rotor_saturation_share",
-    "tilt_max",
-    "thrust_margin_min",
-    "tracking_error_p95",
-    "tracking_error_stable_max",
-)
+_LEAST = {"least": True}  # the overall value is the least of the UAVs', its bound a floor
+_STABLE = {"stable": True}  # None passes (no stable flight); a default bound with obstacles
+
+
+@dataclass(frozen=True)
+class Flyability:
+    """The flyability of one UAV, or overall (module doc); None where it cannot be measured.
+    Each field is also the ``[bounds]`` key that bounds it."""
+
+    rotor_saturation_share: float | None
+    tilt_max: float | None
+    thrust_margin_min: float | None = field(metadata=_LEAST)
+    tracking_error_p95: float | None
+    tracking_error_stable_max: float | None = field(metadata=_STABLE)
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Flyability:
+        return cls(**{f.name: data[f.name] for f in dataclasses.fields(cls)})
 
 
 def tracking_errors(flight) -> np.ndarray:
@@ -87,73 +106,77 @@ def stable_mask(flight) -> np.ndarray:
 
 
 def _per_uav(flight) -> dict[str, np.ndarray]:
-    u = len(flight.names)
-    nan = np.full(u, np.nan)
+    """Field of ``Flyability`` -> (U,) values, NaN where not measured."""
+    nan = np.full(len(flight.names), np.nan)
 
-    def arr(name: str) -> np.ndarray | None:
+    def arr(name: str) -> np.ndarray:
         value = getattr(flight, name, None)
-        return None if value is None else np.asarray(value, float)
+        return nan if value is None else np.asarray(value, float)
 
-    ticks, clipped = arr("control_ticks"), arr("clipped_ticks")
-    share = nan if ticks is None or clipped is None else clipped / np.maximum(ticks, 1.0)
+    ticks, clipped = getattr(flight, "control_ticks", None), getattr(flight, "clipped_ticks", None)
+    share = (
+        nan
+        if ticks is None or clipped is None
+        else arr("clipped_ticks") / np.maximum(arr("control_ticks"), 1.0)
+    )
     err = tracking_errors(flight)
     stable = np.where(stable_mask(flight), err, np.nan)
     with np.errstate(all="ignore"):
         p95 = np.array([np.nanpercentile(e, 95) if np.any(np.isfinite(e)) else np.nan for e in err])
         stable_max = np.array([np.nanmax(e) if np.any(np.isfinite(e)) else np.nan for e in stable])
-    return {
-        "rotor_saturation_share": share,
-        "tilt_max": nan if arr("tilt_max") is None else arr("tilt_max"),
-        "thrust_margin_min": nan if arr("thrust_margin_min") is None else arr("thrust_margin_min"),
-        "tracking_error_p95": p95,
-        "tracking_error_stable_max": stable_max,
-    }
+    return dict(
+        rotor_saturation_share=share,
+        tilt_max=arr("tilt_max"),
+        thrust_margin_min=arr("thrust_margin_min"),
+        tracking_error_p95=p95,
+        tracking_error_stable_max=stable_max,
+    )
 
 
 def _num(x: float) -> float | None:
     return None if not np.isfinite(x) else float(x)
 
 
-def flyability_metrics(scenario, flight) -> dict[str, Any]:
-    """``{"overall": {key: value}, "per_uav": {name: {key: value}}}`` (module doc); a value
-    that cannot be measured (a file without the accumulators, no stable sample) is None."""
+def flyability(flight) -> tuple[Flyability, tuple[Flyability, ...]]:
+    """(overall, per UAV in the flight's order): the module doc's measures; a value that
+    cannot be measured (a file without the accumulators, no stable sample) is None."""
     per = _per_uav(flight)
     overall = {}
-    for key, values in per.items():
+    for f in dataclasses.fields(Flyability):
+        values = per[f.name]
         finite = values[np.isfinite(values)]
         if finite.size == 0:
-            overall[key] = None
+            overall[f.name] = None
         else:
-            overall[key] = float(finite.min() if key == "thrust_margin_min" else finite.max())
-    per_uav = {
-        name: {key: _num(per[key][i]) for key in KEYS} for i, name in enumerate(flight.names)
-    }
-    return {"overall": overall, "per_uav": per_uav}
+            overall[f.name] = float(finite.min() if f.metadata.get("least") else finite.max())
+    uavs = tuple(
+        Flyability(**{name: _num(values[i]) for name, values in per.items()})
+        for i in range(len(flight.names))
+    )
+    return Flyability(**overall), uavs
 
 
-def flyability_bounds(scenario, metrics: dict[str, Any]) -> list[dict[str, Any]]:
-    """Rows ``{"name", "value", "limit", "pass", "kind"}`` for the flyability bounds."""
-    overall = metrics["overall"]
+def flyability_bounds(scenario, overall: Flyability) -> list[Verdict]:
+    """The flyability rows of the bounds table (module doc)."""
     given = scenario.bounds
     obstacles = has_obstacles(scenario)
-    rows: list[dict[str, Any]] = []
-    for key in KEYS:
-        limit = getattr(given, key, None)
+    rows: list[Verdict] = []
+    for f in dataclasses.fields(Flyability):
+        least, stable = f.metadata.get("least", False), f.metadata.get("stable", False)
+        limit = getattr(given, f.name, None)
         kind = "bound"
-        if limit is None and key == "tracking_error_stable_max" and obstacles:
+        if limit is None and stable and obstacles:
             limit, kind = STABLE_DEFAULT_OBSTACLES, "default bound"
         if limit is None:
             continue
-        value = overall[key]
-        if key == "thrust_margin_min":
+        value = getattr(overall, f.name)
+        if least:
             ok = value is not None and value >= limit
             kind += " (at least)"
-        elif key == "tracking_error_stable_max":
+        elif stable:
             ok = value is None or value <= limit  # None: no stable flight to score
         else:
             ok = value is not None and value <= limit
-        row = {"name": key, "value": value, "limit": limit, "pass": bool(ok), "kind": kind}
-        if not ok:
-            row["why"] = beyond(value, limit, "below" if key == "thrust_margin_min" else "above")
-        rows.append(row)
+        why = None if ok else beyond(value, limit, "below" if least else "above")
+        rows.append(Verdict(f.name, value, limit, bool(ok), kind, why))
     return rows

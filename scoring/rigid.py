@@ -1,4 +1,4 @@
-"""The harness's own judgement of a formation: rigid Eq. 8 slots, geometric exclusions, forming.
+"""The scorer's own judgement of a formation: rigid Eq. 8 slots, geometric exclusions, forming.
 
 Nothing here reads what a planner says about itself: ``plan.target``, ``plan.influence`` and
 ``plan.formed_time`` are never used. Everything is rebuilt from the saved positions, the
@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from contract.errors import ScenarioError
 from contract.slots import slot_offsets
 
 FRAME_SPEED = 1.0  # m/s: at or above this, the slot frame follows the leader's velocity
@@ -232,8 +233,6 @@ def judge_flight(scenario, world, plan, flight) -> Judgement:
 def check_excuse_radii(scenario) -> None:
     """Refuse a formation whose designed neighbours sit within ``[bounds] excuse_uav`` of each
     other: every formed step would be excused, and the formation never scored."""
-    from contract.errors import ScenarioError
-
     if len(scenario.uav) < 2:
         return
     b = scenario.bounds
