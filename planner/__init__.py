@@ -1,10 +1,10 @@
-"""The paper's planner (Chen et al. 2014, Secs. 2-4): NumPy/SciPy, never MuJoCo.
+"""The paper's planner (Chen et al. 2014, Secs. 2-4): NumPy/SciPy and numba, never MuJoCo.
 
-``plan(scenario) -> Plan`` (``planner.api``); ``planner.core.run`` is the loop of named steps
-(``steering``, ``dynamics``, ``formation``, ``riccati``, ``constraints``), the reference of its
-compiled twin ``planner.compiled`` (numba, imported only when used; ``core.COMPILED``). Its
-parameters are the scenario's ``[formation]``, ``[limits]`` and ``[planner]`` tables
-(``contract.planning``).
+``plan(scenario, world) -> Plan`` (``planner.api``); ``planner.core.run`` builds the mission's
+records and runs the compiled time loop (``planner.compiled`` driving the numba kernels of
+``planner.kernel``: the one copy of each per-step equation, whose reference is the same source
+run with numba's JIT disabled). Its parameters are the scenario's ``[formation]``, ``[limits]``
+and ``[planner]`` tables (``contract.planning``).
 Imports are lazy so that importing one module (a test of ``planner.riccati``) does not pull in
 SciPy's graph routines of ``planner.guide``.
 """

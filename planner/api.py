@@ -1,4 +1,4 @@
-"""The planner's public API: ``plan(scenario) -> Plan``, ``Plan.save``/``Plan.load``.
+"""The planner's public API: ``plan(scenario, world) -> Plan``, ``Plan.save``/``Plan.load``.
 
 ``plan`` runs the built-in planner of ``[planner] method`` (Chen et al. 2014, Secs. 2-4): every UAV a
 point mass (Eq. 1) under the potential fields and the Riccati additional force, the wingmen
@@ -21,7 +21,6 @@ from pathlib import Path
 import numpy as np
 
 from contract.atomic import save_npz
-from terrain.scenario_world import world_of
 
 from . import core
 
@@ -112,13 +111,13 @@ class Plan:
         return float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0
 
 
-def plan(scenario, *, progress=None, world=None) -> Plan:
-    """Plan the scenario's mission. Returns the ``Plan``; raises ``PlanningError``.
+def plan(scenario, world, *, progress=None) -> Plan:
+    """Plan the scenario's mission on ``world`` (the ``terrain.world.World`` of
+    ``terrain.scenario_world.build_scenario_world(scenario)``). Returns the ``Plan``; raises
+    ``PlanningError``.
 
     progress: optional callable(fraction in [0, 1]), called at most about 200 times.
-    world: the ``terrain.world.World`` to plan on (default ``terrain.world_of(scenario)``).
     """
-    world = world_of(scenario) if world is None else world
     names = scenario.names
     try:
         trace = core.run(scenario, world, progress=progress)

@@ -21,6 +21,7 @@ from __future__ import annotations
 import functools
 import itertools
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -64,6 +65,24 @@ def constraint_gap(world, points: np.ndarray, clearance: float) -> np.ndarray:
     return gap
 
 
+class GuideRecord(NamedTuple):
+    """A ``GuidePath`` for numba: breakpoints s (M,), the cubic spline's coefficients
+    (4, M-1, 3), speed caps (M,), sample tangents (M, 3) and points (M, 3), and whether the
+    spline exists (else the polyline). ``GuideRecord.none()``: no guide path."""
+
+    s: np.ndarray
+    coef: np.ndarray
+    cap: np.ndarray
+    tangent: np.ndarray
+    points: np.ndarray
+    spline: bool
+
+    @classmethod
+    def none(cls) -> GuideRecord:
+        z = np.zeros
+        return cls(z(2), z((4, 1, 3)), z(2), z((2, 3)), z((2, 3)), False)
+
+
 @dataclass(frozen=True)
 class GuidePath:
     """A polyline from start to target sampled every ``SAMPLE`` m, with its speed cap.
@@ -91,28 +110,13 @@ class GuidePath:
 
         return CubicSpline(self.s, self.points, axis=0)
 
-    def at(self, s: float) -> tuple[np.ndarray, np.ndarray, float]:
-        """(point (3,), tangent (3,), cap m/s) at arc length s (clamped to the path).
-
-        The point is the C2 cubic spline through the samples (within a fraction of a
-        millimetre of the polyline for its 2 m samples), so its direction and its curvature
-        change continuously rather than in steps at the samples: the leader's velocity, which
-        the slot frame of Eqs. 5-8 lies along, then turns smoothly too, and a slot far out
-        on the frame moves without jitter. The tangent is the spline's unit derivative.
-        """
-        s = min(max(s, 0.0), self.length)
-        i = min(int(np.searchsorted(self.s, s, side="right")) - 1, len(self.s) - 2)
-        i = max(i, 0)
-        f = (s - self.s[i]) / max(self.s[i + 1] - self.s[i], 1e-12)
-        cap = self.cap[i] + f * (self.cap[i + 1] - self.cap[i])
+    def record(self) -> GuideRecord:
+        """The path as the compiled planner reads it (``kernel_geometry.guide_at``)."""
         spline = self._spline
-        if spline is None:
-            point = self.points[i] + f * (self.points[i + 1] - self.points[i])
-            return point, self.tangent[i], float(cap)
-        slope = spline(s, 1)
-        norm = float(np.linalg.norm(slope))
-        tangent = slope / norm if norm > 1e-12 else self.tangent[i]
-        return spline(s), tangent, float(cap)
+        coef = np.zeros((4, len(self.s) - 1, 3)) if spline is None else spline.c
+        arrays = (self.s, coef, self.cap, self.tangent, self.points)
+        records = (np.ascontiguousarray(x, dtype=float) for x in arrays)
+        return GuideRecord(*records, spline is not None)
 
 
 def grid_path(world, box, clearance, start, target, *, h_xy, h_z, margin) -> np.ndarray:

@@ -1,15 +1,17 @@
-"""The numba kernel of ``planner.compiled``: many steps of ``planner.core.run`` in one call.
+"""The planner's time loop, compiled (numba): many steps in one call (``planner.compiled``).
 
-``steps`` runs the loop of ``planner.core`` (references, proximity, forces, constraints, Eq. 1,
-the leader's reference and the slot frame), scalar per UAV and axis, in the numpy path's order
-of operations, until it must return to Python: a terrain nearest-point query is due (status
-NEED_TERRAIN: ``due`` marks the UAVs; Python answers into the cache and calls again, and the
+``steps`` runs the loop (references, proximity, forces, constraints, Eq. 1, the leader's
+reference and the slot frame), scalar per UAV and axis, until it must return to Python: a
+terrain nearest-point query is due (status NEED_TERRAIN: ``due`` marks the UAVs; Python answers into the cache and calls again, and the
 step is redone from its start with those answers fresh), a progress point (PROGRESS), the end
 (DONE: settled, or the last step) or a non-finite acceleration (BAD). The zones' queries and
 the terrain's height are closed forms (``planner.kernel_geometry``) and stay inside.
 
-Layout of ``prm`` (float64) and ``ist`` (int64): ``planner.kernel_layout``;
-``planner.compiled`` packs them.
+Every method and remedy runs here: the paper's gain schedule (``planner.kernel_paper``), the
+arm folding of ``fold_arms`` (``planner.kernel_fold``), the slot frame with or without
+``frame_smoothing`` (``planner.kernel_frame``). The records and ``ist`` (int64):
+``planner.kernel_layout``; ``planner.compiled`` builds them. The reference of every kernel is
+its own source run with numba's JIT disabled (the tests).
 """
 
 from __future__ import annotations
@@ -19,99 +21,94 @@ import math
 import numpy as np
 from numba import njit
 
-from .kernel_geometry import advance, band_targets, zone_nearest
+from . import kmath
+from .kernel_fold import FOLD_STEPS, fold_arms, follow_fold, place_targets
+from .kernel_frame import advance, along_velocity, follow_leader, rotation, start, virtual_targets
+from .kernel_geometry import band_targets, zone_nearest
 from .kernel_hard import constrain, integrate
 from .kernel_layout import (
-    ARRIVE,
     BAD,
     BADUAV,
-    CAP,
-    CLEAR,
-    DATT,
     DONE,
-    DSAFE,
-    DSAFEU,
-    DT,
     EVENTS,
-    EVERY,
-    FF,
-    FFTAU,
-    FSPEED,
-    GUIDE,
+    INIT,
     INNER,
     K_NEXT,
-    KREP,
-    KREPU,
-    KSE,
-    KSW,
-    KZ,
-    LE,
-    LREP,
-    LREPU,
-    LW,
     NEED_TERRAIN,
-    NMAX,
     PROGRESS,
-    REACH,
     REACHED,
-    RELOC,
-    SEP,
-    SETTLE,
     SETTLED,
     STATUS,
-    TARGET,
-    UMAX,
     ZONEQ,
-    G,
-)  # fmt: skip
+)
+from .kernel_paper import scheduled_force
+
+GOLDEN = 2.399963229728653  # rad, the golden angle: a distinct fallback direction per UAV
 
 
 @njit(**INNER)
 def _magnitude(gap, k, l, d_safe, cap):
-    """``fields.repulsion_magnitude`` of one gap."""
+    """|F| (m/s^2) of the exponential repulsion at one gap (Sec. 3.3): 2 k l d exp(-l d^2),
+    0 from d_safe on; with ``cap`` (repulsion_cap) held at its peak below A = 1 / sqrt(2 l)."""
     if not gap < d_safe:
         return 0.0
     if cap:
-        a = 1.0 / math.sqrt(2.0 * l)
+        a = 1.0 / kmath.sqrt(2.0 * l)
         d = min(max(gap, a), max(d_safe, a))
     else:
         d = min(abs(gap), max(d_safe, 0.0))
-    return 2.0 * k * l * d * math.exp(-l * d * d)
+    return 2.0 * k * l * d * kmath.exp(-l * d * d)
 
 
-# numba keys the cache of ``steps`` on this file alone: this digest of the other kernel files
-# (sha256 of kernel_geometry.py, kernel_hard.py and kernel_layout.py, in that order, its first
-# 16 hex digits) changes this file whenever they change (tests/test_compiled_planner.py checks it)
-SOURCES_DIGEST = "31766c39ff05d2b5"
+# numba keys the cache of ``steps`` on this file alone: this digest of the other files its code
+# comes from (sha256 of SOURCES, in that order, its first 16 hex digits) changes this file
+# whenever they change (tests/test_compiled_planner.py checks it)
+SOURCES = (
+    "planner/kernel_fold.py",
+    "planner/kernel_frame.py",
+    "planner/kernel_geometry.py",
+    "planner/kernel_hard.py",
+    "planner/kernel_layout.py",
+    "planner/kernel_paper.py",
+    "planner/kmath.py",
+    "terrain/heightfield.py",
+    "terrain/zones.py",
+)
+SOURCES_DIGEST = "355ab41808de3f54"
 
 
 @njit(**INNER)
-def _references(prm, p, frame, lead, slot, zones, coef, grid, raw, wt, moved, ref):
-    """1. T*_i of Eq. 8 (raw), the wingmen's targets (wt, moved) and all references (ref)."""
+def _references(prm, p, frame, fold, lead, arms, zones, surf, rot, want, cand, gap, fold_next,
+                pts, raw, wt, moved, ref):  # fmt: skip
+    """1. T*_i of Eq. 8 (raw), the wingmen's targets (wt, moved) and all references (ref); with
+    fold_arms the fold after this step into fold_next (the state keeps the fold before it: a
+    step is redone after a terrain query). Scratch: rot, want, cand, gap, pts."""
+    slot = arms.slot
     n_w = slot.shape[0]
-    cp, sp = math.cos(frame[0]), math.sin(frame[0])
-    ct, st = math.cos(frame[1]), math.sin(frame[1])
-    for w in range(n_w):  # p_lead + slot @ R(psi, theta).T (formation.virtual_targets)
-        sx, sy, sz = slot[w, 0], slot[w, 1], slot[w, 2]
-        raw[w, 0] = p[0, 0] + (sx * (ct * cp) + sy * -sp + sz * (-st * cp))
-        raw[w, 1] = p[0, 1] + (sx * (ct * sp) + sy * cp + sz * (-st * sp))
-        raw[w, 2] = p[0, 2] + (sx * st + sy * 0.0 + sz * ct)
-    if prm[RELOC] != 0.0:
-        band_targets(raw, wt, moved, zones, coef, grid, prm[CLEAR], prm[DSAFE], prm)
+    rotation(frame[0], frame[1], rot)
+    virtual_targets(p[0], slot, rot, raw)
+    if prm.fold:
+        fold_arms(arms, zones, p[0], rot, prm.target_margin, fold[0], want, cand, gap)
+        fold_next[:, :] = fold
+        follow_fold(fold_next, want, arms, prm.dt)
+        place_targets(prm, arms, zones, surf, p[0], rot, fold_next, raw, pts, wt, moved)
+    elif prm.reloc:
+        band_targets(raw, wt, moved, zones, surf, prm.hard.clearance, prm.d_safe, prm.space_lo,
+                     prm.space_hi)  # fmt: skip
     else:
         for w in range(n_w):
             moved[w] = 0.0
             for j in range(3):
                 wt[w, j] = raw[w, j]
     for j in range(3):
-        ref[0, j] = lead[2 + j] if prm[GUIDE] != 0.0 else prm[TARGET + j]
+        ref[0, j] = lead[2 + j] if prm.guide else prm.target[j]
         for w in range(n_w):
             ref[1 + w, j] = wt[w, j]
 
 
 @njit(**INNER)
 def _proximity(prm, p, gap, normal, at, supplied, due, zones, gaps, fresh, tmp):
-    """2. planner.proximity: the terrain from Python (-1: a query is due, see ``due``), the
+    """2. The obstacles' gaps (``planner.compiled``'s bounds): the terrain from Python (-1: a query is due, see ``due``), the
     zones here; returns 1 (a zone was queried) + 2 (some gap is fresh)."""
     n_u, n_k = p.shape[0], gap.shape[0]
     need = False
@@ -126,7 +123,7 @@ def _proximity(prm, p, gap, normal, at, supplied, due, zones, gaps, fresh, tmp):
         due[u] = 0
         if supplied[u] != 0:
             fresh[0, u] = True
-        elif gaps[0, u] < prm[REACH]:
+        elif gaps[0, u] < prm.d_safe:
             due[u] = 1
             need = True
     if need:
@@ -136,7 +133,7 @@ def _proximity(prm, p, gap, normal, at, supplied, due, zones, gaps, fresh, tmp):
     any_zone = False
     for kk in range(1, n_k):
         for u in range(n_u):
-            if gaps[kk, u] < prm[REACH]:
+            if gaps[kk, u] < prm.d_safe:
                 any_zone = True
                 d = zone_nearest(zones[kk - 1], p[u, 0], p[u, 1], p[u, 2], tmp)
                 gap[kk, u], gaps[kk, u], fresh[kk, u] = d, d, True
@@ -150,12 +147,14 @@ def _proximity(prm, p, gap, normal, at, supplied, due, zones, gaps, fresh, tmp):
 
 
 @njit(**INNER)
-def _forces(prm, k, any_fresh, p, v, a, hist, ref, gaps, normal, e, es, fb, near, vel, acc, an):
-    """3-4. The references' motion, the potential and additional forces, the command an."""
+def _forces(prm, k, any_fresh, p, v, hist, ref, gaps, fresh, normal, e, es, fb, near, vel, acc,
+            qa, wa, an):  # fmt: skip
+    """3-4. The references' motion, the potential and additional forces, the command an: with
+    frozen_gain the frozen Riccati gain, else the paper's G(k) (``kernel_paper``)."""
     n_u, n_k = p.shape[0], gaps.shape[0]
-    dt = prm[DT]
-    cap, ff = prm[CAP] != 0.0, prm[FF] != 0.0
-    blend = dt / (prm[FFTAU] + dt)
+    dt = prm.dt
+    cap, ff = prm.cap, prm.ff
+    blend = dt / (prm.ff_tau + dt)
     for u in range(n_u):
         for j in range(3):
             last = ref[u, j] if k == 0 else hist[0, u, j]
@@ -164,13 +163,13 @@ def _forces(prm, k, any_fresh, p, v, a, hist, ref, gaps, normal, e, es, fb, near
             acc[u, j] = hist[2, u, j] + blend * (acc_fd - hist[2, u, j])
             vel[u, j] = (ref[u, j] - last) / dt + 0.5 * dt * acc[u, j]
             hist[1, u, j], hist[0, u, j], hist[2, u, j] = last, ref[u, j], acc[u, j]
-    # 4. the potential force (dynamics.potential_force) and the additional force
+    # 4. the potential force and the additional force
     for u in range(n_u):
         r2 = 0.0
         for j in range(3):
             e[u, j] = p[u, j] - ref[u, j]
             r2 += e[u, j] * e[u, j]
-        scale = min(1.0, prm[DATT] / max(math.sqrt(r2), 1e-9))
+        scale = min(1.0, prm.d_att / max(math.sqrt(r2), 1e-9))
         n2 = 0.0
         for j in range(3):
             es[u, j] = e[u, j] * scale
@@ -181,13 +180,12 @@ def _forces(prm, k, any_fresh, p, v, a, hist, ref, gaps, normal, e, es, fb, near
             for j in range(3):
                 fb[u, j] = fb[u, j] / max(nrm, 1e-9)
         else:
-            fb[u, 0], fb[u, 1], fb[u, 2] = math.cos(u * 2.399963229728653), math.sin(
-                u * 2.399963229728653), 0.0  # fmt: skip
+            fb[u, 0], fb[u, 1], fb[u, 2] = math.cos(u * GOLDEN), math.sin(u * GOLDEN), 0.0  # fmt: skip
     for u in range(n_u):
         rx, ry, rz = 0.0, 0.0, 0.0
         if any_fresh:
             for kk in range(n_k):
-                mag = _magnitude(gaps[kk, u], prm[KREP], prm[LREP], prm[DSAFE], cap)
+                mag = _magnitude(gaps[kk, u], prm.k_rep, prm.l_rep, prm.d_safe, cap)
                 rx += mag * normal[kk, u, 0]
                 ry += mag * normal[kk, u, 1]
                 rz += mag * normal[kk, u, 2]
@@ -201,7 +199,9 @@ def _forces(prm, k, any_fresh, p, v, a, hist, ref, gaps, normal, e, es, fb, near
             nearest = min(nearest, dist)
             if u == 0:
                 continue  # the leader ignores the wingmen
-            mag = _magnitude(dist - prm[SEP], prm[KREPU], prm[LREPU], prm[DSAFEU], cap)
+            mag = _magnitude(
+                dist - prm.separation, prm.k_rep_uav, prm.l_rep_uav, prm.d_safe_uav, cap
+            )
             if dist < 1e-6:  # coincident: along the fallback, the other one the other way
                 sign = 1.0 if (u > o or o == 0) else -1.0
                 ux, uy, uz = sign * fb[u, 0], sign * fb[u, 1], sign * fb[u, 2]
@@ -213,13 +213,21 @@ def _forces(prm, k, any_fresh, p, v, a, hist, ref, gaps, normal, e, es, fb, near
         rep, fu = (rx, ry, rz), (fx, fy, fz)
         near[u] = nearest
         for j in range(3):
-            qj = rep[j] + fu[j] + prm[G] * es[u, j]
+            qj = rep[j] + fu[j] + prm.gains.g * es[u, j]
             w_ = v[u, j] - vel[u, j] if ff else v[u, j]
-            us = min(max(-(prm[KSE] * es[u, j] + prm[KSW] * w_), -prm[UMAX]), prm[UMAX])
-            uu = us - (prm[LE] * es[u, j] + prm[LW] * w_)
+            if not prm.frozen:
+                qa[u, j], wa[u, j] = qj, w_
+                continue
+            us = min(max(-(prm.gains.ks_e * es[u, j] + prm.gains.ks_w * w_), -prm.u_max), prm.u_max)
+            uu = us - (prm.gains.l_e * es[u, j] + prm.gains.l_w * w_)
             if ff:
-                uu = uu + acc[u, j] + prm[KZ] * vel[u, j]
-            an[u, j] = qj + uu - prm[KZ] * v[u, j]
+                uu = uu + acc[u, j] + prm.kz * vel[u, j]
+            an[u, j] = qj + uu - prm.kz * v[u, j]
+    if not prm.frozen:
+        scheduled_force(prm, qa, e, wa, p, gaps, normal, fresh, an)
+        for u in range(n_u):
+            for j in range(3):
+                an[u, j] = qa[u, j] + an[u, j] - prm.kz * v[u, j]
 
 
 @njit(**INNER)
@@ -230,9 +238,9 @@ def _record(prm, k, length, p, v, an, ref, raw, moved, gaps, near, lead, rp, rv,
     for u in range(n_u):
         infl = False
         for kk in range(n_k):
-            infl = infl or gaps[kk, u] < prm[DSAFE]
+            infl = infl or gaps[kk, u] < prm.d_safe
         if u > 0:
-            infl = infl or near[u] - prm[SEP] < prm[DSAFEU] or moved[u - 1] != 0.0
+            infl = infl or near[u] - prm.separation < prm.d_safe_uav or moved[u - 1] != 0.0
         ri[k, u] = infl
         for j in range(3):
             rp[k, u, j], rv[k, u, j], ra[k, u, j] = p[u, j], v[u, j], an[u, j]
@@ -244,43 +252,55 @@ def _record(prm, k, length, p, v, an, ref, raw, moved, gaps, near, lead, rp, rv,
                 return -1 - u
     d2 = 0.0
     for j in range(3):
-        d2 += (p[0, j] - prm[TARGET + j]) ** 2
-    reached = math.sqrt(d2) <= prm[ARRIVE]
-    settled = reached and (prm[GUIDE] == 0.0 or lead[0] >= length - 1e-9)
+        d2 += (p[0, j] - prm.target[j]) ** 2
+    reached = math.sqrt(d2) <= prm.arrive_tol
+    settled = reached and (not prm.guide or lead[0] >= length - 1e-9)
     for u in range(n_u):
         sv = math.sqrt(v[u, 0] * v[u, 0] + v[u, 1] * v[u, 1] + v[u, 2] * v[u, 2])
-        settled = settled and sv < prm[SETTLE]
+        settled = settled and sv < prm.settle_speed
     return int(reached) + 2 * int(settled)
 
 
 @njit(cache=True, error_model="numpy")
-def steps(prm, ist, p, v, a, frame, lead, hist, gap, normal, at, supplied, due, slot, zones,
-          coef, grid, gs, gc, gcap, gtan, gpts, rp, rv, ra, rt, rr, ri):  # fmt: skip
+def steps(prm, ist, p, v, a, frame, lead, fold, hist, gap, normal, at, supplied, due, arms, zones,
+          surf, guide, rp, rv, ra, rt, rr, ri):  # fmt: skip
     """Run steps from ist[K_NEXT] until a return is needed; see the module's docstring.
 
-    State (updated in place): p, v, a (U, 3); frame [psi, theta]; lead [s, speed, point (3),
-    tangent (3)]; hist (3, U, 3) the last two references and the low-passed acceleration;
-    the proximity cache gap (K, U), normal (K, U, 3), at (K, U, 3); supplied (U,) the
-    terrain answers just written by Python. Records rp, rv, ra, rt, rr (N, U, 3), ri (N, U).
+    prm: ``kernel_layout.StepParams``; arms, surf, guide: ``steering.ArmRecord``,
+    ``terrain.heightfield.SurfaceRecord``, ``guide.GuideRecord``; zones (Z, 6)
+    (``terrain.zones.solid_table``). State (updated in place; the first call, ist[INIT] = 0,
+    sets frame, lead and fold): p, v, a (U, 3); frame [psi, theta, psi_rate, theta_rate]; lead
+    [s, speed, point (3), tangent (3)]; fold (2, A) the arms' half-angles and rates; hist
+    (3, U, 3) the last two references and the low-passed acceleration; the proximity cache gap
+    (K, U), normal (K, U, 3), at (K, U, 3); supplied (U,) the terrain answers just written by
+    Python. Records rp, rv, ra, rt, rr (N, U, 3), ri (N, U).
     """
-    n_u, n_w, n_k = p.shape[0], slot.shape[0], gap.shape[0]
-    n_max, every = int(prm[NMAX]), int(prm[EVERY])
+    n_u, n_w, n_k, n_a = p.shape[0], arms.slot.shape[0], gap.shape[0], fold.shape[1]
+    n_max, every = prm.n_max, prm.every
     ref, raw, wt = np.empty((n_u, 3)), np.empty((n_w, 3)), np.empty((n_w, 3))
     moved, vel, acc = np.zeros(n_w), np.empty((n_u, 3)), np.empty((n_u, 3))
     e, es, an = np.empty((n_u, 3)), np.empty((n_u, 3)), np.empty((n_u, 3))
     vn, pn, fb, near = np.empty((n_u, 3)), np.empty((n_u, 3)), np.empty((n_u, 3)), np.empty(n_u)
     gaps, fresh, pred = np.empty((n_k, n_u)), np.zeros((n_k, n_u), np.bool_), np.empty((n_k, n_u))
-    tmp, zq = np.empty(6), np.empty((n_k, 7))
-    length = gs[gs.shape[0] - 1]
+    tmp, zq, qa, wa = np.empty(6), np.empty((n_k, 7)), np.empty((n_u, 3)), np.empty((n_u, 3))
+    rot, pts, want, fold_next = np.empty((3, 3)), np.empty((n_w, 3)), np.empty(n_a), fold.copy()
+    cand, cgap = np.empty(FOLD_STEPS + 1), np.empty(FOLD_STEPS + 1)
+    length = guide.s[guide.s.shape[0] - 1]
+    if ist[INIT] == 0:
+        start(prm, lead, frame, guide, tmp)
+        fold[0, :], fold[1, :] = arms.own, 0.0
+        ist[INIT] = 1
     k = ist[K_NEXT]
     while k < n_max:
-        _references(prm, p, frame, lead, slot, zones, coef, grid, raw, wt, moved, ref)
+        _references(prm, p, frame, fold, lead, arms, zones, surf, rot, want, cand, cgap, fold_next,
+                    pts, raw, wt, moved, ref)  # fmt: skip
         flags = _proximity(prm, p, gap, normal, at, supplied, due, zones, gaps, fresh, tmp)
         if flags < 0:
             ist[K_NEXT], ist[STATUS] = k, NEED_TERRAIN
             return
         ist[ZONEQ] += flags & 1
-        _forces(prm, k, flags >= 2, p, v, a, hist, ref, gaps, normal, e, es, fb, near, vel, acc, an)
+        _forces(prm, k, flags >= 2, p, v, hist, ref, gaps, fresh, normal, e, es, fb, near, vel,
+                acc, qa, wa, an)  # fmt: skip
         constrain(prm, p, v, a, gaps, normal, an, vn)
         got = _record(prm, k, length, p, v, an, ref, raw, moved, gaps, near, lead, rp, rv, ra, rt,
                       rr, ri)  # fmt: skip
@@ -291,18 +311,21 @@ def steps(prm, ist, p, v, a, frame, lead, hist, gap, normal, at, supplied, due, 
             ist[K_NEXT], ist[STATUS] = k + 1, DONE
             ist[REACHED], ist[SETTLED] = got & 1, got >> 1
             return
-        ist[EVENTS] += integrate(prm, p, v, an, gaps, fresh, normal, zones, coef, grid, pn, vn,
-                                  pred, zq, tmp)  # fmt: skip
-        if prm[GUIDE] != 0.0:
-            advance(prm, p, e, ref, moved, frame, lead, gs, gc, gcap, gtan, gpts, tmp)
+        ist[EVENTS] += integrate(prm, p, v, an, gaps, fresh, normal, zones, surf, pn, vn, pred,
+                                  zq, tmp)  # fmt: skip
+        if prm.guide:
+            advance(prm, p, e, ref, moved, frame, lead, guide, tmp)
         for u in range(n_u):
             for j in range(3):
                 p[u, j], v[u, j], a[u, j] = pn[u, j], vn[u, j], an[u, j]
-        sv = math.sqrt(v[0, 0] * v[0, 0] + v[0, 1] * v[0, 1] + v[0, 2] * v[0, 2])
-        if not sv < prm[FSPEED]:  # formation.along_velocity
-            frame[0] = math.atan2(v[0, 1], v[0, 0])
-            th = math.atan2(v[0, 2], math.hypot(v[0, 0], v[0, 1]))
-            frame[1] = max(-math.pi / 2.0, min(math.pi / 2.0, th))
+        if prm.fold:
+            fold[:, :] = fold_next
+        if prm.smooth and prm.guide:
+            follow_leader(frame, v[0, 0], v[0, 1], v[0, 2], lead[5:8], prm.dt, prm.frame, tmp)
+        elif prm.smooth:
+            follow_leader(frame, v[0, 0], v[0, 1], v[0, 2], prm.heading, prm.dt, prm.frame, tmp)
+        else:
+            along_velocity(frame, v[0, 0], v[0, 1], v[0, 2], prm.frame_speed_min)
         k += 1
         if every > 0 and (k - 1) % every == 0:
             ist[K_NEXT], ist[STATUS] = k, PROGRESS

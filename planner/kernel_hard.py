@@ -1,7 +1,7 @@
 """The hard constraints of the compiled planner step (``planner.kernel``), scalar, for numba:
-``dynamics.constrained_acceleration`` (the speed governor, the jerk bound and
-``constraints.constrain_step``) and ``dynamics.integrate`` (Eq. 1 and
-``constraints.enforce_positions``), in the numpy path's order of operations."""
+``constrain`` (the speed governor, the jerk bound, the clearance's and the box's braking
+bounds on the next velocity, the limits of Sec. 2.2.2) and ``integrate`` (Eq. 1 and the
+last-resort projection of a position out of the terrain, a zone or the box)."""
 
 from __future__ import annotations
 
@@ -9,30 +9,17 @@ import math
 
 from numba import njit
 
+from . import kmath
 from .kernel_geometry import surface_height, zone_nearest
-from .kernel_layout import (
-    AH,
-    AV,
-    CLEAR,
-    DT,
-    FLOOR,
-    GOV,
-    HI,
-    INNER,
-    JERK,
-    JMAX,
-    LO,
-    STAU,
-    VH,
-    VV,
-)  # fmt: skip
+from .kernel_layout import INNER
 
-SAFETY_BAND = 10.0  # planner.constraints.SAFETY_BAND
+SAFETY_BAND = 10.0  # m: positions whose predicted gap exceeds floor + this are not re-queried
 
 
 @njit(**INNER)
 def _clip_acc(a, u, a_h, a_v):
-    """``constraints.clip_acceleration`` of row u of a, in place."""
+    """Row u of a within the horizontal (a_h) and vertical (a_v) acceleration limits, in place
+    (the horizontal part scaled, the vertical one clipped)."""
     h = math.sqrt(a[u, 0] * a[u, 0] + a[u, 1] * a[u, 1])
     s = min(1.0, a_h * (1.0 - 1e-12) / max(h, 1e-12))
     a[u, 0] *= s
@@ -42,11 +29,12 @@ def _clip_acc(a, u, a_h, a_v):
 
 @njit(**INNER)
 def constrain(prm, p, v, a, gaps, normal, an, vn):
-    """5. The governor, the jerk bound, the hard constraints (dynamics.constrained_...)."""
+    """5. The governor, the jerk bound and the hard constraints on the command an (U, 3), in
+    place; vn (U, 3) scratch."""
     n_u, n_k = p.shape[0], gaps.shape[0]
-    dt = prm[DT]
-    tau, vh_max, vv_max = prm[STAU], prm[VH], prm[VV]
-    if prm[GOV] != 0.0:
+    dt = prm.dt
+    tau, vh_max, vv_max = prm.speed_tau, prm.v_h, prm.v_v
+    if prm.gov:
         for u in range(n_u):
             sh = math.sqrt(v[u, 0] * v[u, 0] + v[u, 1] * v[u, 1])
             if sh > 1e-9:
@@ -56,24 +44,24 @@ def constrain(prm, p, v, a, gaps, normal, an, vn):
                 an[u, 0] -= excess * ux
                 an[u, 1] -= excess * uy
             an[u, 2] = min(max(an[u, 2], (-vv_max - v[u, 2]) / tau), (vv_max - v[u, 2]) / tau)
-    if prm[JERK] != 0.0:
-        jd = prm[JMAX] * dt
+    if prm.jerk:
+        jd = prm.jerk_max * dt
         for u in range(n_u):
             for j in range(3):
                 an[u, j] = a[u, j] + min(max(an[u, j] - a[u, j], -jd), jd)
-    brake = 0.5 * min(prm[AH], prm[AV])
+    brake = 0.5 * min(prm.a_h, prm.a_v)
     v_top = math.hypot(vh_max, vv_max)
     slack = v_top * v_top / (2.0 * brake) + 2.0 * v_top * dt
     box = False
     for u in range(n_u):
-        _clip_acc(an, u, prm[AH], prm[AV])
+        _clip_acc(an, u, prm.a_h, prm.a_v)
         for j in range(3):
             vn[u, j] = v[u, j] + dt * an[u, j]
-            box = box or p[u, j] - prm[LO + j] < slack or prm[HI + j] - p[u, j] < slack
+            box = box or p[u, j] - prm.hard.lo[j] < slack or prm.hard.hi[j] - p[u, j] < slack
     for kk in range(n_k):
         for u in range(n_u):
-            if gaps[kk, u] - prm[FLOOR] < slack:
-                allowed = math.sqrt(2.0 * brake * max(gaps[kk, u] - prm[FLOOR], 0.0))
+            if gaps[kk, u] - prm.hard.floor < slack:
+                allowed = kmath.sqrt(2.0 * brake * max(gaps[kk, u] - prm.hard.floor, 0.0))
                 dot = vn[u, 0] * normal[kk, u, 0] + vn[u, 1] * normal[kk, u, 1]
                 short = -allowed - (dot + vn[u, 2] * normal[kk, u, 2])
                 if short > 0.0:
@@ -82,23 +70,24 @@ def constrain(prm, p, v, a, gaps, normal, an, vn):
     for u in range(n_u):
         if box:
             for j in range(3):
-                up = math.sqrt(2.0 * brake * max(prm[HI + j] - p[u, j], 0.0))
-                down = math.sqrt(2.0 * brake * max(p[u, j] - prm[LO + j], 0.0))
+                up = kmath.sqrt(2.0 * brake * max(prm.hard.hi[j] - p[u, j], 0.0))
+                down = kmath.sqrt(2.0 * brake * max(p[u, j] - prm.hard.lo[j], 0.0))
                 vn[u, j] = min(max(vn[u, j], -down), up)
         h = math.sqrt(vn[u, 0] * vn[u, 0] + vn[u, 1] * vn[u, 1])
         s = min(1.0, vh_max * (1.0 - 1e-12) / max(h, 1e-12))
         s = min(s, vv_max * (1.0 - 1e-12) / max(abs(vn[u, 2]), 1e-12))
         for j in range(3):
             an[u, j] = (vn[u, j] * s - v[u, j]) / dt
-        _clip_acc(an, u, prm[AH], prm[AV])
+        _clip_acc(an, u, prm.a_h, prm.a_v)
 
 
 @njit(**INNER)
-def integrate(prm, p, v, an, gaps, fresh, normal, zones, coef, grid, pn, vn, pred, zq, tmp):
-    """7. Eq. 1 and the last resort (dynamics.integrate, constraints.enforce_positions);
+def integrate(prm, p, v, an, gaps, fresh, normal, zones, surf, pn, vn, pred, zq, tmp):
+    """7. Eq. 1 and the last resort (a position under the clearance floor, in a zone or out of
+    the box projected back, its inward velocity removed);
     returns the number of projections."""
     n_u, n_k = p.shape[0], gaps.shape[0]
-    dt = prm[DT]
+    dt = prm.dt
     events = 0
     for u in range(n_u):
         for j in range(3):
@@ -111,10 +100,10 @@ def integrate(prm, p, v, an, gaps, fresh, normal, zones, coef, grid, pn, vn, pre
                 pred[kk, u] = gaps[kk, u] + dn
             else:
                 pred[kk, u] = gaps[kk, u] - math.sqrt(sx * sx + sy * sy + sz * sz)
-        fl = prm[FLOOR]
+        fl = prm.hard.floor
         if pred[0, u] < fl + SAFETY_BAND:
-            hs = surface_height(coef, grid, pn[u, 0], pn[u, 1])
-            above = pn[u, 2] - hs - prm[CLEAR]
+            hs = surface_height(surf, pn[u, 0], pn[u, 1])
+            above = pn[u, 2] - hs - prm.hard.clearance
             if above < fl:
                 events += 1
                 pn[u, 2] += fl - above
@@ -137,9 +126,9 @@ def integrate(prm, p, v, an, gaps, fresh, normal, zones, coef, grid, pn, vn, pre
                         vn[u, j] -= inward * zq[kk, j]
         out = False
         for j in range(3):
-            if pn[u, j] < prm[LO + j] or pn[u, j] > prm[HI + j]:
+            if pn[u, j] < prm.hard.lo[j] or pn[u, j] > prm.hard.hi[j]:
                 out = True
-                pn[u, j] = min(max(pn[u, j], prm[LO + j]), prm[HI + j])
+                pn[u, j] = min(max(pn[u, j], prm.hard.lo[j]), prm.hard.hi[j])
                 vn[u, j] = 0.0
         if out:
             events += 1

@@ -1,21 +1,83 @@
-"""The layout of the compiled planner's arrays (``planner.kernel``): the indices of the
-parameters ``prm`` (float64: constants, then 0/1 flags, then vectors of 3) and of the integer
-state ``ist``, the statuses a call returns with, and the kernels' numba options."""
+"""The compiled planner's record and state layout (``planner.kernel``).
 
-# fmt: off
-(DT, NMAX, EVERY, REACH, CLEAR, FLOOR, KREP, LREP, DSAFE, KREPU, LREPU, DSAFEU, SEP, DATT, G,
- KSE, KSW, LE, LW, UMAX, KZ, VH, VV, AH, AV, STAU, JMAX, FFTAU, ARRIVE, SETTLE, WAITLAG, LEASH,
- REFACC, FSPEED, GUIDE, WAIT, RELOC, FF, GOV, JERK, CAP, SPLINE) = range(42)
-TARGET, LO, HI, TLO, THI = 42, 45, 48, 51, 54
-NPRM = 57
-# fmt: on
-K_NEXT, STATUS, EVENTS, ZONEQ, BADUAV, REACHED, SETTLED = range(7)
+The mission's parameters reach the kernels as one typed record, ``StepParams`` (a
+``typing.NamedTuple``, which numba types field by field and caches with ``cache=True``), built
+by ``planner.mission.Mission.record``; its nested records are built by the dataclasses that own
+them: ``Gains.record`` (``planner.riccati``), ``HardBounds.record`` (``planner.mission``),
+``FrameLimits.record`` (``planner.formation``). The world and the mission's arrays come as
+their own records: ``Heightfield.record`` (``terrain.heightfield``), ``GuidePath.record``
+(``planner.guide``), ``Arms.record`` (``planner.steering``) and the zones' table
+(``terrain.zones.solid_table``).
+
+The integer state ``ist`` (int64) is indexed by K_NEXT..INIT; a call returns with one of the
+statuses PROGRESS, NEED_TERRAIN, DONE, BAD.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class StepParams(NamedTuple):
+    """What every step of the kernel reads (``planner.mission.Mission.record``)."""
+
+    dt: float  # s
+    n_max: int  # steps at most (t_max / dt + 1)
+    every: int  # steps between progress points (0: none)
+    k_rep: float  # the obstacles' repulsion (planner.kernel._magnitude)
+    l_rep: float
+    d_safe: float  # m, its range (and the proximity's re-query bound)
+    k_rep_uav: float  # the other UAVs' repulsion
+    l_rep_uav: float
+    d_safe_uav: float
+    separation: float  # m
+    d_att: float  # m, the attraction's saturation radius
+    k_att: float  # the attraction's gain (the paper's Jacobian)
+    u_max: float  # m/s^2, the clip of Eq. 24
+    kz: float  # 1/s, the drag
+    alpha: float  # the paper's cost weights (Eq. 3)
+    beta: float
+    paper_steps: int  # n of the paper's state-dependent gain
+    v_h: float  # m/s, the limits
+    v_v: float
+    a_h: float  # m/s^2
+    a_v: float
+    speed_tau: float  # s, the speed governor
+    jerk_max: float  # m/s^3, the jerk bound
+    ff_tau: float  # s, the feed-forward's low pass
+    arrive_tol: float  # m
+    settle_speed: float  # m/s
+    wait_lag: float  # m, formation_wait
+    leash: float  # m
+    ref_accel: float  # m/s^2, the guide reference's acceleration
+    frame_speed_min: float  # m/s
+    target_margin: float  # m, fold_arms' targets
+    guide: bool  # the remedies in force
+    wait: bool
+    reloc: bool
+    fold: bool  # target_relocation with [planner] fold_arms
+    ff: bool
+    gov: bool
+    jerk: bool
+    cap: bool
+    frozen: bool
+    smooth: bool  # frame_smoothing
+    target: np.ndarray  # (3,) m, the mission target T
+    heading: np.ndarray  # (3,) unit, from the leader's start to T
+    space_lo: np.ndarray  # (3,) m, the box less box_margin (the wingmen's targets)
+    space_hi: np.ndarray  # (3,) m
+    gains: NamedTuple  # planner.riccati.GainRecord
+    hard: NamedTuple  # planner.mission.HardRecord
+    frame: NamedTuple  # planner.formation.FrameRecord
+
+
+# ist: the integer state a call leaves behind
+K_NEXT, STATUS, EVENTS, ZONEQ, BADUAV, REACHED, SETTLED, INIT = range(8)
+N_IST = 8
 PROGRESS, NEED_TERRAIN, DONE, BAD = 0, 1, 2, 3
-# The kernels called only from other kernels: no Python wrapper to build (they take many arrays),
-# and no cache of their own: the cached ``steps`` holds their code (``kernel.SOURCES_DIGEST``).
-INNER = {
-    "cache": False,
-    "error_model": "numpy",
-    "no_cpython_wrapper": True,
-    "no_cfunc_wrapper": True,
-}
+# The kernels called from other kernels: no cache of their own (the cached ``steps`` holds their
+# code, ``kernel.SOURCES_DIGEST``); their Python wrapper is built only if Python calls them
+# (the tests, against the same source interpreted).
+INNER = {"cache": False, "error_model": "numpy", "no_cfunc_wrapper": True}

@@ -2,7 +2,7 @@
 ``Plan``.
 
 A planner is a callable ``planner(scenario, world) -> planner.api.Plan`` (``world`` the
-``terrain.world.World`` of ``terrain.world_of(scenario)``; it may also accept a keyword
+``terrain.world.World`` of ``terrain.build_scenario_world(scenario)``; it may also accept a keyword
 ``progress``, a callable(fraction in [0, 1])). It is named, on the command line
 (``--planner NAME``) and here, by one of:
 
@@ -30,8 +30,6 @@ from importlib.metadata import PackageNotFoundError, entry_points, packages_dist
 from pathlib import Path
 
 import numpy as np
-
-from terrain.scenario_world import world_of
 
 from . import api
 from .api import Plan, PlanningError
@@ -104,7 +102,7 @@ def _import(module_name: str, name: str):
 
 
 def _builtin(scenario, world, *, progress=None) -> Plan:
-    return api.plan(scenario, progress=progress, world=world)  # looked up now (tests patch it)
+    return api.plan(scenario, world, progress=progress)  # looked up now (tests patch it)
 
 
 def _package_version(module: str) -> str:
@@ -124,13 +122,13 @@ def with_planner(scenario, planner: Planner):
     return scenario.replace(planner=dataclasses.replace(scenario.planner, method=planner.method))
 
 
-def plan_with(planner: Planner, scenario, *, world=None, progress=None) -> Plan:
-    """Run ``planner`` on ``scenario`` (already ``with_planner``'s) and check its plan.
+def plan_with(planner: Planner, scenario, world, *, progress=None) -> Plan:
+    """Run ``planner`` on ``scenario`` (already ``with_planner``'s) over ``world`` (required:
+    ``terrain.build_scenario_world(scenario)``, built once by the caller) and check its plan.
 
     Raises ``PlanningError`` naming the planner when it fails or returns something that is
     not a plan of this scenario.
     """
-    world = world_of(scenario) if world is None else world
     kwargs = {}
     if progress is not None and "progress" in _parameters(planner.function):
         kwargs["progress"] = progress

@@ -36,7 +36,7 @@ Choices the paper leaves open, made here:
 - **Moving targets** (the wingmen's T*_i, the leader's reference on its guide path): X is taken
   relative to the target's own motion, so the same Riccati solution applies; the target's
   acceleration and the drag at its velocity are added as a feed-forward
-  (``planner.dynamics.additional_force``).
+  (``planner.kernel._forces``).
 
 The clipping of Eq. 24 acts on the substituted control u' of Eq. 22, which is then mapped back:
 u = u' - R2^-1 S2' X.
@@ -45,6 +45,7 @@ u = u' - R2^-1 S2' X.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -80,6 +81,21 @@ class Gains:
     k: np.ndarray  # (2,) [1/s^2, 1/s], u = -k x when no clipping (k = k_sub + l)
     g: float  # 1/s^2, the frozen attraction G = g I
     approach: float  # m/s, steady approach speed from beyond d_att (see approach_speed)
+
+    def record(self) -> GainRecord:
+        """The gains as the compiled planner reads them."""
+        (ks_e, ks_w), (l_e, l_w) = (float(x) for x in self.k_sub), (float(x) for x in self.l)
+        return GainRecord(float(self.g), ks_e, ks_w, l_e, l_w)
+
+
+class GainRecord(NamedTuple):
+    """``Gains`` for numba: G, k_sub (e, w) and l (e, w) of one axis."""
+
+    g: float
+    ks_e: float
+    ks_w: float
+    l_e: float
+    l_w: float
 
 
 def paper_lq(dt: float, kz: float, g: float, alpha: float, beta: float, dim: int = 1) -> LQ:

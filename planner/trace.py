@@ -31,9 +31,9 @@ class Trace:
     reached: bool
     settled: bool
     guide: GuidePath
-    hard_events: int  # last-resort position projections (see planner.constraints)
-    queries: int  # terrain nearest-point queries (planner.proximity)
-    zone_queries: int = 0  # steps that queried a zone's closed form (planner.proximity)
+    hard_events: int  # last-resort position projections (planner.kernel_hard.integrate)
+    queries: int  # terrain nearest-point queries (planner.compiled)
+    zone_queries: int = 0  # steps that queried a zone's closed form (planner.kernel)
 
 
 class Recorder:

@@ -1,14 +1,14 @@
-"""The planner's loop compiled (planner.compiled, numba) against its numpy reference, side by side.
+"""The planner's compiled loop (planner.compiled, numba): its time a step and a mission.
 
     python scripts/bench_planner.py [SCENARIO ...] [--repeats N] [--no-cold] [--json FILE]
 
 For each scenario (default: the shipped complex and simple ones) it builds the world first (the
 terrain's nearest-point table is the world's, not the planner's, cost) and the kernel is
 loaded (the JIT's cost is measured apart), then, in one process, N times (default 3) in turn:
-``planner.core.Mission.of`` alone (the guide path, the gains: the same for both paths), the
-numpy loop (``core.run(compiled=False)``) and the compiled loop, each on process CPU time.
+``planner.mission.Mission.of`` alone (the guide path, the gains) and the whole compiled plan, each
+on process CPU time (the numpy loop it replaced is gone: compare with an older checkout's run).
 It reports medians and spreads (min-max): per step, the whole plan and the loop alone (the plan
-less ``Mission.of``), their ratio, the whole compiled plan as a share of the simulated mission,
+less ``Mission.of``), the whole compiled plan as a share of the simulated mission,
 the terrain and zone queries, the timestep and the number of UAVs. The JIT's cost is measured
 in fresh processes on an empty numba cache (cold: compile and write it) and then on that
 cache (warm: load it), so that it never mixes with the plan's timing.
@@ -59,51 +59,40 @@ def _summary(values: list[float], scale: float = 1.0, digits: int = 4) -> dict:
 
 
 def bench(path: Path, repeats: int = 3) -> dict:
-    """Numpy and compiled plans of one scenario, ``repeats`` times each, in turn."""
-    from harness.inputs import load_scenario
+    """The compiled plan of one scenario, ``repeats`` times."""
+    from harness.setup import load_scenario
     from planner import compiled, core
-    from terrain.scenario_world import world_of
+    from planner.mission import Mission
+    from terrain.scenario_world import build_scenario_world
 
     scenario = load_scenario(path)
     t0 = time.perf_counter()
-    world = world_of(scenario)
+    world = build_scenario_world(scenario)
     world.nearest(scenario.starts)  # the terrain's search table, before any clock starts
     world_s = time.perf_counter() - t0
     compiled.warm()  # the JIT (or its cache) outside the plans' timing: see jit_cost
-    covered = compiled.supports(core.Mission.of(scenario, world))
-    mission, numpy_s, compiled_s = [], [], []
+    mission, compiled_s = [], []
     for _ in range(repeats):
-        mission.append(_cpu(lambda: core.Mission.of(scenario, world))[0])
-        cpu, ref = _cpu(lambda: core.run(scenario, world, compiled=False))
-        numpy_s.append(cpu)
-        cpu, fast = _cpu(lambda: core.run(scenario, world, compiled=True))
+        mission.append(_cpu(lambda: Mission.of(scenario, world))[0])
+        cpu, fast = _cpu(lambda: core.run(scenario, world))
         compiled_s.append(cpu)
     steps = len(fast.t)
     simulated = float(fast.t[-1] - fast.t[0])
     m = statistics.median(mission)
-    loop_np = [max(c - m, 0.0) / steps for c in numpy_s]
     loop_c = [max(c - m, 1e-12) / steps for c in compiled_s]
     return {
         "scenario": scenario.name,
-        "covered": covered,
         "steps": steps,
-        "same_steps": len(ref.t) == steps,
         "dt_s": float(scenario.planner.dt),
         "uavs": int(scenario.starts.shape[0]),
         "simulated_s": round(simulated, 1),
         "repeats": repeats,
         "world_build_s": round(world_s, 3),
         "mission_of_cpu_s": _summary(mission, digits=3),
-        "numpy_plan_cpu_s": _summary(numpy_s, digits=3),
         "compiled_plan_cpu_s": _summary(compiled_s, digits=3),
-        "numpy_us_per_step": _summary([c / steps for c in numpy_s], 1e6, 1),
         "compiled_us_per_step": _summary([c / steps for c in compiled_s], 1e6, 1),
-        "numpy_loop_us_per_step": _summary(loop_np, 1e6, 1),
         "compiled_loop_us_per_step": _summary(loop_c, 1e6, 2),
-        "speedup_plan": round(statistics.median(numpy_s) / statistics.median(compiled_s), 2),
-        "speedup_loop": round(statistics.median(loop_np) / statistics.median(loop_c), 1),
         "compiled_share_percent": round(100.0 * statistics.median(compiled_s) / simulated, 4),
-        "numpy_share_percent": round(100.0 * statistics.median(numpy_s) / simulated, 4),
         "terrain_queries": fast.queries,
         "zone_query_steps": fast.zone_queries,
     }
@@ -114,17 +103,14 @@ def _rows(rows: list[dict], jit: dict | None) -> list[dict]:
 
     table = []
     for r in rows:
-        c, n = r["compiled_us_per_step"], r["numpy_us_per_step"]
-        lc, ln = r["compiled_loop_us_per_step"], r["numpy_loop_us_per_step"]
+        c, lc = r["compiled_us_per_step"], r["compiled_loop_us_per_step"]
         table.append(
             row(
-                f"planner step, compiled / numpy ({r['scenario']}, {r['steps']} steps)",
-                f"{c['median']:.1f} us a step against {n['median']:.0f} us (whole plan, median "
-                f"of {r['repeats']}, {c['min']:.1f}-{c['max']:.1f} / {n['min']:.0f}-"
-                f"{n['max']:.0f}); the loop alone {lc['median']:.2f} us against "
-                f"{ln['median']:.0f} us ({r['speedup_loop']:.0f}x); {r['terrain_queries']} "
-                f"terrain queries",
-                1.0 / r["speedup_plan"],
+                f"planner step, compiled ({r['scenario']}, {r['steps']} steps)",
+                f"{c['median']:.1f} us a step (whole plan, median of {r['repeats']}, "
+                f"{c['min']:.1f}-{c['max']:.1f}); the loop alone {lc['median']:.2f} us; "
+                f"{r['terrain_queries']} terrain queries",
+                c["median"] / AIM_STEP_US,
                 dt=r["dt_s"],
                 uavs=r["uavs"],
                 worlds=1,
@@ -139,9 +125,8 @@ def _rows(rows: list[dict], jit: dict | None) -> list[dict]:
         table.append(
             row(
                 f"planning the {r['scenario']} mission, compiled ({r['simulated_s']:.0f} s)",
-                f"{r['compiled_plan_cpu_s']['median']:.2f} s CPU: {share:.3f} % of the mission "
-                f"(numpy {r['numpy_plan_cpu_s']['median']:.1f} s, "
-                f"{r['numpy_share_percent']:.2f} %){cold}",
+                f"{r['compiled_plan_cpu_s']['median']:.2f} s CPU: {share:.3f} % of the mission"
+                f"{cold}",
                 r["compiled_plan_cpu_s"]["median"] / r["simulated_s"],
                 dt=r["dt_s"],
                 uavs=r["uavs"],
@@ -182,18 +167,17 @@ def main(argv: list[str] | None = None) -> int:
     jit = None if args.no_cold else jit_cost()
     rows = [bench(p, args.repeats) for p in args.scenarios]
     print(
-        f"{'scenario':<10}{'steps':>7}{'dt s':>6}{'UAVs':>5}{'numpy us':>10}{'compiled us':>12}"
-        f"{'ratio':>7}{'loop np us':>11}{'loop c us':>10}{'share %':>9}{'terrain q':>10}"
+        f"{'scenario':<10}{'steps':>7}{'dt s':>6}{'UAVs':>5}{'compiled us':>12}"
+        f"{'loop c us':>10}{'share %':>9}{'terrain q':>10}"
     )
     for r in rows:
         print(
             f"{r['scenario']:<10}{r['steps']:>7}{r['dt_s']:>6g}{r['uavs']:>5}"
-            f"{r['numpy_us_per_step']['median']:>10.1f}{r['compiled_us_per_step']['median']:>12.1f}"
-            f"{r['speedup_plan']:>7.1f}{r['numpy_loop_us_per_step']['median']:>11.1f}"
+            f"{r['compiled_us_per_step']['median']:>12.1f}"
             f"{r['compiled_loop_us_per_step']['median']:>10.2f}"
             f"{r['compiled_share_percent']:>9.3f}{r['terrain_queries']:>10}"
         )
-        for key in ("numpy_us_per_step", "compiled_us_per_step", "compiled_loop_us_per_step"):
+        for key in ("compiled_us_per_step", "compiled_loop_us_per_step"):
             s = r[key]
             print(f"  {key}: median {s['median']}, spread {s['min']}-{s['max']} ({r['repeats']}x)")
     if jit is not None:

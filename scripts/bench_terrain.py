@@ -28,8 +28,6 @@ from pathlib import Path
 
 import numpy as np
 
-from terrain.scenario_world import world_of
-
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = ROOT / "scenarios" / "complex.toml"
 
@@ -301,10 +299,11 @@ def _accuracy(world, n=2000, sub=8):
 
 
 def bench(path=DEFAULT, *, points=100_000, loop_points=300, accuracy=True, repeats=3):
-    from harness.inputs import load_scenario
+    from harness.setup import load_setup
 
-    scenario, load_wall, _ = _timed(lambda: load_scenario(path))  # validation builds the world
-    world = world_of(scenario)
+    # the one loader checks the scenario and builds its world (no airframe: no MuJoCo)
+    setup, load_wall, _ = _timed(lambda: load_setup(path, airframe=False))
+    scenario, world = setup.scenario, setup.world
     _, _, table_cpu = _timed(lambda: world.nearest(np.asarray(scenario.starts)))
     k = world.n_obstacles
     q = _points(world, points)

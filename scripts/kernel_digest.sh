@@ -1,8 +1,15 @@
 #!/usr/bin/env bash
-# Rewrite planner/kernel.py's SOURCES_DIGEST after an edit of the planner's other kernel files
-# (numba keys the cache of planner.kernel.steps on kernel.py alone).
+# Rewrite the SOURCES_DIGEST of each cached kernel module after an edit of the files its kernels
+# compile in: numba keys the cache of planner.kernel.steps on planner/kernel.py alone, and of
+# flight.loop_kernel.run on flight/loop_kernel.py alone. The digest is the sha256 of the files of
+# the module's SOURCES, concatenated in that order, its first 16 hex digits
+# (tests/test_layout_kernels.py checks it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-digest=$(cat planner/kernel_geometry.py planner/kernel_hard.py planner/kernel_layout.py | sha256sum | cut -c1-16)
-sed -i "s/^SOURCES_DIGEST = \".*\"/SOURCES_DIGEST = \"$digest\"/" planner/kernel.py
-echo "SOURCES_DIGEST = $digest"
+for module in planner/kernel.py flight/loop_kernel.py; do
+    mapfile -t sources < <(sed -n '/^SOURCES = (/,/^)/p' "$module" | sed -n 's/^ *"\(.*\)",$/\1/p')
+    [ "${#sources[@]}" -gt 0 ] || { echo "no SOURCES in $module" >&2; exit 1; }
+    digest=$(cat "${sources[@]}" | sha256sum | cut -c1-16)
+    sed -i "s/^SOURCES_DIGEST = \".*\"/SOURCES_DIGEST = \"$digest\"/" "$module"
+    echo "$module: SOURCES_DIGEST = $digest (${sources[*]})"
+done

@@ -1,4 +1,4 @@
-"""The leader's planned path length against the shortest collision-free path (issue: <= 1.25).
+"""The leader's planned path length against the shortest collision-free path (aim: <= 1.25).
 
     python scripts/shortest_path.py [SCENARIO] [--plan PLAN.npz] [--h-xy 25] [--h-z 12.5]
 
@@ -17,13 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from terrain.scenario_world import world_of
-
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def main(argv: list[str] | None = None) -> int:
-    from harness.inputs import load_scenario
+    from harness.setup import load_setup
     from planner import Plan, plan
     from planner.reference import shortest_path
 
@@ -35,12 +33,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--h-xy", type=float, default=25.0, help="m, horizontal grid cell")
     parser.add_argument("--h-z", type=float, default=12.5, help="m, vertical grid cell")
     args = parser.parse_args(argv)
-    s = load_scenario(args.scenario)
-    pl = Plan.load(args.plan) if args.plan else plan(s)
+    setup = load_setup(args.scenario, airframe=False)
+    s, world = setup.scenario, setup.world
+    pl = Plan.load(args.plan) if args.plan else plan(s, world)
     leader = float(np.linalg.norm(np.diff(pl.p[0], axis=0), axis=1).sum())
     t0 = time.perf_counter()
     ref = shortest_path(
-        world_of(s),
+        world,
         s.world,
         s.terrain.clearance,
         s.starts[0],

@@ -2,8 +2,9 @@
 
 ``build_world`` turns a scenario's ``[world]``, ``[terrain]`` and ``[[zones]]`` into a ``World``:
 the bilinear ``Heightfield`` and the zones' solids, with vectorised height, clearance,
-signed-distance and nearest-point queries (``World.nearest`` -> ``Nearest``). ``world_of(scenario)``
-builds a scenario's world once and caches it on the scenario. ``hfield_arrays``,
+signed-distance and nearest-point queries (``World.nearest`` -> ``Nearest``).
+``build_scenario_world(scenario)`` builds a scenario's world (afresh at each call: the caller
+keeps it and hands it on, e.g. to ``planner.api.plan(scenario, world)``). ``hfield_arrays``,
 ``to_trimesh`` and ``export_mesh`` export it. numpy, scipy and trimesh only; never MuJoCo.
 
 The names are imported lazily, so that ``import contract.world`` (the scenario loader's) stays
@@ -16,8 +17,7 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
-    "world_of": "terrain.scenario_world",
-    "with_world": "terrain.scenario_world",
+    "build_scenario_world": "terrain.scenario_world",
     "build_world": "terrain.world",
     "World": "terrain.world",
     "Nearest": "terrain.world",

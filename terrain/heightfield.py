@@ -11,7 +11,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -45,6 +45,21 @@ def _evenly_spaced(a: np.ndarray, name: str) -> float:
     if np.max(np.abs(np.diff(a) - step)) > 1e-9 * max(1.0, abs(step), abs(a[0]), abs(a[-1])):
         raise ValueError(f"{name} must be evenly spaced")
     return float(step)
+
+
+class SurfaceRecord(NamedTuple):
+    """A ``Heightfield`` for numba: its flat bilinear coefficients (a, b, c, e) (4, cells) and
+    its grid (the first and last x and y, the spacing, the number of columns and rows)."""
+
+    coef: np.ndarray
+    x0: float
+    x1: float
+    y0: float
+    y1: float
+    dx: float
+    dy: float
+    nx: int
+    ny: int
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,6 +117,15 @@ class Heightfield:
     def _flat(self) -> tuple[np.ndarray, ...]:
         """(a, b, c, e) of ``coefficients``, each flattened to ((ny-1) * (nx-1),) for np.take."""
         return tuple(np.ascontiguousarray(self.coefficients[..., k]).ravel() for k in range(4))
+
+    def record(self) -> SurfaceRecord:
+        """The surface as the compiled planner reads it (``planner.kernel_geometry``)."""
+        dx, dy = self.spacing
+        coef = np.ascontiguousarray(np.stack(self._flat))
+        x, y = self.x, self.y
+        return SurfaceRecord(
+            coef, *(float(c) for c in (x[0], x[-1], y[0], y[-1], dx, dy)), x.size, y.size
+        )
 
     def locate(self, x: ArrayLike, y: ArrayLike) -> tuple[np.ndarray, ...]:
         """The cell of each point and its local coordinates.

@@ -1,14 +1,9 @@
-"""The world a scenario flies over: built once from its keys, cached on the scenario.
+"""The world a scenario flies over, built from its keys.
 
-``world_of(scenario)`` builds the ``terrain.world.World`` of a ``contract.scenario.Scenario``
-(seeded by the scenario's own ``seed``, the DEM read for kind = "file") the first time it is
-asked for, and keeps it on the scenario instance, so every stage that asks gets the same one.
-``with_world(scenario, world)`` is a copy that flies over a world already built: a campaign run
-keeps its base scenario's seeded terrain while its own seed (and so its disturbances) differ.
-
-The cache lives in the instance's ``__dict__`` under ``WORLD_SLOT`` (the frozen dataclass only
-forbids setting fields); it is derived data, not a field: ``dataclasses.replace`` drops it, so a
-copy with another seed or terrain builds its own.
+``build_scenario_world(scenario)`` builds a fresh ``terrain.world.World`` of a
+``contract.scenario.Scenario`` at each call (seeded by the scenario's own ``seed``, the DEM
+read for kind = "file"); the caller keeps it and hands it to whatever needs it (the planner
+takes it explicitly: ``planner.api.plan(scenario, world)``).
 """
 
 from __future__ import annotations
@@ -23,33 +18,15 @@ from contract.errors import ScenarioError
 from .raster import is_raster, raster_heights, raster_origin
 from .world import World, build_world
 
-__all__ = ["WORLD_SLOT", "geo_origin", "load_dem", "with_world", "world_of"]
-
-WORLD_SLOT = "world_model"
+__all__ = ["build_scenario_world", "geo_origin", "load_dem"]
 
 
-def world_of(scenario: Any) -> World:
-    """The scenario's ``World``, built on the first call and cached on ``scenario``."""
-    cache = vars(scenario)
-    world = cache.get(WORLD_SLOT)
-    if world is None:
-        heights = load_dem(scenario) if scenario.terrain.kind == "file" else None
-        world = build_world(
-            scenario.world,
-            scenario.terrain,
-            scenario.zones,
-            scenario.rng("terrain"),
-            heights=heights,
-        )
-        cache[WORLD_SLOT] = world
-    return world
-
-
-def with_world(scenario: Any, world: Any) -> Any:
-    """A copy of ``scenario`` that flies over ``world`` instead of building its own."""
-    out = dataclasses.replace(scenario)
-    vars(out)[WORLD_SLOT] = world
-    return out
+def build_scenario_world(scenario: Any) -> World:
+    """The scenario's ``World``, built afresh (no cache: the caller keeps it)."""
+    heights = load_dem(scenario) if scenario.terrain.kind == "file" else None
+    return build_world(
+        scenario.world, scenario.terrain, scenario.zones, scenario.rng("terrain"), heights=heights
+    )
 
 
 def geo_origin(scenario: Any):

@@ -25,7 +25,7 @@ from contract.world import Zone
 
 __all__ = ["Cylinder", "Dome", "zone_geometry"]
 
-_ON_BOUNDARY = 1e-9  # relative to the radius: closer than this, the normal is the face's own
+ON_BOUNDARY = 1e-9  # relative to the radius: closer than this, the normal is the face's own
 
 
 def _points(points: ArrayLike) -> np.ndarray:
@@ -37,8 +37,8 @@ def _points(points: ArrayLike) -> np.ndarray:
 
 def _normal(q, point, distance, scale, face) -> np.ndarray:
     """(q - point) / distance: the gradient of the signed distance on either side of the
-    boundary. Where |distance| < _ON_BOUNDARY * scale, ``face()`` gives (..., 3) instead."""
-    tiny = np.abs(distance) < _ON_BOUNDARY * scale
+    boundary. Where |distance| < ON_BOUNDARY * scale, ``face()`` gives (..., 3) instead."""
+    tiny = np.abs(distance) < ON_BOUNDARY * scale
     with np.errstate(divide="ignore", invalid="ignore"):
         normal = (q - point) / distance[..., None]
     if np.any(tiny):
@@ -107,7 +107,7 @@ class Dome:
         r = float(self.radius)
         wx, wy, h, _, dist, _, _ = self._regions(q)
         offset = np.stack([wx, wy, h], axis=-1)
-        away = dist > _ON_BOUNDARY * r
+        away = dist > ON_BOUNDARY * r
         up = np.array([0.0, 0.0, 1.0])
         unit = np.where(away[..., None], offset / np.where(away, dist, 1.0)[..., None], up)
         return dist - r, unit
@@ -203,3 +203,16 @@ def zone_geometry(zone: Zone, base_height: float) -> Dome | Cylinder:
             (float(zone.z[0]), float(zone.z[1])),
         )
     raise ValueError(f"unknown zone kind {zone.kind!r} (allowed: radar, weather)")
+
+
+def solid_table(solids) -> np.ndarray:
+    """(Z, 6) the solids (``Dome``, ``Cylinder``, in scenario order) as the compiled planner
+    reads them: a row [0, cx, cy, cz, radius, 0] per dome, [1, cx, cy, z0, radius, z1] per
+    cylinder (``planner.kernel_geometry``)."""
+    rows = []
+    for z in solids:
+        if isinstance(z, Dome):
+            rows.append([0.0, *z.center, z.radius, 0.0])
+        else:
+            rows.append([1.0, *z.center, z.z[0], z.radius, z.z[1]])
+    return np.array(rows, float).reshape(-1, 6)

@@ -1,161 +1,115 @@
-"""The compiled planner loop (planner.compiled, numba) against its numpy reference (planner.core).
+"""The compiled planner loop against its own source run interpreted (numba's JIT disabled).
 
-Both paths plan the same mission; the compiled one sums in another order (scalar loops against
-numpy's BLAS products and einsums), so the plans agree to rounding, not bit for bit: every
-array of the Trace is held to 1e-6 (m, m/s, m/s^2) over whole missions, every discrete outcome
-(step count, reached, settled, influence, terrain queries) exactly, and the harness's metrics
-of both plans to 1e-6. A configuration the kernel does not cover plans with the numpy loop.
+The kernel (``planner.kernel``) is the one copy of the per-step equations; its reference is the
+same source run as plain Python (``tests/interpreted.py``). A short mission of every method and
+remedy (the paper's gain schedule, frame_smoothing, fold_arms) is planned both ways and held
+to 1e-9 (m, m/s, m/s^2), its discrete outcomes exactly.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from harness.inputs import load_scenario
+from harness.setup import load_scenario
 from planner import core
-from terrain.scenario_world import world_of
+from planner.mission import Mission
+from terrain.scenario_world import build_scenario_world
+from tests.interpreted import interpreted
 
 ROOT = Path(__file__).resolve().parents[1]
-TOL = 1e-6  # m (and m/s, m/s^2): a different order of floating-point sums, nothing else
+TOL = 1e-9
 ARRAYS = ("p", "v", "a", "target", "raw_target")
 
 
-def _both(scenario):
-    world = world_of(scenario)
-    return core.run(scenario, world, compiled=False), core.run(scenario, world, compiled=True)
+def _short(name: str, t_max: float, **changes):
+    s = load_scenario(ROOT / "scenarios" / f"{name}.toml")
+    rem = dataclasses.replace(s.planner.remedies, **changes.pop("remedies", {}))
+    return s.replace(planner=dataclasses.replace(s.planner, t_max=t_max, remedies=rem, **changes))
 
 
-def _assert_same_trace(ref, fast):
+def _assert_same_trace(ref, fast, tol=TOL):
     assert len(fast.t) == len(ref.t)
     for key in ARRAYS:
         diff = np.max(np.abs(getattr(fast, key) - getattr(ref, key)))
-        assert diff <= TOL, (key, diff)
+        assert diff <= tol, (key, diff)
     assert np.array_equal(fast.influence, ref.influence)
     assert (fast.reached, fast.settled) == (ref.reached, ref.settled)
     assert (fast.queries, fast.zone_queries) == (ref.queries, ref.zone_queries)
     assert fast.hard_events == ref.hard_events
 
 
-def _flown_exactly(plan):
-    """A flight that flies the plan exactly (what the metrics need of a flight)."""
-    n_uav = plan.p.shape[0]
-    return SimpleNamespace(
-        t=plan.t,
-        names=plan.names,
-        p=plan.p.copy(),
-        v=plan.v.copy(),
-        ref_p=plan.p.copy(),
-        crash_time=np.full(n_uav, np.nan),
-        crash_reason=("",) * n_uav,
-    )
-
-
-def _assert_close(a, b, path=""):
-    if isinstance(a, dict):
-        assert a.keys() == b.keys(), path
-        for key in a:
-            _assert_close(a[key], b[key], f"{path}.{key}")
-    elif isinstance(a, (list, tuple)):
-        assert len(a) == len(b), path
-        for i, (x, y) in enumerate(zip(a, b, strict=True)):
-            _assert_close(x, y, f"{path}[{i}]")
-    elif isinstance(a, float) and isinstance(b, float):
-        assert (np.isnan(a) and np.isnan(b)) or abs(a - b) <= TOL, (path, a, b)
-    else:
-        assert a == b, (path, a, b)
-
-
-@pytest.mark.parametrize("name", ["small", "simple", "complex"])
-def test_compiled_plan_equals_the_numpy_plan(name):
-    # complex has both zone kinds, targets moved out of the domes, the cylinder and the box
-    scenario = load_scenario(ROOT / "scenarios" / f"{name}.toml")
-    ref, fast = _both(scenario)
-    _assert_same_trace(ref, fast)
-    assert ref.reached and ref.settled
-    if name == "complex":
-        assert ref.zone_queries > 0 and ref.raw_target.shape == ref.target.shape
-        moved = np.linalg.norm(ref.target - ref.raw_target, axis=-1) > 0.01
-        assert moved[1:].any()  # band targets moved: the zones, the box or the terrain acted
-
-
-def test_compiled_plan_scores_the_same_metrics(monkeypatch):
-    from harness.metrics import compute_metrics
-    from planner import plan
-
-    scenario = load_scenario(ROOT / "scenarios" / "small.toml")
-    plans = []
-    for compiled in (False, True):
-        monkeypatch.setattr(core, "COMPILED", compiled)
-        plans.append(plan(scenario))
-    metrics = [compute_metrics(scenario, p, _flown_exactly(p)) for p in plans]
-    _assert_close(metrics[0], metrics[1])
-
-
 @pytest.mark.parametrize(
-    "off",
+    "changes",
     [
-        ("guide_path", "target_relocation"),
-        ("feed_forward", "speed_governor", "jerk_bound", "repulsion_cap", "formation_wait"),
+        {},
+        {"method": "paper"},
+        {"fold_arms": True, "remedies": {"frame_smoothing": True}},
     ],
+    ids=["uavform", "paper", "fold_and_smoothing"],
 )
-def test_compiled_remedy_combinations_equal_the_numpy_plan(off):
-    scenario = load_scenario(ROOT / "scenarios" / "small.toml")
-    prm = scenario.planner
-    remedies = dataclasses.replace(prm.remedies, **{k: False for k in off})
-    scenario = scenario.replace(planner=dataclasses.replace(prm, remedies=remedies))
-    ref, fast = _both(scenario)
-    _assert_same_trace(ref, fast)
-
-
-def test_uncovered_configurations_plan_with_numpy(monkeypatch):
+def test_a_short_mission_compiled_is_the_interpreted_one(changes):
+    scenario = _short("small", 15.0, **changes)
+    world = build_scenario_world(scenario)
+    mission = Mission.of(scenario, world)
     from planner import compiled
 
-    def refuse(*args, **kwargs):
-        raise AssertionError("the compiled loop ran an uncovered configuration")
-
-    monkeypatch.setattr(compiled, "run", refuse)
-    base = load_scenario(ROOT / "scenarios" / "small.toml")
-    prm = base.planner
-    paper = base.replace(planner=dataclasses.replace(prm, method="paper", t_max=60.0))
-    smooth = dataclasses.replace(prm.remedies, frame_smoothing=True)
-    for scenario in (
-        paper,
-        base.replace(planner=dataclasses.replace(prm, remedies=smooth, t_max=60.0)),
-        base.replace(planner=dataclasses.replace(prm, fold_arms=True, t_max=60.0)),
-    ):
-        world = world_of(scenario)
-        assert not compiled.supports(core.Mission.of(scenario, world))
-        fast, ref = (
-            core.run(scenario, world, compiled=True),
-            core.run(scenario, world, compiled=False),
-        )
-        for key in ARRAYS:
-            assert np.array_equal(getattr(fast, key), getattr(ref, key)), key
+    fast = compiled.run(world, mission, scenario.starts)
+    ref, _ = interpreted("planner.compiled", "run", world, mission, scenario.starts)
+    _assert_same_trace(ref, fast)
 
 
-def test_the_kernel_cache_follows_every_kernel_file():
-    # numba keys the cache of planner.kernel.steps on kernel.py alone; SOURCES_DIGEST, in it,
-    # must change with the other kernel files so that an edit of them recompiles
-    import hashlib
+def test_first_gain_compiled_is_interpreted_and_the_plain_recursion():
+    from numba import njit
 
-    from planner import kernel
+    from planner.gain_schedule import paper_lq_gain
+    from planner.kernel_paper import first_gain
 
-    h = hashlib.sha256()
-    for name in ("kernel_geometry.py", "kernel_hard.py", "kernel_layout.py"):
-        h.update((ROOT / "planner" / name).read_bytes())
-    assert kernel.SOURCES_DIGEST == h.hexdigest()[:16], "update planner/kernel.py SOURCES_DIGEST"
+    rng = np.random.default_rng(0)
+    gs = np.concatenate([[0.0, -4e-3], rng.uniform(-0.05, 0.02, 6)])
+    call = njit(lambda g: first_gain(g, 40, 0.1, 0.05, 1.0, 0.05))
+    for g in gs:
+        fast = np.array(call(g))
+        slow, _ = interpreted("planner.kernel_paper", "first_gain", float(g), 40, 0.1, 0.05, 1.0,
+                              0.05)  # fmt: skip
+        assert np.allclose(fast, slow, rtol=1e-12, atol=1e-15)
+        k = paper_lq_gain(float(g), 40, 0.1, 0.05, 1.0, 0.05)
+        assert np.allclose(fast[:2] + fast[2:], k, rtol=1e-6, atol=1e-9)
 
 
-def test_compiled_progress_reports_the_same_fractions():
+def test_band_targets_compiled_is_interpreted_on_random_slots():
+    from numba import njit
+
+    from planner import kernel_geometry as kg
+
+    scenario = load_scenario(ROOT / "scenarios" / "complex.toml")
+    world = build_scenario_world(scenario)
+    from terrain.zones import solid_table
+
+    zones, surf = solid_table(world.zones), world.surface.record()
+    lo, hi = np.array(scenario.world.lo, float) + 5.0, np.array(scenario.world.hi, float) - 5.0
+    rng = np.random.default_rng(1)
+    raw = rng.uniform(lo, hi, (40, 3))
+    raw[:, 2] = rng.uniform(lo[2], lo[2] + 300.0, 40)
+
+    @njit
+    def call(raw, out, moved):
+        kg.band_targets(raw, out, moved, zones, surf, 10.0, 60.0, lo, hi)
+
+    out, moved = np.zeros_like(raw), np.zeros(len(raw))
+    call(raw, out, moved)
+    _, after = interpreted("planner.kernel_geometry", "band_targets", raw, np.zeros_like(raw),
+                           np.zeros(len(raw)), zones, surf, 10.0, 60.0, lo, hi)  # fmt: skip
+    assert np.array_equal(out, after[1]) and np.array_equal(moved, after[2])
+    assert moved.any()
+
+
+def test_compiled_progress_reports_rising_fractions():
     scenario = load_scenario(ROOT / "scenarios" / "small.toml")
-    world = world_of(scenario)
-    calls = {False: [], True: []}
-    for compiled in calls:
-        core.run(scenario, world, compiled=compiled, progress=calls[compiled].append)
-    assert len(calls[True]) == len(calls[False]) > 10 and calls[True][-1] == 1.0
-    assert np.allclose(calls[True], calls[False], rtol=0.0, atol=1e-9)
+    calls = []
+    core.run(scenario, build_scenario_world(scenario), progress=calls.append)
+    assert len(calls) > 10 and calls[-1] == 1.0
+    assert all(0.0 <= c <= 1.0 for c in calls)

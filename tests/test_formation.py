@@ -1,4 +1,6 @@
-"""The formation geometry (planner.formation, Chen et al. 2014, Sec. 3, Eqs. 5-8)."""
+"""The formation geometry (Chen et al. 2014, Sec. 3, Eqs. 5-8): the slots (planner.formation) and
+the slot frame of the compiled planner (planner.kernel_frame), against closed forms and its
+source run interpreted."""
 
 from __future__ import annotations
 
@@ -10,7 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from contract.planning import FormationSpec
-from planner import formation
+from planner import formation, kernel_frame
+from tests.interpreted import interpreted
 
 
 def test_herringbone_slots_alternate_arms_at_the_spacing():
@@ -32,10 +35,16 @@ def test_custom_slots_are_used_verbatim():
         formation.slots(spec, 3)
 
 
+def rotation(psi: float, theta: float) -> np.ndarray:
+    rot = np.zeros((3, 3))
+    kernel_frame.rotation(psi, theta, rot)
+    return rot
+
+
 @settings(max_examples=30, deadline=None)
 @given(st.floats(-math.pi, math.pi), st.floats(-1.2, 1.2))
 def test_rotation_is_the_velocity_frame(psi, theta):
-    r = formation.rotation(psi, theta)
+    r = rotation(psi, theta)
     assert np.allclose(r.T @ r, np.eye(3), atol=1e-12)
     assert np.linalg.det(r) == pytest.approx(1.0)
     v = np.array(
@@ -55,44 +64,78 @@ def test_rotation_is_the_velocity_frame(psi, theta):
 def test_virtual_targets_are_rigid_in_the_leader_frame(psi, theta, lead):
     s = formation.slots(FormationSpec(), 4)
     p = np.array(lead)
-    t = formation.virtual_targets(p, formation.FrameState(psi, theta), s)
+    t = np.zeros_like(s)
+    kernel_frame.virtual_targets(p, s, rotation(psi, theta), t)
     # Eq. 8 read back: expressed in the leader's velocity frame they are the slots
-    body = (t - p) @ formation.rotation(psi, theta)
+    body = (t - p) @ rotation(psi, theta)
     assert np.allclose(body, s, atol=1e-9)
     d_body = np.linalg.norm(s[:, None] - s[None], axis=-1)
     d_world = np.linalg.norm(t[:, None] - t[None], axis=-1)
     assert np.allclose(d_world, d_body, atol=1e-9)
 
 
+def test_rotation_and_targets_compiled_are_interpreted():
+    s = formation.slots(FormationSpec(), 4)
+    p, rot, t = np.array([10.0, -20.0, 300.0]), rotation(0.7, 0.2), np.zeros_like(s)
+    kernel_frame.virtual_targets(p, s, rot, t)
+    _, (*_, rot_i) = interpreted("planner.kernel_frame", "rotation", 0.7, 0.2, np.zeros((3, 3)))
+    _, (*_, t_i) = interpreted(
+        "planner.kernel_frame", "virtual_targets", p, s, rot, np.zeros_like(s)
+    )
+    assert np.array_equal(rot_i, rot) and np.array_equal(t_i, t)
+
+
+def _limits(rate_max, accel_max, tau, theta_max=0.4, speed_min=1.0):
+    return formation.FrameLimits(rate_max, accel_max, tau, theta_max, speed_min).record()
+
+
+def _toward(frame, psi, theta, lim, dt, n):
+    """n steps of the frame (4,) toward the fixed direction (psi, theta) (follow_leader with
+    a velocity along it and above speed_min); the rates of each step."""
+    d = np.array([math.cos(theta) * math.cos(psi), math.cos(theta) * math.sin(psi),
+                  math.sin(theta)]) * 10.0  # fmt: skip
+    rates, tmp = [], np.zeros(4)
+    for _ in range(n):
+        kernel_frame.follow_leader(frame, *d, np.zeros(3), dt, lim, tmp)
+        rates.append(frame[2:].copy())
+    return np.array(rates)
+
+
 def test_frame_is_defined_at_rest_and_holds_its_heading():
     tangent = np.array([0.6, 0.8, 0.0])
-    d = formation.frame_direction(np.zeros(3), tangent, 1.0)
-    psi, theta = formation.angles_of(d, 0.4)
-    assert psi == pytest.approx(math.atan2(0.8, 0.6)) and theta == pytest.approx(0.0)
-    # a slowly moving leader blends its velocity with the tangent; a fast one uses its velocity
-    fast = formation.frame_direction(np.array([0.0, -5.0, 0.0]), tangent, 1.0)
-    assert formation.angles_of(fast, 0.4)[0] == pytest.approx(-math.pi / 2)
-    f = formation.FrameState(psi, theta)
-    for _ in range(1000):
-        f = f.follow(psi, theta, dt=0.1, rate_max=0.01, accel_max=1e-3, tau=20.0)
-    assert f.psi == pytest.approx(psi) and f.psi_rate == pytest.approx(0.0)
+    lim = _limits(0.01, 1e-3, 20.0)
+    frame, tmp = np.zeros(4), np.zeros(4)
+    # at rest the frame turns toward the tangent (v + max(0, v0 - |v|) t)
+    for _ in range(10000):
+        kernel_frame.follow_leader(frame, 0.0, 0.0, 0.0, tangent, 0.1, lim, tmp)
+    assert tmp[0] == pytest.approx(math.atan2(0.8, 0.6)) and tmp[1] == pytest.approx(0.0)
+    assert frame[0] == pytest.approx(math.atan2(0.8, 0.6)) and frame[2] == pytest.approx(0.0)
+    # a fast leader uses its own velocity
+    kernel_frame.follow_leader(frame, 0.0, -5.0, 0.0, tangent, 0.1, lim, tmp)
+    assert tmp[0] == pytest.approx(-math.pi / 2)
+    # along_velocity: Eqs. 5-8, holding below speed_min
+    f = np.zeros(4)
+    kernel_frame.along_velocity(f, 0.0, 3.0, 3.0, 1.0)
+    assert f[0] == pytest.approx(math.pi / 2) and f[1] == pytest.approx(math.pi / 4)
+    kernel_frame.along_velocity(f, 0.5, 0.0, 0.0, 1.0)
+    assert f[0] == pytest.approx(math.pi / 2)
 
 
 def test_frame_turns_with_bounded_rate_and_angular_acceleration():
-    f = formation.FrameState(0.0, 0.0)
-    rates = []
-    for _ in range(4000):
-        f = f.follow(2.0, 0.2, dt=0.1, rate_max=0.01, accel_max=2e-4, tau=20.0)
-        rates.append((f.psi_rate, f.theta_rate))
-    rates = np.array(rates)
+    lim = _limits(0.01, 2e-4, 20.0)
+    frame = np.zeros(4)
+    rates = _toward(frame, 2.0, 0.2, lim, 0.1, 4000)
     assert np.abs(rates).max() <= 0.01 + 1e-12
     assert np.abs(np.diff(rates, axis=0)).max() <= 2e-4 * 0.1 + 1e-12
-    assert f.psi == pytest.approx(2.0, abs=1e-3) and f.theta == pytest.approx(0.2, abs=1e-3)
+    assert frame[0] == pytest.approx(2.0, abs=1e-3) and frame[1] == pytest.approx(0.2, abs=1e-3)
     # the wrap-around takes the short way
-    g = formation.FrameState(3.1, 0.0)
-    for _ in range(2000):
-        g = g.follow(-3.1, 0.0, dt=0.1, rate_max=0.01, accel_max=2e-4, tau=20.0)
-    assert abs((g.psi + 3.1 + math.pi) % (2 * math.pi) - math.pi) < 1e-3
+    g = np.array([3.1, 0.0, 0.0, 0.0])
+    _toward(g, -3.1, 0.0, lim, 0.1, 2000)
+    assert abs((g[0] + 3.1 + math.pi) % (2 * math.pi) - math.pi) < 1e-3
+    _, after = interpreted("tests.test_formation", "_toward", np.zeros(4), 2.0, 0.2, lim, 0.1, 50)
+    one = np.zeros(4)
+    _toward(one, 2.0, 0.2, lim, 0.1, 50)
+    assert np.array_equal(after[0], one)
 
 
 def test_frame_limits_of_the_default_formation():
@@ -112,18 +155,17 @@ def test_frame_limits_of_the_default_formation():
 
 
 def test_follow_leader_turns_the_frame_toward_the_leader_velocity():
-    limits = formation.FrameLimits(
-        rate_max=0.01, accel_max=2e-4, tau=20.0, theta_max=0.3, speed_min=1.0
-    )
-    f = formation.FrameState(0.0, 0.0)
+    lim = _limits(0.01, 2e-4, 20.0, theta_max=0.3)
+    f, tmp = np.zeros(4), np.zeros(4)
     north, east = np.array([0.0, 8.0, 8.0]), np.array([1.0, 0.0, 0.0])
-    one = formation.follow_leader(f, north, east, limits, 0.1)
-    # one step of FrameState.follow toward the velocity's direction, inclination clipped
-    assert one == f.follow(math.pi / 2, 0.3, dt=0.1, rate_max=0.01, accel_max=2e-4, tau=20.0)
+    kernel_frame.follow_leader(f, *north, east, 0.1, lim, tmp)
+    # one step toward the velocity's direction, its inclination clipped to theta_max
+    assert tmp[0] == pytest.approx(math.pi / 2) and tmp[1] == pytest.approx(0.3)
+    assert f[2] == pytest.approx(2e-4 * 0.1) and f[3] == pytest.approx(2e-4 * 0.1)
     for _ in range(6000):
-        f = formation.follow_leader(f, north, east, limits, 0.1)
-    assert f.psi == pytest.approx(math.pi / 2, abs=1e-3) and f.theta == pytest.approx(0.3)
+        kernel_frame.follow_leader(f, *north, east, 0.1, lim, tmp)
+    assert f[0] == pytest.approx(math.pi / 2, abs=1e-3) and f[1] == pytest.approx(0.3)
     # at rest the frame turns to the guide path's tangent instead
     for _ in range(6000):
-        f = formation.follow_leader(f, np.zeros(3), east, limits, 0.1)
-    assert f.psi == pytest.approx(0.0, abs=1e-3) and f.theta == pytest.approx(0.0, abs=1e-3)
+        kernel_frame.follow_leader(f, 0.0, 0.0, 0.0, east, 0.1, lim, tmp)
+    assert f[0] == pytest.approx(0.0, abs=1e-3) and f[1] == pytest.approx(0.0, abs=1e-3)

@@ -26,7 +26,7 @@ from hypothesis import strategies as st
 import planner.api
 from contract.errors import ScenarioError
 from harness.cli import main
-from harness.inputs import load_scenario
+from harness.setup import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -194,7 +194,7 @@ def check_refusal_or_acceptance(data, tmp_path: Path, capsys) -> bool:
 def test_every_scenario_is_refused_in_one_line_or_accepted(data, tmp_path, capsys, monkeypatch):
     calls = []
 
-    def stand_in(scenario, **kwargs):
+    def stand_in(scenario, world, **kwargs):
         calls.append(scenario)
         raise PlannerReached
 

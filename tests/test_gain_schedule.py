@@ -1,5 +1,7 @@
-"""The paper's state-dependent gain (``planner.gain_schedule``): G(k) against the field itself,
-the exact doubling against the plain Riccati recursion, and the horizon's length."""
+"""The paper's state-dependent gain (``planner.kernel_paper``): the potential force against the
+field in closed form, its Jacobian against finite differences, the exact doubling of the first
+gain against the plain Riccati recursion (``planner.gain_schedule.paper_lq_gain``), and the
+horizon's length."""
 
 from __future__ import annotations
 
@@ -9,18 +11,24 @@ import numpy as np
 import pytest
 
 from contract.planning import PlannerParams
-from harness.inputs import load_scenario
-from planner import fields
-from planner.dynamics import force_jacobian_diagonal, potential_force
-from planner.gain_schedule import SINGULAR_ERROR, first_gain, paper_lq_gain, state_map
-from planner.proximity import Proximity
-from terrain.scenario_world import world_of
+from harness.setup import load_scenario
+from planner import kernel, kernel_paper
+from planner.gain_schedule import paper_lq_gain
+from planner.kernel_paper import SINGULAR_ERROR
+from terrain.scenario_world import build_scenario_world
+from tests.interpreted import interpreted
 
 ROOT = Path(__file__).resolve().parents[1]
 PRM = PlannerParams()
 # 1/s^2: from the strongest attraction (2 k_att) through 0 (far from the target, the conic
 # pull over kilometres) to the repulsion's stiffness at its peak (k_rep l_rep ~ 0.3) and beyond
 G_RANGE = np.array([-2 * PRM.k_att, -1e-3, -6.4e-5, 0.0, 1e-4, 8e-3, 0.05, 0.3, 1.0, -3.0])
+
+
+def first_gain(gs, n, dt, kz, alpha, beta):
+    """(k_sub (G, 2), l_map (G, 2)) of the compiled kernel_paper.first_gain for each g."""
+    out = np.array([kernel_paper.first_gain(float(g), n, dt, kz, alpha, beta) for g in gs])
+    return out[:, :2], out[:, 2:]
 
 
 @pytest.mark.parametrize("n", [3, 4, 7, 100, 1001])
@@ -59,72 +67,92 @@ def test_default_horizon_is_long_enough_that_the_first_gain_no_longer_changes():
     assert (np.linalg.norm(k_short - k1, axis=1) / np.linalg.norm(k1, axis=1)).max() > 5e-3
 
 
+def _magnitude(gap, k, l, d_safe):
+    """|F| of the paper's exponential repulsion at a gap (Sec. 3.3; no cap), 0 beyond d_safe."""
+    d = np.minimum(np.abs(gap), d_safe)
+    return np.where(gap < d_safe, 2.0 * k * l * d * np.exp(-l * d * d), 0.0)
+
+
+def _field(world, clearance, rec, p, target):
+    """(U, 3) the potential force in closed form: the obstacles' repulsion from the world's
+    own nearest points, the other UAVs' (on the wingmen), the saturated attraction."""
+    hit = world.nearest(p)
+    gaps = np.array(hit.distance, float)
+    gaps[0] -= clearance
+    rep = np.sum(_magnitude(gaps, rec.k_rep, rec.l_rep, rec.d_safe)[..., None] * hit.normal, 0)
+    uav = np.zeros_like(p)
+    for u in range(1, len(p)):
+        for o in range(len(p)):
+            if o != u:
+                d = p[u] - p[o]
+                dist = np.linalg.norm(d)
+                mag = _magnitude(
+                    dist - rec.separation, rec.k_rep_uav, rec.l_rep_uav, rec.d_safe_uav
+                )
+                uav[u] += mag * d / dist
+    e = p - target
+    r = np.linalg.norm(e, axis=1, keepdims=True)
+    att = -2.0 * rec.k_att * e * np.minimum(1.0, rec.d_att / np.maximum(r, 1e-9))
+    return rep + uav + att, gaps, hit.normal
+
+
 @pytest.fixture(scope="module")
 def trap():
+    from planner.mission import Mission
+
     s = load_scenario(ROOT / "scenarios" / "trap.toml")
-    return s, world_of(s)
+    world = build_scenario_world(s)
+    rec = Mission.of(s, world).record(10, 0)
+    return s, world, rec._replace(cap=False, frozen=False, ff=False)
 
 
-def test_state_map_reproduces_the_field_itself(trap):
-    s, world = trap
-    prm = s.planner
+def _potential(rec, p, target, gaps, normal):
+    n = len(p)
+    e, es, fb, vel, acc, qa, wa, an = (np.zeros((n, 3)) for _ in range(8))
+    fresh = np.ones(gaps.shape, np.bool_)
+    args = (rec, 0, True, p, np.zeros((n, 3)), np.zeros((3, n, 3)), target, gaps, fresh, normal,
+            e, es, fb, np.zeros(n), vel, acc, qa, wa, an)  # fmt: skip
+    kernel._forces(*args)
+    return qa, args
+
+
+def test_the_potential_force_is_the_field_itself(trap):
+    s, world, rec = trap
     # the leader in the U, near its bottom wall and the floor band; a wingman 15 m from it
     p = np.array([[1180.0, 980.0, 70.0], [1170.0, 968.0, 75.0], [600.0, 1300.0, 300.0]])
     target = np.array([[2200.0, 1000.0, 300.0], [1130.0, 1030.0, 300.0], [620.0, 1290.0, 280.0]])
-    prox = Proximity(world, s.terrain.clearance, 3, 1 + len(s.zones), prm.d_safe)
-    near = prox.update(p)
-    e = p - target
-    q, _ = potential_force(
-        p, target, fields.saturate(e, prm.d_att), near, -2 * prm.k_att, prm, s.limits, cap=False
-    )
-    # the field itself, from the world's own nearest points (not the planner's cache)
-    hit = world.nearest(p)
-    gaps = np.array(hit.distance, float)
-    gaps[0] -= s.terrain.clearance
-    rep = fields.obstacle_repulsion(gaps, hit.normal, prm.k_rep, prm.l_rep, prm.d_safe, cap=False)
-    uav, _ = fields.uav_repulsion(
-        p,
-        separation=s.limits.separation,
-        k=prm.k_rep_uav,
-        l=prm.l_rep_uav,
-        d_safe=prm.d_safe_uav,
-        fallback=target - p,
-        cap=False,
-    )
-    field = rep + uav + fields.attraction(e, prm.k_att, prm.d_att)
-    assert np.abs(rep).max() > 0.1 and np.abs(uav).max() > 0.1  # both repulsions act here
+    field, gaps, normal = _field(world, s.terrain.clearance, rec, p, target)
+    q, args = _potential(rec, p, target, gaps, normal)
     np.testing.assert_allclose(q, field, rtol=1e-12, atol=1e-12)
-    g = state_map(q, e, np.zeros_like(e))
-    np.testing.assert_allclose(g * e, field, rtol=1e-12, atol=1e-12)  # q = G (p - T), Eq. 11
+    rep = field + 2.0 * rec.k_att * (p - target) * np.minimum(
+        1.0, rec.d_att / np.linalg.norm(p - target, axis=1, keepdims=True)
+    )
+    assert np.abs(rep).max() > 0.1  # the repulsions act here
+    # the paper's whole step (G = q / e, the first gain, Eqs. 22-25) compiled and interpreted
+    _, after = interpreted("planner.kernel", "_forces", *args)
+    assert np.array_equal(after[16], q)
+    np.testing.assert_allclose(after[18], args[18], rtol=1e-12, atol=1e-15)
 
 
-def test_singular_map_takes_the_jacobian_of_the_field(trap):
-    s, world = trap
-    prm = s.planner
-    # flat terrain: the floor's repulsion is that of a plane, so the Jacobian is exact
-    p = np.array([[400.0, 400.0, 60.0]])
-    target = np.array([[400.0, 400.0 + 50.0, 60.0]])  # e_x = e_z = 0: q_x / e_x is singular
+def test_the_jacobian_is_the_fields_own(trap):
+    s, world, rec = trap
+    # flat terrain: the floor's repulsion is that of a plane, so the Jacobian is exact; a
+    # wingman 15 m behind adds the other UAVs' repulsion, exact along the line between them
+    p = np.array([[400.0, 400.0, 60.0], [385.0, 400.0, 60.0]])
+    target = np.array([[400.0, 450.0, 60.0], [330.0, 395.0, 60.0]])  # the leader: e_x = e_z = 0
     e = p - target
-
-    def field(pt):
-        hit = world.nearest(pt)
-        gaps = np.array(hit.distance, float)
-        gaps[0] -= s.terrain.clearance
-        rep = fields.obstacle_repulsion(
-            gaps, hit.normal, prm.k_rep, prm.l_rep, prm.d_safe, cap=False
-        )
-        return rep + fields.attraction(pt - target, prm.k_att, prm.d_att)
-
-    prox = Proximity(world, s.terrain.clearance, 1, 1 + len(s.zones), prm.d_safe)
-    near = prox.update(p)
-    jac = force_jacobian_diagonal(p, e, near, prm, s.limits, False)
+    _, gaps, normal = _field(world, s.terrain.clearance, rec, p, target)
+    fresh = np.ones(gaps.shape, np.bool_)
     h = 1e-3
-    for j in range(3):
-        step = np.zeros(3)
-        step[j] = h
-        fd = (field(p + step)[0, j] - field(p - step)[0, j]) / (2 * h)
-        assert jac[0, j] == pytest.approx(fd, rel=1e-5, abs=1e-8)
-    q = field(p)
-    g = state_map(q, e, jac)
-    assert np.all(np.abs(e[0, [0, 2]]) < SINGULAR_ERROR)
-    assert g[0, 2] == pytest.approx(jac[0, 2]) and g[0, 1] == pytest.approx(q[0, 1] / e[0, 1])
+    for u, axes in ((0, range(3)), (1, (0,))):
+        for j in axes:
+            jac = kernel_paper.jacobian(rec, u, j, p, e, gaps, normal, fresh)
+            step = np.zeros((len(p), 3))
+            step[u, j] = h
+            hi = _field(world, s.terrain.clearance, rec, p + step, target)[0]
+            lo = _field(world, s.terrain.clearance, rec, p - step, target)[0]
+            fd = (hi[u, j] - lo[u, j]) / (2 * h)
+            assert jac == pytest.approx(fd, rel=1e-5, abs=1e-8), (u, j)
+    assert np.all(np.abs(e[0, [0, 2]]) < SINGULAR_ERROR)  # where G = q / e is singular
+    slow, _ = interpreted("planner.kernel_paper", "jacobian", rec, 0, 2, p, e, gaps, normal, fresh)
+    assert slow == kernel_paper.jacobian(rec, 0, 2, p, e, gaps, normal, fresh)

@@ -12,11 +12,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.inputs import load_scenario, scenario_from_dict
+from harness.setup import load_scenario, scenario_from_dict
 from planner import plan
 from planner.api import Plan, formed_times
 from planner.reference import shortest_path
-from terrain.scenario_world import world_of
+from terrain.scenario_world import build_scenario_world
 
 ROOT = Path(__file__).resolve().parents[1]
 LIMIT_SLACK = 1e-9  # relative: the limits are enforced exactly, up to float rounding
@@ -58,13 +58,13 @@ def assert_within_limits(pl: Plan, lim) -> None:
 @pytest.fixture(scope="module")
 def simple():
     s = load_scenario(ROOT / "scenarios" / "simple.toml")
-    return s, plan(s)
+    return s, plan(s, build_scenario_world(s))
 
 
 @pytest.fixture(scope="module")
 def complex_():
     s = load_scenario(ROOT / "scenarios" / "complex.toml")
-    return s, plan(s)
+    return s, plan(s, build_scenario_world(s))
 
 
 def test_simple_leader_flies_the_straight_segment(simple):
@@ -158,7 +158,7 @@ def test_complex_leader_reaches_the_target(complex_):
 
 def test_complex_no_uav_in_a_zone_or_under_the_clearance(complex_):
     s, pl = complex_
-    w = world_of(s)
+    w = build_scenario_world(s)
     pts = pl.p.reshape(-1, 3)
     assert w.height_above_surface(pts).min() >= s.terrain.clearance
     assert w.zone_signed_distance(pts).min() > 0.0
@@ -190,7 +190,7 @@ def test_complex_path_length_against_the_shortest_path_estimate(complex_, h_xy, 
     s, pl = complex_
     length = np.linalg.norm(np.diff(pl.p[0], axis=0), axis=1).sum()
     ref = shortest_path(
-        world_of(s),
+        build_scenario_world(s),
         s.world,
         s.terrain.clearance,
         s.starts[0],
@@ -199,7 +199,9 @@ def test_complex_path_length_against_the_shortest_path_estimate(complex_, h_xy, 
         h_z=h_z,
     )
     pts = ref.points
-    assert world_of(s).zone_signed_distance(pts).min() >= -1e-6  # the reference is clear
+    assert (
+        build_scenario_world(s).zone_signed_distance(pts).min() >= -1e-6
+    )  # the reference is clear
     assert ref.straight <= ref.length <= length <= 1.25 * ref.length
 
 
@@ -227,7 +229,7 @@ def test_never_reaching_the_target_is_a_plan_that_says_so():
 
     s = load_scenario(ROOT / "scenarios" / "simple.toml")
     s = s.replace(planner=type(s.planner)(**{**s.planner.__dict__, "t_max": 50.0}))
-    pl = plan(s)
+    pl = plan(s, build_scenario_world(s))
     assert not pl.reached and pl.t[-1] == pytest.approx(50.0)
     assert re.match(r"lead at t = 50\.0 s, .*did not reach the target", unreached_message(pl, s))
 
@@ -247,7 +249,7 @@ def test_progress_is_reported_monotonically():
         }
     )
     seen = []
-    plan(s, progress=seen.append)
+    plan(s, build_scenario_world(s), progress=seen.append)
     assert 1 < len(seen) <= 300
     assert seen[-1] == 1.0 and np.all(np.diff(seen) >= 0.0)
 

@@ -14,10 +14,15 @@ import numpy as np
 import pytest
 
 from contract.planning import Remedies
-from harness.inputs import load_scenario
+from harness.setup import load_scenario
 from planner import plan
+from terrain.scenario_world import build_scenario_world
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def planned(s):
+    return plan(s, build_scenario_world(s))
 
 
 def with_planner(s, **changes):
@@ -34,7 +39,7 @@ def paper_trap(trap):
     # 900 s: the leader slows into the U (its mouth 700 m from the start) and comes to rest at
     # its bottom wall after about 750 s
     s = with_planner(trap, method="paper", t_max=900.0)
-    return s, plan(s)
+    return s, plan(s, build_scenario_world(s))
 
 
 def test_paper_method_stalls_in_the_trap(paper_trap):
@@ -51,7 +56,7 @@ def test_paper_method_stalls_in_the_trap(paper_trap):
 
 
 def test_uavform_method_escapes_the_trap(trap):
-    pl = plan(trap)
+    pl = plan(trap, build_scenario_world(trap))
     assert pl.reached
     assert np.linalg.norm(pl.p[0, -1] - np.array(trap.target.position)) <= trap.planner.arrive_tol
     assert pl.provenance["method"] == "uavform"
@@ -60,8 +65,8 @@ def test_uavform_method_escapes_the_trap(trap):
 
 def test_every_remedy_off_is_the_paper_method(trap):
     short = with_planner(trap, t_max=80.0)
-    paper = plan(with_planner(short, method="paper"))
-    bare = plan(with_planner(short, remedies=Remedies.none()))
+    paper = planned(with_planner(short, method="paper"))
+    bare = planned(with_planner(short, remedies=Remedies.none()))
     assert paper.p.shape == bare.p.shape
     np.testing.assert_allclose(bare.p, paper.p, rtol=0.0, atol=1e-9)
     np.testing.assert_allclose(bare.v, paper.v, rtol=0.0, atol=1e-9)
@@ -75,13 +80,13 @@ def simple_short():
     # leader outside the box (their relocation), the leader's start (guide, wait, frame).
     s = load_scenario(ROOT / "scenarios" / "simple.toml")
     s = with_planner(s, t_max=60.0)
-    return s, plan(s)
+    return s, plan(s, build_scenario_world(s))
 
 
 @pytest.fixture(scope="module")
 def behind():
     # a wingman 400 m behind the leader: the formation_wait remedy holds the leader's reference
-    from harness.inputs import scenario_from_dict
+    from harness.setup import scenario_from_dict
 
     s = scenario_from_dict(
         {
@@ -96,7 +101,7 @@ def behind():
             "planner": {"t_max": 60.0},
         }
     )
-    return s, plan(s)
+    return s, plan(s, build_scenario_world(s))
 
 
 @pytest.fixture(scope="module")
@@ -104,7 +109,7 @@ def trap_short(trap):
     # the trap's first 300 s: the guide path turns the leader at the U's corner (the
     # simple scenario's leader flies straight, where a smoothed frame is the direct one)
     s = with_planner(trap, t_max=300.0)
-    return s, plan(s)
+    return s, plan(s, build_scenario_world(s))
 
 
 @pytest.mark.parametrize("remedy", [f.name for f in dataclasses.fields(Remedies)])
@@ -113,7 +118,7 @@ def test_each_remedy_alone_changes_the_plan(simple_short, behind, trap_short, re
     s, base = where.get(remedy, simple_short)
     default = getattr(Remedies(), remedy)
     flipped = dataclasses.replace(Remedies(), **{remedy: not default})
-    pl = plan(with_planner(s, remedies=flipped))
+    pl = planned(with_planner(s, remedies=flipped))
     n = min(pl.p.shape[1], base.p.shape[1])
     assert np.abs(pl.p[:, :n] - base.p[:, :n]).max() > 0.01, remedy
     assert pl.provenance["remedies"][remedy] is (not default)
@@ -121,7 +126,7 @@ def test_each_remedy_alone_changes_the_plan(simple_short, behind, trap_short, re
 
 def test_remedies_key_is_read_and_checked():
     from contract.errors import ScenarioError
-    from harness.inputs import scenario_from_dict
+    from harness.setup import scenario_from_dict
 
     base = {
         "name": "keys",

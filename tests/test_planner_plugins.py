@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 
 from harness.cli import main
-from harness.inputs import load_scenario
+from harness.setup import load_scenario
 from planner import plugins
 from planner.api import PlanningError
+from terrain.scenario_world import build_scenario_world
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ROOT / "scenarios" / "small.toml"
@@ -91,7 +92,7 @@ def test_entry_point_planners_are_found_by_name(monkeypatch, user_file):
     found = plugins.load_planner("straight")
     assert found.target == "straight:plan" and found.method is None
     s = load_scenario(SMALL)
-    pl = plugins.plan_with(found, s)
+    pl = plugins.plan_with(found, s, build_scenario_world(s))
     assert pl.provenance["planner"] == "straight" and pl.provenance["target"] == "straight:plan"
     with pytest.raises(plugins.PlannerNotFound, match=r"no planner 'nope' \(known: .*straight"):
         plugins.load_planner("nope")
@@ -105,7 +106,7 @@ def test_bad_plugins_are_refused_with_their_name(user_file):
         plugins.load_planner("/no/such/file.py:plan")
     bad = plugins.load_planner(f"{user_file}:not_a_plan")
     with pytest.raises(PlanningError, match="returned dict, not a Plan"):
-        plugins.plan_with(bad, s)
+        plugins.plan_with(bad, s, build_scenario_world(s))
 
 
 def test_compare_writes_one_table_for_planners_and_remedy_sets(user_file, tmp_path):

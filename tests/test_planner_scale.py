@@ -11,9 +11,11 @@ import pytest
 
 from contract.errors import ScenarioError
 from contract.planning import SCALED, Limits, PlannerParams
-from harness.inputs import scenario_from_dict
+from harness.setup import scenario_from_dict
 from planner import plan
-from planner.formation import rotation, slots
+from planner.formation import slots
+from planner.kernel_frame import rotation as _rotation
+from terrain.scenario_world import build_scenario_world
 
 
 def tiny(**changes):
@@ -48,7 +50,9 @@ def rigid_slot_error(pl, scenario) -> np.ndarray:
             last = pl.v[0, k]
         psi = math.atan2(last[1], last[0])
         theta = math.atan2(last[2], math.hypot(last[0], last[1]))
-        slot = pl.p[0, k] + s @ rotation(psi, theta).T
+        rot = np.zeros((3, 3))
+        _rotation(psi, theta, rot)
+        slot = pl.p[0, k] + s @ rot.T
         out[:, k] = np.linalg.norm(pl.p[1:, k] - slot, axis=1)
     return out
 
@@ -77,7 +81,7 @@ def test_lengths_scale_with_the_separation_and_the_peak_forces_do_not():
 
 def test_tiny_world_plans_reaches_and_holds_its_formation():
     s = tiny()
-    pl = plan(s)
+    pl = plan(s, build_scenario_world(s))
     assert pl.reached
     assert np.linalg.norm(pl.p[0, -1] - np.array(s.target.position)) <= 0.25 + 1e-9
     err = rigid_slot_error(pl, s)

@@ -10,27 +10,29 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from contract.errors import ScenarioError
-from harness.inputs import load_scenario, scenario_from_dict
+from harness.setup import load_scenario, scenario_from_dict
 from planner import plan
-from terrain.scenario_world import world_of
+from terrain.scenario_world import build_scenario_world
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _attracted_straight_at_the_target_is_trapped(s) -> bool:
     """The paper's bare APF (attraction at T, repulsion from zones, drag) stalls in the U."""
-    from planner.fields import attraction, obstacle_repulsion
+    from planner.kernel import _magnitude  # the repulsion's magnitude (Sec. 3.3, capped)
 
-    w = world_of(s)
+    w = build_scenario_world(s)
     p, v = s.starts[0].copy(), np.zeros(3)
     target = np.array(s.target.position)
     k, l, d_safe = s.planner.k_rep, s.planner.l_rep, s.planner.d_safe
     for _ in range(1200):  # 600 s at 0.5 s
-        near = [z.nearest(p[None]) for z in w.zones]  # the zones only: the terrain is flat
-        q = obstacle_repulsion(
-            np.stack([n[1] for n in near]), np.stack([n[2] for n in near]), k, l, d_safe
-        )[0]
-        a = q + attraction((p - target)[None], s.planner.k_att, 80.0)[0] - 0.1 * v
+        q = np.zeros(3)
+        for z in w.zones:  # the zones only: the terrain is flat
+            _, gap, normal = z.nearest(p[None])
+            q += _magnitude(float(gap[0]), k, l, d_safe, True) * normal[0]
+        e = p - target
+        att = -2.0 * s.planner.k_att * e * min(1.0, 80.0 / max(np.linalg.norm(e), 1e-9))
+        a = q + att - 0.1 * v
         v = v + 0.5 * a
         p = p + 0.5 * v
     inside_u = 900.0 < p[0] < 1300.0 and 700.0 < p[1] < 1300.0
@@ -41,9 +43,9 @@ def test_trap_is_escaped():
     s = load_scenario(ROOT / "scenarios" / "trap.toml")
     assert _attracted_straight_at_the_target_is_trapped(s)  # the trap is a real dead zone
     s = s.replace(planner=type(s.planner)(**{**s.planner.__dict__, "dt": 0.2}))
-    pl = plan(s)
+    pl = plan(s, build_scenario_world(s))
     assert pl.reached
-    w = world_of(s)
+    w = build_scenario_world(s)
     pts = pl.p.reshape(-1, 3)
     assert w.zone_signed_distance(pts).min() > 0.0
     assert w.height_above_surface(pts).min() >= s.terrain.clearance
@@ -118,9 +120,9 @@ def test_random_small_scenarios_never_enter_a_zone(zones, peaks, n_wing, start_y
     except ScenarioError:
         assume(False)  # a start or the target inside a zone or under the clearance
         return
-    pl = plan(s)
+    pl = plan(s, build_scenario_world(s))
     assert pl.reached
-    w = world_of(s)
+    w = build_scenario_world(s)
     pts = pl.p.reshape(-1, 3)
     assert np.all(np.isfinite(pts))
     assert w.zone_signed_distance(pts).min() > 0.0
@@ -130,33 +132,6 @@ def test_random_small_scenarios_never_enter_a_zone(zones, peaks, n_wing, start_y
 @pytest.mark.parametrize("n_wing", [0, 1])
 def test_tiny_formations_plan(n_wing):
     s = _random_scenario([], [], n_wing, 750.0, 750.0)
-    pl = plan(s)
+    pl = plan(s, build_scenario_world(s))
     assert pl.reached and pl.p.shape[0] == 1 + n_wing
     assert pl.formed_time[0] == 0.0
-
-
-def test_skipping_far_nearest_queries_changes_nothing(monkeypatch):
-    # planner.proximity skips the nearest-point query of a UAV whose gap bound stays beyond
-    # d_safe; the fast path must give exactly the plan of querying every UAV every step.
-    from planner import core
-    from planner.proximity import Proximity
-
-    s = _random_scenario(
-        [("radar", 1000.0, 700.0, 200.0), ("weather", 1400.0, 1000.0, 120.0)],
-        [(800.0, 900.0, 150.0, 200.0)],
-        2,
-        750.0,
-        900.0,
-    )
-    s = s.replace(planner=type(s.planner)(**{**s.planner.__dict__, "dt": 0.5}))
-    fast = plan(s)
-
-    class Always(Proximity):
-        def __init__(self, *args):
-            super().__init__(*args)
-            self.reach = np.inf
-
-    monkeypatch.setattr(core, "Proximity", Always)
-    slow = plan(s)
-    for key in ("p", "v", "a", "target", "influence"):
-        assert np.array_equal(getattr(fast, key), getattr(slow, key)), key

@@ -21,7 +21,7 @@ from contract.scenario import parse_scenario  # noqa: E402
 from contract.world import GeoOrigin  # noqa: E402
 from terrain.geo import to_enu, to_geodetic  # noqa: E402
 from terrain.raster import fill_nodata  # noqa: E402
-from terrain.scenario_world import geo_origin, world_of  # noqa: E402
+from terrain.scenario_world import build_scenario_world, geo_origin  # noqa: E402
 
 ORIGIN = GeoOrigin(lat=36.6, lon=-84.2, alt=0.0)
 GEOD = pyproj.Geod(ellps="WGS84")
@@ -115,14 +115,14 @@ def test_utm_and_geographic_geotiffs_give_the_npy_surface(tmp_path):
     # The .npy: the same analytic surface on a 10 m grid spanning the box.
     gx, gy = np.linspace(0, 4000, 401), np.linspace(0, 3000, 301)
     np.save(tmp_path / "dem.npy", surface(*np.meshgrid(gx, gy)))
-    ref = world_of(scenario(tmp_path / "dem.npy", origin=None)).surface
+    ref = build_scenario_world(scenario(tmp_path / "dem.npy", origin=None)).surface
     exact = surface(*np.meshgrid(ref.x, ref.y))
     # Bilinear resampling error in 2-D: (hx^2 |f_xx| + hy^2 |f_yy|) / 8, |f''| <= 600 / 350^2:
     # 0.122 m with 10 m cells.
     bound = (10.0**2 + 10.0**2) / 8 * 600 / 350**2
     assert np.max(np.abs(ref.z - exact)) < bound
     for tif in (tif_utm(tmp_path / "utm.tif"), tif_4326(tmp_path / "geo.tif")):
-        got = world_of(scenario(tif)).surface
+        got = build_scenario_world(scenario(tif)).surface
         assert got.z.shape == ref.z.shape
         np.testing.assert_allclose(got.x, ref.x)
         # Both rasters sample the surface at 10 m or 0.0001 deg (8.9 x 11.1 m cells): the same
@@ -143,7 +143,7 @@ def test_the_highest_cell_lands_at_its_enu_position(tmp_path):
     lon, lat = west + (c + 0.5) * step, north - (r + 0.5) * step
     tif = write_tif(tmp_path / "spike.tif", z, from_origin(west, north, step, step), "EPSG:4326")
     s = scenario(tif, resolution=4.0)
-    world = world_of(s)
+    world = build_scenario_world(s)
     j, i = np.unravel_index(np.argmax(world.surface.z), world.surface.z.shape)
     x, y = enu_of(lon, lat)
     # The highest node is the node nearest the cell centre: within half a 4 m grid step.
@@ -187,14 +187,14 @@ def test_fill_nodata_takes_the_nearest_valid_cell():
 def test_raster_with_holes_is_filled_or_refused(tmp_path):
     hole = (slice(300, 306), slice(200, 206))  # 36 cells of 420 x 600
     tif = tif_4326(tmp_path / "holes.tif", nodata=-9999.0, hole=hole)
-    got = world_of(scenario(tif)).surface
+    got = build_scenario_world(scenario(tif)).surface
     exact = surface(*np.meshgrid(got.x, got.y))
     # Filled from neighbours: no -9999 survives; where the hole lies (on the hill's flank, about
     # 0.7 m of rise per 11 m cell) the nearest-cell fill costs at most a few cells' rise.
     assert got.z.min() > BASE - 1.0
     assert np.max(np.abs(got.z - exact)) < 3.0
     with pytest.raises(ScenarioError) as err:
-        world_of(scenario(tif, nodata_max=0.00005))
+        build_scenario_world(scenario(tif, nodata_max=0.00005))
     assert str(err.value) == (
         f"[terrain] nodata_max: {str(tif)!r}: 0.00857 % of the cells are nodata, more than "
         "nodata_max = 5e-05 (0.005 %)"
@@ -204,7 +204,7 @@ def test_raster_with_holes_is_filled_or_refused(tmp_path):
 def test_the_shipped_real_terrain_scenario_loads_over_its_dem():
     from pathlib import Path
 
-    from harness.inputs import load_scenario
+    from harness.setup import load_scenario
 
     root = Path(__file__).resolve().parent.parent
     s = load_scenario(root / "scenarios" / "jacksboro.toml")
@@ -217,7 +217,7 @@ def test_the_shipped_real_terrain_scenario_loads_over_its_dem():
         dem = src.read(1)
     r, c = np.unravel_index(np.argmax(dem), dem.shape)
     lon, lat = -84.41375 + (c + 0.5) / 1200, 36.73291666666667 - (r + 0.5) / 1200
-    surface = world_of(s).surface
+    surface = build_scenario_world(s).surface
     j, i = np.unravel_index(np.argmax(surface.z), surface.z.shape)
     x, y, _ = to_enu(o, lat, lon)
     # the highest node of the 50 m grid lies within a DEM cell (75 x 93 m) of the highest cell

@@ -189,23 +189,47 @@ def test_receding_gain_regulates_and_approaches_at_the_stated_speed():
 
 
 def test_additional_force_is_the_clipped_eq25_control_plus_feed_forward():
-    from planner.dynamics import additional_force
+    # the command of the compiled step (planner.kernel._forces, frozen_gain and feed_forward)
+    # with every obstacle and the other UAV far: a = g e_sat + u - kz v
+    from pathlib import Path
 
-    prm = PlannerParams()
-    gains = receding_gains(prm)
-    (ks_e, ks_w), (l_e, l_w) = gains.k_sub, gains.l
+    from harness.setup import load_scenario
+    from planner import kernel
+    from planner.mission import Mission
+    from terrain.scenario_world import build_scenario_world
+
+    s = load_scenario(Path(__file__).resolve().parents[1] / "scenarios" / "small.toml")
+    rec = Mission.of(s, build_scenario_world(s)).record(10, 0)
+    rec = rec._replace(frozen=True, ff=True, ff_tau=0.0)  # ff_tau = 0: no low-pass
+    gains, dt = rec.gains, rec.dt
     e = np.array([[1.0, 0.0, -2.0], [300.0, 0.0, 0.0]])  # the second one's u' saturates
     w = np.array([[0.5, 0.0, 0.0], [0.0, -1.0, 0.0]])
     v_ref = np.array([[3.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     a_ref = np.array([[0.0, 0.1, 0.0], [0.0, 0.0, 0.0]])
-    u = additional_force(e, w, v_ref, a_ref, gains, prm)
+    ref = np.array([[0.0, 0.0, 500.0], [5000.0, 0.0, 500.0]])
+    # the references' history, so that their finite-difference motion is (v_ref, a_ref)
+    last = ref - dt * v_ref + 0.5 * dt * dt * a_ref
+    hist = np.stack([last, 2.0 * last - ref + dt * dt * a_ref, np.zeros_like(ref)])
+    p, v = ref + e, w + v_ref
+    n = len(p)
+    scratch = [np.zeros((n, 3)) for _ in range(8)]
+    kernel._forces(rec, 5, False, p, v, hist, ref, np.full((1, n), 1e4),
+                   np.zeros((1, n), np.bool_), np.zeros((1, n, 3)), *scratch[:3], np.zeros(n),
+                   *scratch[3:])  # fmt: skip
+    vel, acc, an = scratch[3], scratch[4], scratch[7]
+    np.testing.assert_allclose(vel, v_ref, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(acc, a_ref, rtol=1e-9, atol=1e-9)
+    r = np.linalg.norm(e, axis=1, keepdims=True)
+    e_sat = e * np.minimum(1.0, rec.d_att / r)
+    u = an - gains.g * e_sat + rec.kz * v
     # by hand, per axis: u' = -(k_sub . [e, w]) clipped to +-u_max, u = u' - L . [e, w] + ff
     for i in range(2):
         for ax in range(3):
-            sub = -(ks_e * e[i, ax] + ks_w * w[i, ax])
-            sub = min(prm.u_max, max(-prm.u_max, sub))
-            want = sub - (l_e * e[i, ax] + l_w * w[i, ax]) + a_ref[i, ax] + prm.kz * v_ref[i, ax]
-            assert u[i, ax] == pytest.approx(want, rel=1e-12, abs=1e-15)
-    assert -(ks_e * 300.0) < -prm.u_max  # the clipping did act on the far one
-    # unclipped, the force is the plain linear feedback u = -k x (k = k_sub + L)
-    assert u[0, 0] == pytest.approx(-(gains.k[0] * 1.0 + gains.k[1] * 0.5) + prm.kz * 3.0)
+            x, wx = e_sat[i, ax], v[i, ax] - vel[i, ax]
+            sub = min(rec.u_max, max(-rec.u_max, -(gains.ks_e * x + gains.ks_w * wx)))
+            want = sub - (gains.l_e * x + gains.l_w * wx) + acc[i, ax] + rec.kz * vel[i, ax]
+            assert u[i, ax] == pytest.approx(want, rel=1e-9, abs=1e-12)
+    assert -(gains.ks_e * e_sat[1, 0]) < -rec.u_max  # the clipping did act on the far one
+    # unclipped, the force is the plain linear feedback u = -k x (k = k_sub + L) + ff
+    k_e, k_w = gains.ks_e + gains.l_e, gains.ks_w + gains.l_w
+    assert u[0, 0] == pytest.approx(-(k_e * 1.0 + k_w * 0.5) + rec.kz * 3.0, rel=1e-9)

@@ -24,13 +24,13 @@ PEAKS = TerrainSpec(
 )
 
 
-def world_of(spec: TerrainSpec, seed: int = 0, *, heights=None, zones=(), box=BOX) -> World:
+def make_world(spec: TerrainSpec, seed: int = 0, *, heights=None, zones=(), box=BOX) -> World:
     return build_world(box, spec, zones, np.random.default_rng(seed), heights=heights)
 
 
 @pytest.fixture(scope="module")
 def peaks_world() -> World:
-    return world_of(PEAKS, seed=3)
+    return make_world(PEAKS, seed=3)
 
 
 def points_above(world: World, n: int, lo: float, hi: float, seed: int = 1) -> np.ndarray:
@@ -90,7 +90,7 @@ def test_explicit_peaks_are_the_sum_of_gaussians():
         base=-10.0,
         peaks=(Peak(1500.0, 0.0, 800.0, 300.0), Peak(2600.0, 900.0, -50.0, 200.0)),
     )
-    s = world_of(spec).surface
+    s = make_world(spec).surface
     gx, gy = np.meshgrid(s.x, s.y)
     want = -10.0 + sum(
         p.height * np.exp(-((gx - p.x) ** 2 + (gy - p.y) ** 2) / (2 * p.sigma**2))
@@ -100,7 +100,7 @@ def test_explicit_peaks_are_the_sum_of_gaussians():
 
 
 def test_seeded_peaks_depend_on_the_seed_only():
-    a, b, c = world_of(PEAKS, seed=5), world_of(PEAKS, seed=5), world_of(PEAKS, seed=6)
+    a, b, c = make_world(PEAKS, seed=5), make_world(PEAKS, seed=5), make_world(PEAKS, seed=6)
     np.testing.assert_array_equal(a.surface.z, b.surface.z)
     assert np.abs(a.surface.z - c.surface.z).max() > 50.0
     # Heights stay within what 8 bumps of 200-900 m can make.
@@ -108,17 +108,17 @@ def test_seeded_peaks_depend_on_the_seed_only():
 
 
 def test_flat_and_file_kinds():
-    flat = world_of(TerrainSpec(kind="flat", base=12.5))
+    flat = make_world(TerrainSpec(kind="flat", base=12.5))
     assert np.all(flat.surface.z == 12.5)
     # A plane given on a coarse 5 x 7 DEM is reproduced exactly by bilinear resampling.
     dem = 100.0 + 0.3 * np.linspace(*BOX.x, 7)[None, :] - 0.2 * np.linspace(*BOX.y, 5)[:, None]
-    w = world_of(TerrainSpec(kind="file", path="dem.npy"), heights=dem)
+    w = make_world(TerrainSpec(kind="file", path="dem.npy"), heights=dem)
     gx, gy = np.meshgrid(w.surface.x, w.surface.y)
     np.testing.assert_allclose(w.surface.z, 100.0 + 0.3 * gx - 0.2 * gy, atol=1e-9)
     with pytest.raises(ValueError, match="heights"):
-        world_of(TerrainSpec(kind="file", path="dem.npy"))
+        make_world(TerrainSpec(kind="file", path="dem.npy"))
     with pytest.raises(ValueError, match="heights"):
-        world_of(TerrainSpec(kind="flat"), heights=dem)
+        make_world(TerrainSpec(kind="flat"), heights=dem)
 
 
 def test_world_queries_and_shapes(peaks_world):
@@ -126,7 +126,7 @@ def test_world_queries_and_shapes(peaks_world):
         Zone("radar", (2000.0, 500.0), 300.0),
         Zone("weather", (1500.0, 1000.0), 200.0, (0.0, 900.0)),
     )
-    w = world_of(PEAKS, seed=3, zones=zones)
+    w = make_world(PEAKS, seed=3, zones=zones)
     dome = w.zones[0]
     assert dome.center[2] == pytest.approx(float(w.surface_height([2000.0, 500.0])))
     q = points_above(w, 12, 10.0, 500.0).reshape(3, 4, 3)
@@ -134,7 +134,7 @@ def test_world_queries_and_shapes(peaks_world):
     assert near.point.shape == (3, 3, 4, 3) and near.distance.shape == (3, 3, 4)
     np.testing.assert_allclose(w.zone_signed_distance(q), near.distance[1:])
     np.testing.assert_allclose(w.height_above_surface(q), q[..., 2] - w.surface_height(q[..., :2]))
-    assert world_of(PEAKS).zone_signed_distance(q).shape == (0, 3, 4)
+    assert make_world(PEAKS).zone_signed_distance(q).shape == (0, 3, 4)
     assert set(w.save_npz_arrays()) == {"x", "y", "z"}
     with pytest.raises(ValueError, match="finite"):
         w.nearest([[1500.0, 0.0, np.nan]])
@@ -146,7 +146,7 @@ def test_world_queries_and_shapes(peaks_world):
 
 
 def test_flat_terrain_nearest_is_straight_down():
-    w = world_of(TerrainSpec(kind="flat", base=40.0))
+    w = make_world(TerrainSpec(kind="flat", base=40.0))
     q = np.array(
         [[1500.0, 100.0, 140.0], [2999.0, 1400.0, 41.0], [1200.0, 0.0, 10.0], [2000.0, 500.0, 40.0]]
     )
@@ -161,7 +161,7 @@ def test_tilted_plane_nearest_is_the_foot_of_the_perpendicular(slope):
     a, b = slope
     x, y = np.linspace(*BOX.x, 41), np.linspace(*BOX.y, 41)
     dem = 20.0 + a * (x[None, :] - 2000.0) + b * (y[:, None] - 500.0)
-    w = world_of(TerrainSpec(kind="file", path="dem.npy"), heights=dem)
+    w = make_world(TerrainSpec(kind="file", path="dem.npy"), heights=dem)
     n = np.array([-a, -b, 1.0]) / math.sqrt(1 + a * a + b * b)  # unit upward normal
     rng = np.random.default_rng(2)
     base = np.c_[rng.uniform(1400.0, 2600.0, 200), rng.uniform(100.0, 900.0, 200)]
@@ -204,7 +204,7 @@ def test_peaks_nearest_matches_a_brute_force(spec, seed, typical):
     max(0.5 m, 0.1 %). In practice we find the exact minimum: on the default peaks never a
     millimetre above the brute force; "sharp" (bumps of 2.4 to 6 cells' sigma, slopes to 5)
     is harder for the seeds, yet within a few centimetres."""
-    w = world_of(spec, seed=seed)
+    w = make_world(spec, seed=seed)
     tree, bound = dense_surface_tree(w.surface, 8)
     q = points_above(w, 3000, 5.0, 1000.0)
     point, dist, _ = w.terrain_nearest(q)
