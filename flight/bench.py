@@ -1,20 +1,19 @@
-"""The flight's speed: ``fly`` (compiled loop and numpy tick) against bare ``mj_step`` loops.
+"""The flight's speed: ``fly`` (its compiled loop) against bare ``mj_step`` loops.
 
 ``flight_speed(scenario)`` times, side by side in one process and alternated over repeats (so
-that a change of the machine's load hits all four):
+that a change of the machine's load hits all three):
 
 - bare: ``for _ in range(n): mujoco.mj_step(m, d)`` over the simulated time, at physics_dt, on
   the model ``fly`` flies (``mjcf.scene.build_model`` of the same scenario and airframe), rotors
   at the hover keyframe, the UAVs hovering at their starts; the model built outside the timing;
-- replay: the bare physics of the very flight flown (``recorded_flight``: the numpy reference's
-  ctrl and qfrc_applied before each of its ticks, its model and first state): per tick the
+- replay: the bare physics of the very flight flown (``recorded_flight``: the flight's ctrl
+  and qfrc_applied of each of its ticks, its model and first state): per tick the
   recorded inputs written and ``n_sub`` calls of the C ``mj_step`` from compiled code, no
   Python per step; its final qpos equals the flight's bit for bit (``replay_same_states``).
   The physics of a flight's states costs more than hovering (the airframes tilt, their
   bounding boxes over the heightfield grow): this is the loop with nothing but physics;
-- compiled: ``fly(scenario, plan)`` (``flight.compiled``: the ticks and their ``mj_step``
-  calls in compiled code, Python once per chunk);
-- numpy: ``fly(scenario, plan, compiled=False)`` (the numpy reference tick).
+- compiled: ``fly(scenario, plan, world=world)`` (``flight.compiled``: the ticks and their
+  ``mj_step`` calls in compiled code, Python once per chunk).
 
 Each ``fly`` reports its "setup" (scene built, objects made) and "loop" (the flight proper)
 seconds; the ratios are the loop over each bare loop (the same compiled model over the same
@@ -67,7 +66,7 @@ def synthetic_plan(scenario, duration: float, *, distance: float | None = None, 
     return straight_plan(scenario.names, starts, ends, duration=duration, ramp=duration / 6)
 
 
-def bare_loop(scenario, seconds: float) -> dict:
+def bare_loop(scenario, seconds: float, world) -> dict:
     """Wall and CPU seconds of ``mj_step(m, d)`` called once per physics step over ``seconds``
     of simulated time, on the model ``fly`` builds (rotors at the hover keyframe)."""
     import mujoco
@@ -76,7 +75,7 @@ def bare_loop(scenario, seconds: float) -> dict:
     from mjcf.scene import build_model
 
     frame = airframe(scenario.flight.quadrotor, resolve=scenario.resolve)
-    m = build_model(scenario, frame=frame)
+    m = build_model(scenario, world, frame=frame)
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "hover"))
     n = round(seconds / m.opt.timestep)
@@ -87,36 +86,29 @@ def bare_loop(scenario, seconds: float) -> dict:
     return {"wall": time.perf_counter() - t0, "cpu": time.process_time() - c0, "steps": n}
 
 
-def recorded_flight(scenario, plan) -> dict:
-    """What ``fly(scenario, plan, compiled=False)`` feeds MuJoCo: its MjModel, a copy of its
-    MjData before the first physics step, and the ctrl and qfrc_applied before each
-    ``mj_step(m, d, n_sub)`` (the numpy path's one call a tick, seen through a wrapper of
-    ``mujoco.mj_step`` for the length of the flight), and the final qpos."""
+def recorded_flight(scenario, plan, world) -> dict:
+    """What ``fly(scenario, plan, world=world)`` feeds MuJoCo: its MjModel, a copy of its MjData
+    before the first physics step, the ctrl and qfrc_applied of each tick (the flight flown a
+    tick a compiled call, ``flight.loop.prepare``: the same flight, the same draws), and the
+    final qpos."""
     import copy
 
-    import mujoco
+    from .loop import prepare
 
-    from .loop import fly
-
-    rec: dict = {"ctrl": [], "qfrc": [], "nstep": set()}
-    real = mujoco.mj_step
-
-    def recording_step(m, d, nstep=1):
-        if "m" not in rec:
-            rec["m"], rec["d0"] = m, copy.copy(d)
-        rec["ctrl"].append(d.ctrl.copy())
-        rec["qfrc"].append(d.qfrc_applied.copy())
-        rec["nstep"].add(nstep)
-        real(m, d, nstep)
-        rec["qpos"] = d.qpos.copy()
-
-    mujoco.mj_step = recording_step
-    try:
-        fly(scenario, plan, compiled=False)
-    finally:
-        mujoco.mj_step = real
-    (n_sub,) = rec["nstep"]
-    rec["n_sub"], rec["ctrl"], rec["qfrc"] = n_sub, np.array(rec["ctrl"]), np.array(rec["qfrc"])
+    comp, _, _, counts = prepare(scenario, plan, world=world, chunk=1)
+    m, d = comp.model, comp.data
+    rec: dict = {"m": m, "d0": copy.copy(d), "n_sub": counts.n_sub, "ctrl": [], "qfrc": []}
+    for k in range(counts.n_ticks + 1):
+        comp.load(1)
+        comp.fly(k, 1)
+        if k < counts.n_ticks:  # the last sample's tick has no physics after it
+            rec["ctrl"].append(d.ctrl.copy())
+            rec["qfrc"].append(d.qfrc_applied.copy())
+    rec["ctrl"], rec["qfrc"], rec["qpos"] = (
+        np.array(rec["ctrl"]),
+        np.array(rec["qfrc"]),
+        d.qpos.copy(),
+    )
     return rec
 
 
@@ -124,7 +116,7 @@ def recorded_flight(scenario, plan) -> dict:
 def _replay_kernel():
     from numba import njit
 
-    from .loop_kernel import _mj_step
+    from .seam import mj_step
 
     @njit(nogil=True)
     def replay(step, m, d, ctrl, qfrc, ctrl_in, qfrc_in, n_sub):
@@ -134,7 +126,7 @@ def _replay_kernel():
             for c in range(qfrc.shape[0]):
                 qfrc[c] = qfrc_in[k, c]
             for _ in range(n_sub):
-                _mj_step(step, m, d)
+                mj_step(step, m, d)
 
     return replay
 
@@ -146,7 +138,7 @@ def replay_loop(rec: dict) -> dict:
     states the flight flew; ``same``: the final qpos equals the flight's, bit for bit."""
     import copy
 
-    from .loop_kernel import mj_step_address
+    from .seam import mj_step_address
 
     replay = _replay_kernel()
     m, d = rec["m"], copy.copy(rec["d0"])
@@ -159,12 +151,12 @@ def replay_loop(rec: dict) -> dict:
     return {"wall": wall, "cpu": cpu, "steps": len(rec["ctrl"]) * rec["n_sub"], "same": same}
 
 
-def _timed_fly(scenario, plan, compiled: bool) -> tuple[dict, object]:
+def _timed_fly(scenario, plan, world) -> tuple[dict, object]:
     from .loop import fly
 
     timings: dict = {}
     t0, c0 = time.perf_counter(), time.process_time()
-    flight = fly(scenario, plan, compiled=compiled, timings=timings)
+    flight = fly(scenario, plan, world=world, timings=timings)
     timings["whole"] = time.perf_counter() - t0
     timings["cpu"] = time.process_time() - c0
     return timings, flight
@@ -181,6 +173,7 @@ def _spread(xs: list[float], digits: int = 4) -> dict:
 
 def flight_speed(
     scenario,
+    world,
     *,
     seconds: float = 60.0,
     repeat: int = 3,
@@ -191,9 +184,10 @@ def flight_speed(
 ) -> dict:
     """The flight's speed figures (module doc) as a JSON-ready dict.
 
-    scenario: whose UAVs, terrain and quadrotor are flown (its [flight] rates replaced by the
-    arguments); plan: flown for ``seconds`` (default ``synthetic_plan``: 150 m towards the
-    target and 20 m up, clear of the terrain); repeat: rounds of the three, alternated.
+    scenario: whose UAVs and quadrotor are flown (its [flight] rates replaced by the
+    arguments) over ``world``; plan: flown for ``seconds`` (default ``synthetic_plan``: 150 m
+    towards the target and 20 m up, clear of the terrain); repeat: rounds of the three,
+    alternated.
     """
     flight_params = dataclasses.replace(
         scenario.flight, physics_dt=physics_dt, control_dt=control_dt, log_dt=log_dt
@@ -203,23 +197,20 @@ def flight_speed(
     if plan is None:
         plan = synthetic_plan(scenario, seconds, distance=150.0, climb=20.0)
     seconds = float(plan.t[-1] - plan.t[0])
-    _timed_fly(scenario, plan, True)  # the JIT (or its cache) and the scene's caches, untimed
-    rec = recorded_flight(scenario, plan)
-    bare, comp, ref, rep = [], [], [], []
-    flights = {}
+    _, flight = _timed_fly(scenario, plan, world)  # the JIT (or its cache), the scene's caches
+    rec = recorded_flight(scenario, plan, world)
+    bare, comp, rep = [], [], []
     for _ in range(repeat):
-        bare.append(bare_loop(scenario, seconds))
+        bare.append(bare_loop(scenario, seconds, world))
         rep.append(replay_loop(rec))
-        t, flights["compiled"] = _timed_fly(scenario, plan, True)
+        t, flight = _timed_fly(scenario, plan, world)
         comp.append(t)
-        t, flights["numpy"] = _timed_fly(scenario, plan, False)
-        ref.append(t)
-    a, b = flights["compiled"], flights["numpy"]
-    steps = bare[0]["steps"]
-    same = max(
-        float(np.nanmax(np.abs(getattr(a, k) - getattr(b, k)), initial=0.0))
-        for k in ("p", "v", "rpy", "rotor_speed")
-    )
+    return _figures(scenario, source, seconds, repeat, bare, rep, comp, flight)
+
+
+def _figures(scenario, source, seconds, repeat, bare, rep, comp, flight) -> dict:
+    """``flight_speed``'s dict of the timed runs."""
+    fp, steps = scenario.flight, bare[0]["steps"]
 
     def ratios(runs: list[dict], key: str, base: list[dict] = bare) -> dict:
         return _spread([r[key] / w["wall"] for r, w in zip(runs, base, strict=True)])
@@ -231,9 +222,9 @@ def flight_speed(
         "uavs": len(scenario.names),
         "worlds": 1,
         "simulated_s": seconds,
-        "physics_dt_s": physics_dt,
-        "control_dt_s": control_dt,
-        "log_dt_s": log_dt,
+        "physics_dt_s": fp.physics_dt,
+        "control_dt_s": fp.control_dt,
+        "log_dt_s": fp.log_dt,
         "plant": scenario.flight.plant,
         "controller": scenario.flight.controller,
         "physics_steps": steps,
@@ -245,27 +236,18 @@ def flight_speed(
         "replay_same_states": all(w["same"] for w in rep),
         "ratio_replay_to_bare": ratios(rep, "wall"),
         "ratio_compiled_loop_to_replay": ratios(comp, "loop", rep),
-        "ratio_numpy_loop_to_replay": ratios(ref, "loop", rep),
         "ratio_compiled_loop_cpu_to_replay_cpu": _spread(
             [r["loop_cpu"] / w["cpu"] for r, w in zip(comp, rep, strict=True)]
         ),
         "compiled_loop_s": _spread([r["loop"] for r in comp]),
         "compiled_setup_s": _spread([r["setup"] for r in comp]),
-        "numpy_loop_s": _spread([r["loop"] for r in ref]),
-        "numpy_setup_s": _spread([r["setup"] for r in ref]),
         "ratio_compiled_loop_to_bare": ratios(comp, "loop"),
         "ratio_compiled_whole_to_bare": ratios(comp, "whole"),
-        "ratio_numpy_loop_to_bare": ratios(ref, "loop"),
-        "ratio_numpy_whole_to_bare": ratios(ref, "whole"),
         "ratio_compiled_loop_cpu_to_bare_cpu": _spread(
             [r["loop_cpu"] / w["cpu"] for r, w in zip(comp, bare, strict=True)]
         ),
-        "ratio_numpy_loop_cpu_to_bare_cpu": _spread(
-            [r["loop_cpu"] / w["cpu"] for r, w in zip(ref, bare, strict=True)]
-        ),
-        "compiled_vs_numpy_max_diff": same,
-        "tracking_error_max_m": float(np.nanmax(a.tracking_error())),
-        "crashes": [r for r in a.crash_reason if r],
+        "tracking_error_max_m": float(np.nanmax(flight.tracking_error())),
+        "crashes": [r for r in flight.crash_reason if r],
     }
 
 

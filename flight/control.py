@@ -1,9 +1,9 @@
 """The cascaded controllers of Chen et al. 2014, Sec. 5 (Eqs. 29-32): the control law and its gains.
 
 ``make_law`` turns an airframe and a mode into a ``ControlLaw`` (every gain and bound the tick
-needs); ``flight.cascade.cascade`` is one tick written plainly (the reference implementation) and
-``flight.fast_cascade.FastCascade`` the same tick with preallocated buffers (the flight's path).
-Pure functions of stacked state arrays (UAV axis first); nothing here touches MjData. Frames:
+needs), and ``ControlLaw.record`` into the ``LawRecord`` the flight's kernels read (the linear
+maps folded); the tick itself is ``flight.tick_kernel.controller`` and ``mixer``, its
+feed-forward ``flight.loop_kernel.reference`` (the one copy of the equations). Frames:
 world ENU, body FLU, Euler angles roll phi, pitch theta, yaw psi in ZYX order, so that the
 body z axis in the world is (c phi s theta c psi + s phi s psi, c phi s theta s psi - s phi c psi,
 c phi c theta), as in Eq. 27.
@@ -50,11 +50,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 
-__all__ = ["ControlLaw", "Gains", "Mode", "feedforward", "make_law", "yaw_authority"]
+__all__ = ["ControlLaw", "Gains", "LawRecord", "Mode", "make_law", "yaw_authority"]
 
 Mode = Literal["default", "paper"]
 
@@ -77,6 +77,36 @@ class Gains:
     yaw_share: float = 0.5  # 1, share of the rotors' yaw authority at hover the yaw P term may use
     tilt_max: float = math.radians(50.0)  # rad, default mode's tilt limit per axis
     thrust_tilt_max: float = math.radians(60.0)  # rad, bound of the 1/(c phi c theta) term
+
+
+class LawRecord(NamedTuple):
+    """What the flight's kernels read of the control law (``ControlLaw.record``).
+
+    The position command is ff - kp p - kv v (+ ki integral), ff = kp p_r + kd v_r + g z
+    (+ a_r with accel_ff); the mixer's inputs x = [phi_r - phi, -(theta_r - theta), the yaw
+    error, fz / max(c phi c theta, cos_min)] give the rotor ctrl x @ mix_x + omega @ mix_w +
+    bias (the attitude PD, Eq. 32's mass and the Eq. 28 mixer folded).
+    """
+
+    paper: bool  # the "paper" mode's arcsin tilt; else the exact inversion, tilt limited
+    integral: bool  # the position-error integral is on
+    track_yaw: bool  # a yaw reference is given (else psi_r = 0)
+    accel_ff: bool  # the reference acceleration is fed forward (default mode)
+    dt: float  # s, the control period (the integral's step)
+    gravity: float  # m/s^2
+    inv_g: float  # s^2/m, 1 / gravity
+    cos_min: float  # 1, the bound of c phi c theta in Eq. 32
+    tilt: float  # rad, the tilt bound (paper: 1, the arcsin argument's bound)
+    yaw_max: float  # rad, the bound of the yaw error
+    rate_gain: float  # s, att_kd / att_kp of yaw (the yaw rate's feed-forward)
+    kp: np.ndarray  # (3,)
+    kd: np.ndarray  # (3,)
+    kv: np.ndarray  # (3,)
+    ki: np.ndarray  # (3,)
+    integral_max: np.ndarray  # (3,)
+    mix_x: np.ndarray  # (4, 4) ctrl per unit of each mixer input
+    mix_w: np.ndarray  # (3, 4) ctrl per rad/s of body rate
+    bias: np.ndarray  # (4,) ctrl that cancels the actuators' bias
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,6 +140,44 @@ class ControlLaw:
     @property
     def integral(self) -> bool:
         return bool(np.any(self.ki))
+
+    def record(self, *, dt: float, track_yaw: bool) -> LawRecord:
+        """The kernels' ``LawRecord`` for a control period of dt s, with or without a yaw
+        reference: the attitude PD (I Kp_att e - I Kd_att omega) and Eq. 32's m folded into the
+        mixer (rows of inverse.T: uc1, tau_x, tau_y, tau_z), with the signs of the mixer's
+        inputs (-(theta_r - theta), yaw - yaw_r)."""
+        mix = np.asarray(self.inverse, float).T
+        mix_x = np.stack(
+            [
+                self.att_kp[0] * mix[1],
+                -self.att_kp[1] * mix[2],
+                -self.att_kp[2] * mix[3],
+                self.mass * mix[0],
+            ]
+        )
+        paper = self.mode == "paper"
+        f3 = [np.ascontiguousarray(x, float) for x in (self.kp, self.kd, self.kv, self.ki)]
+        return LawRecord(
+            paper=paper,
+            integral=self.integral,
+            track_yaw=bool(track_yaw),
+            accel_ff=self.mode == "default",
+            dt=float(dt),
+            gravity=float(self.gravity),
+            inv_g=1.0 / self.gravity,
+            cos_min=float(self.cos_min),
+            tilt=1.0 if paper else math.asin(self.arg_max),
+            yaw_max=float(self.yaw_err_max),
+            rate_gain=float(self.att_kd[2] / self.att_kp[2]),
+            kp=f3[0],
+            kd=f3[1],
+            kv=f3[2],
+            ki=f3[3],
+            integral_max=np.ascontiguousarray(self.integral_max, float),
+            mix_x=np.ascontiguousarray(mix_x),
+            mix_w=np.ascontiguousarray(-self.att_kd[:, None] * mix[1:]),
+            bias=-np.asarray(self.inverse, float) @ self.offset + 0.0,  # +0.0: no -0.0
+        )
 
 
 def make_law(
@@ -171,19 +239,3 @@ def yaw_authority(frame) -> float:
     with np.errstate(divide="ignore"):
         room = np.where(dc > 0, (hi - c0) / dc, np.where(dc < 0, (lo - c0) / dc, np.inf))
     return float(np.min(room))
-
-
-def feedforward(law: ControlLaw, ref_p: np.ndarray, ref_v: np.ndarray, ref_a: np.ndarray):
-    """(..., 3) m/s^2, the reference part of the outer loop, for any number of ticks at once.
-
-    The position loop's command is ``ff - kp * p - kv * v (+ ki * integral)``, with
-    default: ff = a_r + kp p_r + kd v_r + g z (so the command is the specific force, drag
-        compensated, since kv = kd - K/m);
-    paper:   ff = kp p_r + kd v_r + g z (no acceleration feed-forward, no drag compensation).
-    ref_*: (..., 3) m, m/s, m/s^2, world ENU.
-    """
-    ff = law.kp * ref_p + law.kd * ref_v
-    if law.mode == "default":
-        ff += ref_a
-    ff[..., 2] += law.gravity
-    return ff

@@ -5,56 +5,61 @@ non-finite state, control or any other input of a physics step ("nan", ``flight.
 looked at before every step), or leaving the world box grown by ``BOX_MARGIN``. From its
 crash on a UAV is frozen (its collisions off, its rotors stopped, its pose held at rest; the
 others fly on). Contacts are checked every control tick; flip, non-finite state and the box at
-every log sample.
+every log sample. The tests and the freeze are the kernels' (``flight.tick_kernel.check``,
+``flight.loop_kernel.freeze``); ``CrashMonitor`` keeps the book: who crashed, when and why,
+and the pose each is held at.
 """
 
 from __future__ import annotations
 
-import math
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
 from .state_views import StateViews
 
-__all__ = ["BOX_MARGIN", "CrashMonitor"]
+__all__ = ["BOX_MARGIN", "BoxRecord", "CrashMonitor"]
 
 BOX_MARGIN = 200.0  # m, a UAV this far outside the world box has crashed ("left the box")
+_REASONS = {1: "nan", 2: "flip", 3: "left the box"}  # flight.tick_kernel.check's verdicts
+
+
+class BoxRecord(NamedTuple):
+    """The box a UAV must stay in (``CrashMonitor.record``)."""
+
+    lo: np.ndarray  # (3,) m
+    hi: np.ndarray  # (3,) m
 
 
 class CrashMonitor:
-    """Per-UAV crash bookkeeping and the freeze of a crashed UAV."""
+    """Per-UAV crash bookkeeping: ``crashed``, ``time``, ``reason``, the pose each crashed UAV
+    is held at (``hold``) and the last finite pose of the log samples (``last_good``)."""
 
     def __init__(self, m: mujoco.MjModel, uavs: StateViews, idx, world) -> None:
         u = uavs.n
         self.m, self.uavs, self.idx = m, uavs, idx
         self.crashed = np.zeros(u, bool)
-        self.any = False
         self.time = np.full(u, np.nan)
         self.reason = [""] * u
         self.hold = np.zeros((u, 7))
         self.last_good = uavs.qpos.copy()  # the last finite pose, from the log samples
-        self.lo = np.array(world.lo) - BOX_MARGIN
-        self.hi = np.array(world.hi) + BOX_MARGIN
-        self._qpos_flat = uavs.qpos.reshape(-1)
-        self._ones = np.ones(7 * u)
-        self._tmp = np.zeros((u, 3))
+        self.verdict = np.zeros(u, np.int64)  # the kernel's verdicts at a sample
+        self.lo = np.array(world.lo, float) - BOX_MARGIN
+        self.hi = np.array(world.hi, float) + BOX_MARGIN
+
+    def record(self) -> BoxRecord:
+        return BoxRecord(lo=self.lo, hi=self.hi)
 
     def crash(self, i: int, why: str, t: float) -> None:
         if self.crashed[i]:
             return
         q = self.uavs.qpos[i]
-        self.crashed[i], self.any = True, True
+        self.crashed[i] = True
         self.time[i], self.reason[i] = t, why
         self.hold[i] = q if np.all(np.isfinite(q)) else self.last_good[i]
         self.m.geom_contype[self.idx.geoms[i]] = 0
         self.m.geom_conaffinity[self.idx.geoms[i]] = 0
-
-    def freeze(self) -> None:
-        """Hold every crashed UAV at its pose, at rest, rotors off, before a tick."""
-        c = self.crashed
-        self.uavs.qpos[c] = self.hold[c]
-        self.uavs.qvel[c] = 0.0
 
     def contacts(self, d: mujoco.MjData, t: float) -> None:
         """Any contact is a terrain contact (UAVs collide with the terrain only)."""
@@ -64,26 +69,13 @@ class CrashMonitor:
                 if owner[g] >= 0:
                     self.crash(int(owner[g]), "terrain contact", t)
 
-    def check_state(self, t: float) -> None:
-        """Flip, non-finite state, out of the box (at log samples). A few fused numpy calls
-        decide that all is well; only then is each UAV looked at."""
-        q, flat, tmp = self.uavs.qpos, self._qpos_flat, self._tmp
-        fine = math.isfinite(flat.dot(self._ones)) and self.uavs.cos_tilt.min() >= 0.0
-        if fine:
-            np.subtract(self.uavs.pos, self.lo, tmp)
-            fine = tmp.min() >= 0.0
-            np.subtract(self.hi, self.uavs.pos, tmp)
-            fine = fine and tmp.min() >= 0.0
-        if fine:
-            np.copyto(self.last_good, q)
-            return
-        bad = ~np.all(np.isfinite(q), axis=1)
-        flip = self.uavs.cos_tilt < 0.0
-        out = np.any((q[:, :3] < self.lo) | (q[:, :3] > self.hi), axis=1)
-        for i in np.flatnonzero((bad | flip | out) & ~self.crashed):
-            self.crash(int(i), "nan" if bad[i] else ("flip" if flip[i] else "left the box"), t)
-        ok = ~bad & ~self.crashed
-        self.last_good[ok] = q[ok]
+    def judge(self, t: float) -> None:
+        """A sample whose state was not all well: each UAV crashes for its verdict (nan, flip,
+        left the box); the last good pose kept for the finite ones flying on."""
+        for i in np.flatnonzero(self.verdict):
+            self.crash(int(i), _REASONS[int(self.verdict[i])], t)
+        ok = (self.verdict != 1) & ~self.crashed
+        self.last_good[ok] = self.uavs.qpos[ok]
 
     def nonfinite_ctrl(self, t: float) -> None:
         for i in np.flatnonzero(~np.all(np.isfinite(self.uavs.ctrl), axis=1)):
@@ -91,11 +83,10 @@ class CrashMonitor:
 
     def nonfinite_inputs(self, inputs, t: float) -> None:
         """Before a physics step: every UAV owning a non-finite MjData input (``inputs``, a
-        ``flight.mj_inputs.MjInputs``) crashes ("nan") and is frozen at its last good pose, its
-        rotors' states, controls and applied forces zeroed, so that MuJoCo steps only finite
-        numbers."""
+        ``flight.mj_inputs.MjInputs``) crashes ("nan"), its rotors' states, controls and
+        applied forces zeroed (the kernel then holds it at its last good pose), so that MuJoCo
+        steps only finite numbers."""
         bad, _ = inputs.offenders()
         for i in bad:
             self.crash(int(i), "nan", t)
             inputs.zero(int(i))
-        self.freeze()

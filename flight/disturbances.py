@@ -1,7 +1,7 @@
 """The disturbances of one flight (``scenario.disturbances``): the true plant, sensing, wind.
 
 All zero by default, when the flight skips these code paths entirely, so a zero disturbance is
-bit-identical to none. Wind (``flight.wind``) is the force K w (``apply_force``); mass, inertia and thrust
+bit-identical to none. Wind (``flight.wind``) is the force K w; mass, inertia and thrust
 errors scale the true model (the controller keeps the nominal values); start jitter is drawn
 from stream "jitter" by the loop. The sensing keys (``noise_*``, ``latency``) are read by
 ``flight.plant.sensing_of``.
@@ -10,14 +10,14 @@ from stream "jitter" by the loop. The sensing keys (``noise_*``, ``latency``) ar
 from __future__ import annotations
 
 from dataclasses import fields
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
-from .state_views import StateViews
-from .wind import gust_start, gust_step
+from .wind import MIN_AIRSPEED, gust_start
 
-__all__ = ["Disturber", "is_disturbed", "perturb_model"]
+__all__ = ["Disturber", "WindRecord", "calm", "is_disturbed", "perturb_model"]
 
 
 _SENSING = ("noise_position", "noise_velocity", "noise_attitude", "noise_rate", "latency")
@@ -33,36 +33,48 @@ def is_disturbed(dist) -> bool:
     )
 
 
-class Disturber:
-    """Wind for one flight (only built when a disturbance is non-zero; sensing is
-    ``flight.plant.Estimator``'s)."""
+class WindRecord(NamedTuple):
+    """What the flight's kernels read of the wind (``Disturber.record``, ``calm``)."""
 
-    def __init__(self, scenario, uavs: StateViews, frame, dt: float) -> None:
-        dist, u = scenario.disturbances, uavs.n
-        self.uavs, self.dist, self.dt = uavs, dist, dt
+    windy: bool  # the wind's code path runs
+    steady: np.ndarray  # (3,) m/s
+    drag: np.ndarray  # (3,) N s/m, the airframe's K: the force is K w
+    gust_sigma: float  # m/s
+    gust_length: float  # m
+    min_airspeed: float  # m/s, the floor of the gust filter's airspeed
+
+
+def calm() -> WindRecord:
+    """The record of no wind (its code path skipped)."""
+    return WindRecord(False, np.zeros(3), np.zeros(3), 0.0, 1.0, MIN_AIRSPEED)
+
+
+class Disturber:
+    """The wind of one flight (only built when a disturbance is non-zero; sensing is
+    ``flight.plant``'s): its constants, its stream (the scenario's "wind") and the gusts'
+    first state. The gust filter itself is ``flight.tick_kernel.gust``."""
+
+    def __init__(self, scenario, u: int, frame) -> None:
+        dist = scenario.disturbances
+        self.dist = dist
         self.wind_rng = scenario.rng("wind")
         self.steady = np.asarray(dist.wind, float)
         self.drag = np.asarray(frame.drag, float)
         self.gust = gust_start(self.wind_rng, u, dist.gust_sigma)
-        self.air = np.zeros((u, 3))
-        self.velocity = np.zeros((u, 3))  # m/s, the wind at each UAV now (steady + gust)
 
-    def wind(self, crashed: np.ndarray) -> None:
-        """Advance the gusts at each UAV's airspeed; apply K w (``apply_force``)."""
-        dist = self.dist
-        np.subtract(self.uavs.vel, self.steady, out=self.air)
-        self.air -= self.gust
-        gust_step(
-            self.gust,
-            self.wind_rng.standard_normal(self.gust.shape),
-            np.linalg.norm(self.air, axis=1),
-            dt=self.dt,
-            sigma=dist.gust_sigma,
-            length=dist.gust_length,
+    def record(self) -> WindRecord:
+        return WindRecord(
+            windy=True,
+            steady=np.ascontiguousarray(self.steady, float),
+            drag=np.ascontiguousarray(self.drag, float),
+            gust_sigma=float(self.dist.gust_sigma),
+            gust_length=float(self.dist.gust_length),
+            min_airspeed=MIN_AIRSPEED,
         )
-        np.add(self.steady, self.gust, out=self.velocity)
-        self.uavs.qfrc[:, :3] = self.drag * self.velocity
-        self.uavs.qfrc[crashed, :3] = 0.0
+
+    def draw(self, out: np.ndarray) -> None:
+        """Standard normal draws into out (K, U, 3), in the stream's order."""
+        self.wind_rng.standard_normal(out=out)
 
 
 def perturb_model(m: mujoco.MjModel, idx, dist) -> None:

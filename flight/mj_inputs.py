@@ -1,7 +1,7 @@
 """What the flight hands MuJoCo before each physics step, checked finite (``MjInputs``).
 
-MuJoCo is never given a non-finite state or input: before every ``mj_step`` the flight (the
-compiled loop, ``flight.loop_kernel``, and the numpy reference, ``flight.loop``) checks that
+MuJoCo is never given a non-finite state or input: before every ``mj_step`` the flight's loop
+(``flight.loop_kernel.finite``) checks that
 every entry of ``qpos``, ``qvel``, ``act``, ``ctrl``, ``qfrc_applied`` and ``xfrc_applied`` is
 finite and below ``MAXVAL`` in magnitude (MuJoCo's own ``mjMAXVAL``, beyond which it calls a
 simulation unstable: a position of 1e300 m is no flight either). Where one is not, the UAV
@@ -22,7 +22,6 @@ from mjcf.scene import in_subtree
 __all__ = ["FIELDS", "MAXVAL", "MjInputs"]
 
 MAXVAL = 1e10  # mjMAXVAL (mujoco/mjmodel.h): larger magnitudes are "huge values" to MuJoCo
-_MAXVAL2 = MAXVAL * MAXVAL
 FIELDS = ("qpos", "qvel", "act", "ctrl", "qfrc_applied", "xfrc_applied")
 
 
@@ -50,15 +49,6 @@ class MjInputs:
         dof = body[m.dof_bodyid]
         self.arrays = (d.qpos, d.qvel, d.act, d.ctrl, d.qfrc_applied, d.xfrc_applied.reshape(-1))
         self.owners = (qpos, dof, act, actuator, dof, np.repeat(body, 6))
-
-    def finite(self) -> bool:
-        """Whether every entry is finite and below MAXVAL in magnitude: a sum of squares below
-        MAXVAL^2 says so at once (a NaN makes it NaN); only a larger one is looked at entry by
-        entry."""
-        for x in self.arrays:
-            if not x.dot(x) < _MAXVAL2 and not np.abs(x).max() < MAXVAL:
-                return False
-        return True
 
     def offenders(self) -> tuple[np.ndarray, list[str]]:
         """(U,) UAV indices owning an entry that is not finite or not below MAXVAL, and the

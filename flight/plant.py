@@ -3,7 +3,7 @@ rotor drag (``[flight] plant = "realistic"``, the default; ``"ideal"`` runs none
 
 The rotor lag is MuJoCo's (``mjcf.scene.add_rotor_lag``: actuator dynamics, no Python cost).
 
-Sensing (``Estimator``): the controller reads truth delayed and with white noise, drawn once per
+Sensing: the controller reads truth delayed and with white noise, drawn once per
 control tick for all UAVs from the scenario's stream "noise" (one (U, 12) draw):
 position and velocity ``latency`` s old (GNSS, rounded to whole control periods), attitude and
 body rates current (the IMU) -- each with its own std. The default controller predicts the
@@ -17,20 +17,25 @@ realistic: an RTK-GNSS/INS (fixed RTK: 1-2 cm horizontal, 2-3 cm vertical positi
     airframe vibration): 0.02 m, 0.03 m/s, 0.001 rad, 0.002 rad/s, 0.02 s;
 ideal: all 0 (the true state, as read from MjData).
 
-Rotor drag (``RotorDrag``): -m k (R^T v_air) per body axis, k = the model's ``rotor_drag``
-(1/s, its source in the model file), v_air = v - wind, applied each control tick beside the
-wind (``state_views.apply_force``). Only on the realistic plant and only for a model that gives ``rotor_drag``.
+Rotor drag: -m k (R^T v_air) per body axis, k = the model's ``rotor_drag`` (1/s, its source in
+the model file), v_air = v - wind, applied each control tick beside the wind. Only on the
+realistic plant and only for a model that gives ``rotor_drag``.
+
+``Plant`` holds these constants and builds the kernels' ``PlantRecord``; ``Estimator`` owns
+the noise stream and the latency ring's first state. The arithmetic is the kernels'
+(``flight.tick_kernel.sense``, ``drag``, ``torque``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from .state_views import StateViews
 
-__all__ = ["REALISTIC_SENSING", "Estimator", "RotorDrag", "Sensing", "sensing_of"]
+__all__ = ["REALISTIC_SENSING", "Estimator", "Plant", "PlantRecord", "Sensing", "sensing_of"]
 
 REALISTIC_SENSING = {  # the realistic plant's sensing (module doc)
     "noise_position": 0.02,  # m
@@ -77,88 +82,68 @@ def sensing_of(scenario) -> Sensing:
     )
 
 
-class Estimator:
-    """The state estimate the controller reads (buffers ``qpos``, ``qvel``, ``cos_tilt``)."""
+class PlantRecord(NamedTuple):
+    """What the flight's kernels read of the plant (``Plant.record``)."""
 
-    def __init__(
-        self,
-        sensing: Sensing,
-        uavs: StateViews,
-        rng: np.random.Generator,
-        dt: float,
-        *,
-        predict: bool = False,
-    ):
-        u = uavs.n
-        self.uavs, self.rng = uavs, rng
-        self.lag = max(0, round(sensing.latency / dt))  # control ticks
-        # Predict the delayed position forward by the latency with the (delayed) velocity.
-        self._lead = self.lag * dt if predict and self.lag else 0.0
-        self._tmp = np.zeros((u, 3))
-        self.qpos = uavs.qpos.copy()  # what the controller reads (only x, y, z are read)
-        self.qvel = uavs.qvel.copy()
-        self.cos_tilt = np.ones(u)
-        self._sigma = np.tile(
-            np.repeat([sensing.position, sensing.velocity, sensing.attitude, sensing.rate], 3),
-            (u, 1),
+    noisy: bool  # the controller reads the sensed state (else the truth)
+    lead: float  # s, the position predicted forward by the latency (0: not)
+    sigma_position: float  # m, noise std
+    sigma_velocity: float  # m/s
+    sigma_attitude: float  # rad
+    sigma_rate: float  # rad/s
+    dragged: bool  # rotor drag on
+    drag_gain: np.ndarray  # (3,) N s/m, -m k per body axis
+    com: np.ndarray  # (3,) m, the centre of mass from the free joint's anchor, body frame
+
+
+@dataclass(frozen=True, eq=False)
+class Plant:
+    """The flight-side plant of one flight: its sensing at control period dt (the position
+    predicted over the latency where ``predict``), the rotor drag k (1/s per body axis, or
+    None) of an airframe of ``mass`` kg, and the airframe's centre of mass (``com``)."""
+
+    sensing: Sensing
+    dt: float  # s
+    predict: bool = False
+    mass: float = 1.0  # kg
+    rotor_drag: tuple | None = None  # (3,) 1/s
+    com: tuple = (0.0, 0.0, 0.0)  # m
+
+    @property
+    def lag(self) -> int:
+        """The latency in control ticks (0 when the sensing is off)."""
+        if not self.sensing.active:
+            return 0
+        return max(0, round(self.sensing.latency / self.dt))
+
+    def record(self) -> PlantRecord:
+        s, lag = self.sensing, self.lag
+        gain = np.zeros(3)
+        if self.rotor_drag is not None:
+            gain = -self.mass * np.asarray(self.rotor_drag, float).reshape(3)
+        return PlantRecord(
+            noisy=s.active,
+            lead=float(lag * self.dt) if self.predict and lag else 0.0,
+            sigma_position=float(s.position),
+            sigma_velocity=float(s.velocity),
+            sigma_attitude=float(s.attitude),
+            sigma_rate=float(s.rate),
+            dragged=self.rotor_drag is not None,
+            drag_gain=np.ascontiguousarray(gain, float),
+            com=np.ascontiguousarray(self.com, float),
         )
-        self._noise = np.zeros((u, 12))
-        n = self.lag + 1
-        self._ring_p = np.repeat(uavs.pos[None], n, axis=0)  # truth of the last lag+1 ticks
-        self._ring_v = np.repeat(uavs.vel[None], n, axis=0)
-        self._k = 0
-
-    def reset(self) -> None:
-        """Fill the latency buffer with the current truth (the start, at rest)."""
-        self._ring_p[:] = self.uavs.pos
-        self._ring_v[:] = self.uavs.vel
-        np.copyto(self.qpos, self.uavs.qpos)
-        np.copyto(self.qvel, self.uavs.qvel)
-
-    def measure(self, fast) -> None:
-        """This tick's estimate into the buffers and ``fast``'s attitude (after its measure())."""
-        uavs, n = self.uavs, self._noise
-        k = self._k
-        size = self.lag + 1
-        now, old = k % size, (k - self.lag) % size
-        self._k = k + 1
-        np.copyto(self._ring_p[now], uavs.pos)
-        np.copyto(self._ring_v[now], uavs.vel)
-        np.multiply(self.rng.standard_normal(n.shape), self._sigma, out=n)
-        np.add(self._ring_p[old], n[:, 0:3], out=self.qpos[:, :3])
-        np.add(self._ring_v[old], n[:, 3:6], out=self.qvel[:, :3])
-        if self._lead:
-            np.multiply(self.qvel[:, :3], self._lead, out=self._tmp)
-            self.qpos[:, :3] += self._tmp
-        np.add(uavs.qvel[:, 3:], n[:, 9:12], out=self.qvel[:, 3:])
-        fast.meas += n[:, 6:8].T
-        fast.yaw += n[:, 8]
-        np.multiply(np.cos(fast.meas[0]), np.cos(fast.meas[1]), out=self.cos_tilt)
 
 
-class RotorDrag:
-    """-m k (R^T v_air) per body axis, added to the applied force each control tick."""
+class Estimator:
+    """The sensing's stream (the scenario's "noise") and the latency ring's first state: the
+    truth of the start, at rest, for each of the lag + 1 ticks the ring holds."""
 
-    def __init__(self, uavs: StateViews, mass: float, k) -> None:
-        u = uavs.n
-        self.uavs = uavs
-        self._r = uavs.xmat.reshape(u, 3, 3)  # a view: body axes in the world
-        self._rt = self._r.transpose(0, 2, 1)
-        self._gain = -mass * np.asarray(k, float).reshape(1, 3, 1)
-        self._air = np.zeros((u, 3, 1))
+    def __init__(self, lag: int, uavs: StateViews, rng: np.random.Generator) -> None:
+        self.rng = rng
+        self.ring = np.zeros((lag + 1, uavs.n, 6))  # per tick: true position, velocity
+        self.ring[:, :, :3] = uavs.pos
+        self.ring[:, :, 3:] = uavs.vel
 
-    def apply(self, wind: np.ndarray | None, crashed: np.ndarray) -> None:
-        """Add the drag of the air-relative velocity (wind (U, 3) m/s or None) to the force."""
-        air = self._air[:, :, 0]
-        if wind is None:
-            np.copyto(air, self.uavs.vel)
-        else:
-            np.subtract(self.uavs.vel, wind, out=air)
-        body = np.matmul(self._rt, self._air)
-        body *= self._gain
-        force = np.matmul(self._r, body)[:, :, 0]
-        force[crashed] = 0.0
-        if wind is None:  # nothing else writes the force
-            self.uavs.qfrc[:, :3] = force
-        else:  # beside the wind's K w (flight.disturbances)
-            self.uavs.qfrc[:, :3] += force
+    def draw(self, out: np.ndarray) -> None:
+        """Standard normal draws into out (K, U, 12), in the stream's order."""
+        self.rng.standard_normal(out=out)

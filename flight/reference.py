@@ -40,36 +40,19 @@ def check_plan(plan) -> None:
 def hermite(
     t_plan: np.ndarray, p: np.ndarray, v: np.ndarray, t: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Position, velocity, acceleration of the cubic Hermite through (p, v) at times t.
+    """Position, velocity, acceleration of the cubic Hermite through (p, v) at times t
+    (``flight.hermite_kernel``, the flight's own).
 
     t_plan: (N,) s increasing; p, v: (U, N, 3) m, m/s; t: (K,) s.
     Returns three (K, U, 3) arrays (time first: one slice per controller tick).
     """
-    t_plan = np.asarray(t_plan, float)
-    t = np.asarray(t, float)
-    n = t_plan.size
-    i = np.clip(np.searchsorted(t_plan, t, side="right") - 1, 0, n - 2)
-    h = t_plan[i + 1] - t_plan[i]  # (K,)
-    s = np.clip((t - t_plan[i]) / h, 0.0, 1.0)
-    outside = (t < t_plan[0]) | (t > t_plan[-1])
-    s2, s3 = s * s, s * s * s
-    # Basis of p_i, h v_i, p_i+1, h v_i+1 and its first and second derivatives in s.
-    basis = np.stack(
-        [
-            np.stack([2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2]),
-            np.stack([6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s]) / h,
-            np.stack([12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2]) / (h * h),
-        ]
-    )  # (3, 4, K)
-    p0, p1 = p[:, i].transpose(1, 0, 2), p[:, i + 1].transpose(1, 0, 2)  # (K, U, 3)
-    hv0 = v[:, i].transpose(1, 0, 2) * h[:, None, None]
-    hv1 = v[:, i + 1].transpose(1, 0, 2) * h[:, None, None]
-    knots = np.stack([p0, hv0, p1, hv1])  # (4, K, U, 3)
-    out = np.einsum("dbk,bkuc->dkuc", basis, knots)  # (3, K, U, 3)
-    if np.any(outside):  # hold the end point at rest
-        end = np.where(t[outside] < t_plan[0], 0, n - 1)
-        out[0, outside] = p[:, end].transpose(1, 0, 2)
-        out[1:, outside] = 0.0
+    from .hermite_kernel import hermite_many
+
+    t_plan = np.ascontiguousarray(t_plan, float)
+    p, v = np.ascontiguousarray(p, float), np.ascontiguousarray(v, float)
+    t = np.ascontiguousarray(np.atleast_1d(np.asarray(t, float)))
+    out = np.zeros((3, t.size, p.shape[0], 3))
+    hermite_many(t_plan, p, v, t, out)
     return out[0], out[1], out[2]
 
 

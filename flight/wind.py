@@ -10,14 +10,14 @@ L / V, discretised exactly over a step dt:
 The airspeed is floored at ``MIN_AIRSPEED`` so that a hovering UAV still sees gusts change.
 The force on a body is the linear drag of Eq. 27 on the air-relative velocity,
 K (w - v) per axis; the flight's joint damping already supplies -K v, so the loop adds K w
-as an applied force (``flight.state_views.apply_force``).
+as an applied force. The filter's step is ``flight.tick_kernel.gust``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["MIN_AIRSPEED", "gust_start", "gust_step"]
+__all__ = ["MIN_AIRSPEED", "gust_start"]
 
 MIN_AIRSPEED = 1.0  # m/s, floor of V in the gust filter (hover)
 
@@ -25,22 +25,3 @@ MIN_AIRSPEED = 1.0  # m/s, floor of V in the gust filter (hover)
 def gust_start(rng: np.random.Generator, n_uav: int, sigma: float) -> np.ndarray:
     """(U, 3) m/s, gusts drawn from the stationary distribution N(0, sigma^2)."""
     return sigma * rng.standard_normal((n_uav, 3))
-
-
-def gust_step(
-    gust: np.ndarray,
-    noise: np.ndarray,
-    airspeed: np.ndarray,
-    *,
-    dt: float,
-    sigma: float,
-    length: float,
-) -> np.ndarray:
-    """One step of the gust filter, in place and returned.
-
-    gust: (U, 3) m/s; noise: (U, 3) standard normal draws; airspeed: (U,) m/s.
-    """
-    a = np.exp(-np.maximum(airspeed, MIN_AIRSPEED) * (dt / length))[:, None]
-    gust *= a
-    gust += (sigma * np.sqrt(1.0 - a * a)) * noise
-    return gust

@@ -13,7 +13,8 @@ file and the problem (``ScenarioError(key="[flight] quadrotor")``):
 - actuator dynamics that do not start from the hover state: a filter's time constant must be
   positive.
 
-Fast (one small compile): called by ``harness.inputs.load_scenario``.
+Fast (one small compile): called by ``harness.setup.load_setup``, the one loader, which keeps
+the ``Airframe`` it returns as ``Setup.airframe``.
 """
 
 from __future__ import annotations
@@ -25,15 +26,16 @@ import numpy as np
 
 from contract.errors import ScenarioError
 
-from .quadrotor import BUILTINS, KEY, airframe_of_model, load_spec, quadrotor_path
+from .quadrotor import BUILTINS, KEY, Airframe, airframe_of_model, load_spec, quadrotor_path
 
 __all__ = ["HOVER_MARGIN", "check_model"]
 
 HOVER_MARGIN = 1.2  # 1, least thrust-to-weight at full command (the issue's and SPEC's figure)
 
 
-def check_model(scenario) -> None:
-    """Raise ``ScenarioError`` if the scenario's quadrotor cannot be flown as written."""
+def check_model(scenario) -> Airframe:
+    """The ``Airframe`` of the scenario's quadrotor; ``ScenarioError`` if it cannot be flown as
+    written."""
     name = scenario.flight.quadrotor
     path = str(quadrotor_path(name, resolve=scenario.resolve))
     spec = load_spec(name, resolve=scenario.resolve)
@@ -49,6 +51,7 @@ def check_model(scenario) -> None:
     if name not in BUILTINS:
         _check_option(spec, model, scenario.flight.physics_dt, path)
     _check_dynamics(model, path)
+    return frame
 
 
 def _check_hover(frame, path: str) -> None:

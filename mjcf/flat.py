@@ -1,8 +1,8 @@
 """A flat ground for scenes that need no terrain model: the PD demo, physics tests.
 
-``with_flat_ground(scenario)`` returns the scenario flying over a
-plain flat surface (``FlatWorld``: ``.surface.x, .y, .z`` like ``terrain.world.World``),
-so ``mjcf.scene.build_model`` and ``flight.loop.fly`` run without ``terrain.world``.
+``flat_world(scenario)`` is a plain flat world (``FlatWorld``: ``.surface.x, .y, .z`` like
+``terrain.world.World``) to pass to ``mjcf.scene.build_model`` and ``flight.loop.fly``, which
+then run without ``terrain.world``.
 Zones are not modelled (they are only drawn by the scene).
 """
 
@@ -12,9 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from terrain.scenario_world import with_world
-
-__all__ = ["FlatSurface", "FlatWorld", "flat_surface", "with_flat_ground"]
+__all__ = ["FlatSurface", "FlatWorld", "flat_surface", "flat_world"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -40,8 +38,8 @@ def flat_surface(box, resolution: float, height: float = 0.0) -> FlatSurface:
     return FlatSurface(x=x, y=y, z=np.full((ny, nx), float(height)))
 
 
-def with_flat_ground(scenario, surface: FlatSurface | None = None):
-    """A copy of ``scenario`` whose world model is ``surface`` (default: flat at terrain.base)."""
+def flat_world(scenario, surface: FlatSurface | None = None) -> FlatWorld:
+    """The world of ``surface`` (default: the scenario's box flat at terrain.base)."""
     if surface is None:
         surface = flat_surface(scenario.world, scenario.terrain.resolution, scenario.terrain.base)
-    return with_world(scenario, FlatWorld(surface=surface))
+    return FlatWorld(surface=surface)

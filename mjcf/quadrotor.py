@@ -171,9 +171,50 @@ def airframe_of_model(m: mujoco.MjModel, name: str) -> Airframe:
     body = int(m.jnt_bodyid[free[0]])
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)  # poses at qpos0; everything is expressed in the body frame
+    moment = _moments(m, d, body, name)  # wrench per unit actuator force
+    gain = m.actuator_gainprm[:, 0].copy()
+    affine = m.actuator_biastype == int(mujoco.mjtBias.mjBIAS_AFFINE)
+    bias = np.where(affine, m.actuator_biasprm[:, 0], 0.0)
+    allocation = moment[2:] * gain  # [f_z, tau_x, tau_y, tau_z] per unit ctrl
+    scale = np.abs(allocation).max(axis=1, keepdims=True)
+    if np.any(scale == 0.0) or 1.0 / np.linalg.cond(allocation / scale) < _RCOND_MIN:
+        raise ScenarioError(
+            f"{name!r}: the rotors cannot produce an arbitrary thrust and three torques "
+            f"(singular allocation [f_z; tau_x; tau_y; tau_z] per ctrl = "
+            f"{np.array2string(allocation, precision=4)})",
+            key=KEY,
+        )
+    inertia = _body_frame_inertia(m, d, body)
+    ranges = _ctrl_ranges(m, gain, bias)
+    dof = int(m.jnt_dofadr[free[0]])
+    return Airframe(
+        name=name,
+        mass=float(m.body_subtreemass[body]),
+        inertia=tuple(float(x) for x in np.diag(inertia)),
+        drag=tuple(float(x) for x in m.dof_damping[dof : dof + 3]),
+        allocation=allocation,
+        inverse=np.linalg.inv(allocation),
+        ctrl_range=ranges,
+        thrust_per_ctrl=allocation[0].copy(),
+        thrust_coefficient=_thrust_coefficient(m),
+        gravity=float(np.linalg.norm(m.opt.gravity)),
+        body=m.body(body).name,
+        actuators=tuple(actuator_name(m.actuator(a).name, a) for a in range(m.nu)),
+        offset=moment[2:] @ bias,
+        thrust_per_force=moment[2].copy(),
+        thrust_bias=moment[2] * bias,
+        dynamics=tuple(_DYNAMICS[int(m.actuator_dyntype[a])] for a in range(m.nu)),
+        rotor_drag=_numeric(m, "rotor_drag", 3),
+    )
+
+
+def _moments(m: mujoco.MjModel, d: mujoco.MjData, body: int, name: str) -> np.ndarray:
+    """(6, nu): each actuator's wrench on the free body per unit force, in the body frame
+    about the centre of mass (the site transmission's gear); what the controller cannot command
+    is refused."""
     r_body = d.xmat[body].reshape(3, 3)
     com = d.xipos[body]
-    moment = np.zeros((6, m.nu))  # wrench per unit actuator force
+    moment = np.zeros((6, m.nu))
     for a in range(m.nu):
         act = m.actuator(a).name
         if m.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_SITE:
@@ -193,19 +234,12 @@ def airframe_of_model(m: mujoco.MjModel, name: str) -> Airframe:
         force = r_site @ gear[:3]
         moment[:3, a] = force
         moment[3:, a] = r_site @ gear[3:] + np.cross(arm, force)
-    gain = m.actuator_gainprm[:, 0].copy()
-    affine = m.actuator_biastype == int(mujoco.mjtBias.mjBIAS_AFFINE)
-    bias = np.where(affine, m.actuator_biasprm[:, 0], 0.0)
-    allocation = moment[2:] * gain  # [f_z, tau_x, tau_y, tau_z] per unit ctrl
-    scale = np.abs(allocation).max(axis=1, keepdims=True)
-    if np.any(scale == 0.0) or 1.0 / np.linalg.cond(allocation / scale) < _RCOND_MIN:
-        raise ScenarioError(
-            f"{name!r}: the rotors cannot produce an arbitrary thrust and three torques "
-            f"(singular allocation [f_z; tau_x; tau_y; tau_z] per ctrl = "
-            f"{np.array2string(allocation, precision=4)})",
-            key=KEY,
-        )
-    inertia = _body_frame_inertia(m, d, body)
+    return moment
+
+
+def _ctrl_ranges(m: mujoco.MjModel, gain: np.ndarray, bias: np.ndarray) -> np.ndarray:
+    """(nu, 2): the ctrl each rotor can be given: its ctrl limits (0 to inf when unlimited)
+    narrowed by its force limits (force = gain ctrl + bias, gain != 0)."""
     ranges = np.where(
         m.actuator_ctrllimited[:, None].astype(bool), m.actuator_ctrlrange, [[-np.inf, np.inf]]
     ).astype(float)
@@ -213,30 +247,16 @@ def airframe_of_model(m: mujoco.MjModel, name: str) -> Airframe:
     for a in np.flatnonzero(m.actuator_forcelimited):  # force = gain ctrl + bias, gain != 0
         lim = np.sort((m.actuator_forcerange[a] - bias[a]) / gain[a])
         ranges[a] = [max(ranges[a, 0], lim[0]), min(ranges[a, 1], lim[1])]
-    dof = int(m.jnt_dofadr[free[0]])
+    return ranges
+
+
+def _thrust_coefficient(m: mujoco.MjModel) -> float:
+    """The model's ``<numeric name="...thrust_coefficient">`` (N s^2), NaN without one."""
     b = np.nan
     for i in range(m.nnumeric):
         if m.numeric(i).name.endswith("thrust_coefficient") and m.numeric_size[i] >= 1:
             b = float(m.numeric_data[m.numeric_adr[i]])
-    return Airframe(
-        name=name,
-        mass=float(m.body_subtreemass[body]),
-        inertia=tuple(float(x) for x in np.diag(inertia)),
-        drag=tuple(float(x) for x in m.dof_damping[dof : dof + 3]),
-        allocation=allocation,
-        inverse=np.linalg.inv(allocation),
-        ctrl_range=ranges,
-        thrust_per_ctrl=allocation[0].copy(),
-        thrust_coefficient=b,
-        gravity=float(np.linalg.norm(m.opt.gravity)),
-        body=m.body(body).name,
-        actuators=tuple(actuator_name(m.actuator(a).name, a) for a in range(m.nu)),
-        offset=moment[2:] @ bias,
-        thrust_per_force=moment[2].copy(),
-        thrust_bias=moment[2] * bias,
-        dynamics=tuple(_DYNAMICS[int(m.actuator_dyntype[a])] for a in range(m.nu)),
-        rotor_drag=_numeric(m, "rotor_drag", 3),
-    )
+    return b
 
 
 _DYNAMICS = {

@@ -1,10 +1,11 @@
 """The MuJoCo scene of a scenario: all U quadrotors over the terrain heightfield.
 
-``build_spec(scenario)`` composes the scene with MjSpec, the Menagerie way: the robot MJCF has no
+``build_spec(scenario, world)`` composes the scene with MjSpec, the Menagerie way: the robot MJCF has no
 floor and no lights; the scene adds the terrain, the zones, lights, cameras and the visual
 settings of a km-scale landscape, then attaches one prefixed copy of the quadrotor per UAV
 (``f"{name}_"``: body ``lead_base``, actuators ``lead_rotor1`` ... ``lead_rotor4``), each at its
-start, at rest. ``build_model(scenario)`` compiles it and applies what a spec cannot hold:
+start, at rest, over ``world``'s surface (a ``terrain.world.World``, or anything with its
+``.surface``, e.g. ``mjcf.flat.flat_world``). ``build_model(scenario, world)`` compiles it and applies what a spec cannot hold:
 
 - the built-in models' free joints' rotational damping is zeroed (Eq. 27 has drag on
   translation only; MJCF free-joint damping applies to all six dofs); a user's model keeps its
@@ -28,7 +29,6 @@ import mujoco
 import numpy as np
 
 from terrain.heightfield import grid_height
-from terrain.scenario_world import world_of
 
 from .quadrotor import BUILTINS, Airframe, actuator_name, airframe, load_spec
 
@@ -200,15 +200,16 @@ def _prepare_quadrotor(child: mujoco.MjSpec, body_name: str) -> None:
         act.name = actuator_name(act.name, a)
 
 
-def build_spec(scenario, *, frame: Airframe | None = None) -> mujoco.MjSpec:
-    """The scene of ``scenario`` as an MjSpec (compile it with ``build_model``).
+def build_spec(scenario, world, *, frame: Airframe | None = None) -> mujoco.MjSpec:
+    """The scene of ``scenario`` over ``world``'s surface as an MjSpec (compile it with
+    ``build_model``).
 
     frame: the quadrotor's ``Airframe`` if already read (saves compiling it again).
     Raises ScenarioError for a quadrotor model that is refused (see ``mjcf.quadrotor``).
     """
     name = scenario.flight.quadrotor
     frame = frame if frame is not None else airframe(name, resolve=scenario.resolve)
-    surface = world_of(scenario).surface
+    surface = world.surface
     spec = mujoco.MjSpec()
     spec.modelname = scenario.name
     spec.copy_during_attach = True  # one child spec attached U times
@@ -253,15 +254,15 @@ def add_rotor_lag(child: mujoco.MjSpec, fp) -> np.ndarray:
     return np.array([a.dyntype != none for a in child.actuators])
 
 
-def build_model(scenario, *, frame: Airframe | None = None) -> mujoco.MjModel:
-    """The compiled scene: all U quadrotors over the terrain (see the module docstring)."""
-    spec = build_spec(scenario, frame=frame)
+def build_model(scenario, world, *, frame: Airframe | None = None) -> mujoco.MjModel:
+    """The compiled scene: all U quadrotors over ``world``'s surface (the module docstring)."""
+    spec = build_spec(scenario, world, frame=frame)
     model = spec.compile()
     builtin = scenario.flight.quadrotor in BUILTINS
     drag = None
     if not builtin and scenario.flight.plant == "realistic":
         drag = DEFAULT_DRAG  # only where the user's free joint declares no damping
-    finish_model(model, world_of(scenario).surface, builtin=builtin, default_drag=drag)
+    finish_model(model, world.surface, builtin=builtin, default_drag=drag)
     return model
 
 

@@ -3,8 +3,8 @@
 Side by side in one process, alternated over repeats (``flight.bench.flight_speed``): the bare
 ``mj_step`` loop of the model ``fly`` flies (hovering at the starts), the bare replay of the
 flight's own physics (its recorded ctrl and applied forces, the C ``mj_step`` from compiled
-code: the same states, nothing but physics), ``fly`` with the compiled loop (numba,
-``flight.compiled``) and ``fly`` with the numpy reference tick, over the same simulated time:
+code: the same states, nothing but physics) and ``fly`` (its compiled loop, numba,
+``flight.compiled``), over the same simulated time:
 five UAVs over the complex scenario's terrain, physics_dt 0.002 s, control_dt 0.01 s, log_dt
 0.1 s, 60 s simulated (20 s with ``--quick``), median and spread of 3 repeats. ``--jit`` also
 times numba's compile of the kernel in fresh processes, cold (empty cache) and warm.
@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,27 +25,35 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 
-def simple_scenario():
-    """The simple scenario; over a flat ground of our own if ``terrain.world`` is missing."""
-    from harness.inputs import load_scenario
-
+def _load(path: Path):
     try:
-        return load_scenario(SIMPLE)
-    except ImportError:
-        from contract.scenario import UAV, Scenario, Target
-        from contract.world import TerrainSpec, WorldBox
-        from mjcf.flat import with_flat_ground
+        from harness.setup import load_scenario
+    except ImportError:  # before the harness's split
+        from harness.inputs import load_scenario
+    return load_scenario(path)
 
-        data = tomllib.loads(SIMPLE.read_text())
-        scenario = Scenario(
-            name=data["name"],
-            world=WorldBox(**{k: tuple(v) for k, v in data["world"].items()}),
-            uav=tuple(UAV(name=u["name"], start=tuple(u["start"])) for u in data["uav"]),
-            target=Target(position=tuple(data["target"]["position"])),
-            terrain=TerrainSpec(kind="flat", resolution=data["terrain"]["resolution"]),
-            seed=data.get("seed", 0),
-        )
-        return with_flat_ground(scenario)
+
+def world_of_scenario(scenario):
+    """The scenario's terrain world (``terrain.scenario_world``)."""
+    import terrain.scenario_world as sw
+
+    build = getattr(sw, "build_scenario_world", None) or sw.world_of
+    return build(scenario)
+
+
+def simple_scenario():
+    """The simple scenario."""
+    return _load(SIMPLE)
+
+
+def simple_world(scenario):
+    """Its terrain's world; a flat ground of our own if ``terrain.world`` is missing."""
+    try:
+        return world_of_scenario(scenario)
+    except ImportError:
+        from mjcf.flat import flat_world
+
+        return flat_world(scenario)
 
 
 def synthetic_plan(scenario, duration: float = 1000.0):
@@ -62,10 +69,10 @@ def measure(
     """The figures, as a dict (``uavform bench`` calls this): ``flight.bench.flight_speed``
     on the complex scenario, and numba's compile cold and warm with ``jit``."""
     from flight.bench import flight_speed, jit_cost
-    from harness.inputs import load_scenario
 
     seconds = seconds if seconds is not None else (20.0 if quick else 60.0)
-    result = flight_speed(load_scenario(COMPLEX), seconds=seconds, repeat=repeat)
+    scenario = _load(COMPLEX)
+    result = flight_speed(scenario, world_of_scenario(scenario), seconds=seconds, repeat=repeat)
     if jit:
         result["jit"] = jit_cost()
     from harness.bench import row
@@ -93,16 +100,6 @@ def measure(
             uavs=r["uavs"],
             worlds=1,
             aim="<= 1.1x",
-        ),
-        row(
-            what + ": the numpy tick (the reference)",
-            f"loop {r['numpy_loop_s']['median']:.3f} s against the same replay "
-            f"({r['ratio_numpy_loop_to_bare']['median']:.2f}x hovering); largest difference to "
-            f"the compiled flight {r['compiled_vs_numpy_max_diff']:.1e} m",
-            r["ratio_numpy_loop_to_replay"]["median"],
-            dt=r["physics_dt_s"],
-            uavs=r["uavs"],
-            worlds=1,
         ),
     ]
     return {"status": "ok", "table": table, **result}
@@ -136,22 +133,15 @@ def main(argv: list[str] | None = None) -> int:
     same = "same states" if r["replay_same_states"] else "STATES DIFFER"
     print(_line("bare replay of the flight", r["replay_s"]) + f"  ({same})")
     print(_line("fly, compiled loop: loop", r["compiled_loop_s"]))
-    print(_line("fly, numpy tick: loop", r["numpy_loop_s"]))
     print(_line("fly, compiled: setup", r["compiled_setup_s"]))
     print(_line("ratio compiled loop / bare", r["ratio_compiled_loop_to_bare"], "x"))
     print(_line("ratio compiled loop / replay", r["ratio_compiled_loop_to_replay"], "x"))
     print(_line("ratio replay / bare", r["ratio_replay_to_bare"], "x"))
-    print(_line("ratio numpy loop / bare", r["ratio_numpy_loop_to_bare"], "x"))
     print(_line("ratio compiled whole / bare", r["ratio_compiled_whole_to_bare"], "x"))
-    print(_line("ratio numpy whole / bare", r["ratio_numpy_whole_to_bare"], "x"))
     print(_line("ratio compiled loop CPU / bare", r["ratio_compiled_loop_cpu_to_bare_cpu"], "x"))
-    print(_line("ratio numpy loop CPU / bare", r["ratio_numpy_loop_cpu_to_bare_cpu"], "x"))
     cpu = r["ratio_compiled_loop_cpu_to_replay_cpu"]
     print(_line("ratio compiled loop CPU / replay", cpu, "x"))
-    print(
-        f"compiled vs numpy flight: max difference {r['compiled_vs_numpy_max_diff']:.2e}; "
-        f"tracking error max {r['tracking_error_max_m']:.4f} m, crashes {r['crashes']}"
-    )
+    print(f"tracking error max {r['tracking_error_max_m']:.4f} m, crashes {r['crashes']}")
     for what, j in r.get("jit", {}).items():
         print(
             f"numba {what}: import numba {j['import_numba_s']:.3f} s, flight.compiled "

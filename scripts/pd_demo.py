@@ -56,12 +56,13 @@ def demo_plan(dt: float = 0.01):
     return SimplePlan(t=t, names=("quad",), p=p[None], v=v[None], a=a[None])
 
 
-def demo_scenario(controller: str = "default"):
-    """One UAV over flat ground, in a box around the curve."""
+def demo_setup(controller: str = "default"):
+    """One UAV over flat ground, in a box around the curve (a ``contract.setup.Setup``)."""
     from contract.flight import FlightParams
     from contract.scenario import UAV, Scenario, Target
+    from contract.setup import Setup
     from contract.world import TerrainSpec, WorldBox
-    from mjcf.flat import with_flat_ground
+    from mjcf.flat import flat_world
 
     scenario = Scenario(
         name=f"pd_demo_{controller}",
@@ -71,14 +72,15 @@ def demo_scenario(controller: str = "default"):
         terrain=TerrainSpec(kind="flat", resolution=1.0, clearance=1.0),
         flight=FlightParams(controller=controller),
     )
-    return with_flat_ground(scenario)
+    return Setup(scenario=scenario, world=flat_world(scenario))
 
 
 def run(controller: str = "default"):
     """Fly the demo; returns (flight, error after SETTLE: max and rms, m)."""
     from flight.loop import fly
 
-    flight = fly(demo_scenario(controller), demo_plan())
+    setup = demo_setup(controller)
+    flight = fly(setup.scenario, demo_plan(), world=setup.world)
     err = flight.tracking_error()[0]
     late = flight.t >= flight.t[0] + SETTLE
     return flight, float(err[late].max()), float(np.sqrt(np.mean(err[late] ** 2)))

@@ -1,24 +1,25 @@
-"""The compiled control tick (``flight.compiled``, numba) flies the same flight as the numpy
-reference (``fly(..., compiled=False)``): every array of ``flight.npz`` to 1e-9, on the
-realistic and the ideal plant, both controllers, wind and gusts on, a yaw reference and the
-integral, and a terrain crash; the random draws (sensing noise, gusts) are the same numbers."""
+"""The compiled flight (``flight.loop_kernel.run``, numba) flies the same flight as the same
+source interpreted (``NUMBA_DISABLE_JIT=1``, ``tests/interpreted.py``): every array of
+``flight.npz`` to 1e-9 (they agree bit for bit here), on the realistic and the ideal plant,
+both controllers, wind and gusts on, a yaw reference and the integral, a terrain crash, a flip,
+an exit from the box, a centre of mass off the joint; and the kernel's rotation and applied
+force against MuJoCo's own."""
 
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
+from test_kernel_flight import k_attitude, k_rotation, records
 
 from contract.flight import Disturbances, FlightParams
 from contract.scenario import UAV, Scenario, Target
 from contract.world import WorldBox
 from flight.loop import fly
 from flight.reference import straight_plan
-from flight.state_views import rpy_of_xmat, xmat_of_quat
-from mjcf.flat import flat_surface, with_flat_ground
+from mjcf.flat import flat_surface, flat_world
 
 pytest.importorskip("numba")
 
@@ -36,15 +37,19 @@ def scenario(plant, controller, *, yaw="zero", integral=False, dist=WINDY):
         disturbances=dist,
         seed=5,
     )
-    return with_flat_ground(s, flat_surface(s.world, 10.0))
+    return s
 
 
 def both(tmp_path, s, plan):
-    """The two flights' flight.npz, as dicts of arrays."""
+    """The two flights' flight.npz (compiled, interpreted), as dicts of arrays."""
+    from interpreted import interpreted
+
+    world = flat_world(s, flat_surface(s.world, 10.0))
+    flights = fly(s, plan, world=world), interpreted("flight.loop", "fly", s, plan, world=world)[0]
     out = []
-    for compiled in (True, False):
-        path = tmp_path / f"flight_{compiled}.npz"
-        fly(s, plan, compiled=compiled).save(path)
+    for name, flight in zip(("compiled", "interpreted"), flights, strict=True):
+        path = tmp_path / f"flight_{name}.npz"
+        flight.save(path)
         with np.load(path) as z:
             out.append({k: z[k] for k in z.files})
     return out
@@ -105,39 +110,6 @@ def test_the_same_when_the_rotors_saturate_and_one_flips(tmp_path):
     assert np.all(a["thrust_margin_min"] < 0)  # commanded beyond the rotors' thrust
 
 
-def test_the_same_metrics(tmp_path):
-    """Every metric (harness.metrics) of the simple scenario's UAVs flown 20 s over its terrain:
-    the same numbers from the compiled flight and from the numpy reference."""
-    from flight.bench import synthetic_plan
-    from flight.record import Flight
-    from harness.inputs import load_scenario
-    from harness.metrics import compute_metrics
-
-    s = load_scenario(Path(__file__).resolve().parents[1] / "scenarios" / "simple.toml")
-    plan = synthetic_plan(s, 20.0, distance=40.0, climb=5.0)
-    fly(s, plan).save(tmp_path / "a.npz")
-    fly(s, plan, compiled=False).save(tmp_path / "b.npz")
-    ma = compute_metrics(s, plan, Flight.load(tmp_path / "a.npz"))
-    mb = compute_metrics(s, plan, Flight.load(tmp_path / "b.npz"))
-
-    def same(x, y, where):
-        if isinstance(x, dict):
-            assert x.keys() == y.keys(), where
-            for k in x:
-                same(x[k], y[k], f"{where}.{k}")
-        elif isinstance(x, list | tuple):
-            assert len(x) == len(y), where
-            for i, (u, v) in enumerate(zip(x, y, strict=True)):
-                same(u, v, f"{where}[{i}]")
-        elif isinstance(x, float) and isinstance(y, float):
-            assert x == pytest.approx(y, rel=1e-9, abs=1e-9, nan_ok=True), where
-        else:
-            assert x == y, where
-
-    same(ma, mb, "metrics")
-    assert ma["tracking_error_max"] > 0
-
-
 def test_the_same_exit_from_the_box(tmp_path):
     s = scenario("realistic", "default", dist=Disturbances())
     away = [[450.0, 0, 0], [5.0, 0, 0], [0, 5.0, 0]]
@@ -150,19 +122,17 @@ def test_the_same_exit_from_the_box(tmp_path):
 def test_quaternion_rotation_matches_mujoco():
     rng = np.random.default_rng(1)
     qpos = rng.standard_normal((6, 7))
-    xmat = xmat_of_quat(qpos, np.zeros((6, 9)))
     for i in range(6):
+        xmat = np.array(k_rotation(qpos, i))
         q, r = qpos[i, 3:].copy(), np.zeros(9)
         mujoco.mju_normalize4(q)
         mujoco.mju_quat2Mat(r, q)
-        np.testing.assert_allclose(xmat[i], r, atol=1e-15)
-    rpy = rpy_of_xmat(xmat, np.zeros((6, 3)))
-    for i in range(6):  # back to the quaternion: the same rotation
+        np.testing.assert_allclose(xmat, r, atol=1e-15)
+        roll, minus_pitch, yaw = k_attitude(tuple(xmat))  # back to the quaternion: the same
         q = np.zeros(4)
-        mujoco.mju_euler2Quat(q, rpy[i], "XYZ")  # intrinsic x-y-z of ZYX read backwards
-        r = np.zeros(9)
+        mujoco.mju_euler2Quat(q, [roll, -minus_pitch, yaw], "XYZ")  # ZYX read backwards
         mujoco.mju_quat2Mat(r, q)
-        np.testing.assert_allclose(r, xmat[i], atol=1e-12)
+        np.testing.assert_allclose(r, xmat, atol=1e-12)
 
 
 BODY = """
@@ -179,9 +149,11 @@ BODY = """
 
 @pytest.mark.parametrize("com", ["0 0 0", "0.03 -0.02 0.05"])
 def test_the_applied_force_is_xfrc_at_the_centre_of_mass(com):
-    """qfrc_applied = [F, com x R^T F] (apply_force) accelerates as xfrc_applied F at the centre
-    of mass does: the same qacc, on rotated bodies."""
-    from flight.state_views import apply_force, com_offset
+    """qfrc_applied = [F, com x R^T F] (the kernel's torque) accelerates as xfrc_applied F at
+    the centre of mass does: the same qacc, on rotated bodies."""
+    from test_kernel_flight import k_torque
+
+    from flight.state_views import com_offset
 
     m = mujoco.MjModel.from_xml_string(BODY.format(com=com))
     rng = np.random.default_rng(2)
@@ -199,12 +171,13 @@ def test_the_applied_force_is_xfrc_at_the_centre_of_mass(com):
         else:
             qfrc = d.qfrc_applied.reshape(2, 6)
             qfrc[:, :3] = force
-            xmat = xmat_of_quat(d.qpos.reshape(2, 7), np.zeros((2, 9)))
 
             class Idx:
                 body = np.array([1, 2])
 
-            apply_force(qfrc, xmat, com_offset(m, Idx))
+            plant = records(2, com=tuple(com_offset(m, Idx)))[2]
+            for i in range(2):
+                k_torque(plant, qfrc, k_rotation(d.qpos.reshape(2, 7), i), i)
         mujoco.mj_forward(m, d)
         accs.append(d.qacc.copy())
     np.testing.assert_allclose(accs[1], accs[0], rtol=0, atol=1e-12)
@@ -235,7 +208,7 @@ QUAD = """
 
 def test_the_same_with_the_centre_of_mass_off_the_joint(tmp_path):
     """A user's airframe whose centre of mass is 2 cm below its frame: the wind's force then
-    has a torque about the free joint (apply_force), the same in both ticks."""
+    has a torque about the free joint, the same compiled and interpreted."""
     path = tmp_path / "quad.xml"
     path.write_text(QUAD)
     s = scenario("realistic", "default")

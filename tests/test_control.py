@@ -1,4 +1,4 @@
-"""Controllers and mixer as pure functions: closed forms, the fast path against the plain one."""
+"""The controllers and the mixer of the flight's kernels (``flight.tick_kernel``): closed forms."""
 
 from __future__ import annotations
 
@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
+from test_kernel_flight import k_attitude, k_body, k_controller, k_mixer, k_reference, records
 
-from flight.cascade import cascade, euler_from_xmat
 from flight.control import Gains, make_law
-from flight.fast_cascade import FastCascade
-from flight.mixer import allocate, mix
+from flight.mixer import allocate
+from flight.plant import Sensing
 from mjcf.quadrotor import BUILTINS, airframe
 
 G, M = 9.81, 0.65
@@ -31,131 +31,100 @@ def state(u, *, tilt=0.3, rng=RNG):
     return qpos, qvel, rpy
 
 
-def fast_ctrl(law, qpos, qvel, rpy, ref_p, ref_v, ref_a, yaw_ref=None, *, clamp=True):
-    out = np.zeros((len(qpos), 4))
-    fast = FastCascade(
-        law,
-        qpos=qpos,
-        qvel=qvel,
-        xmat=xmat_of(rpy),
-        out=out,
-        yaw_ref=yaw_ref is not None,
-        clamp=clamp,
+def tick_ctrl(mode, qpos, qvel, rpy, ref_p, ref_v, ref_a, yaw_ref=None, *, integral=False):
+    """The kernel's tick (``flight.loop_kernel.reference`` then ``flight.tick_kernel.body``) on
+    the ideal plant: rotor ctrl (U, 4) for the state (qpos's quaternion from rpy) and the
+    reference at t = 0 of a two-knot plan whose Hermite there is (ref_p, ref_v, ref_a)."""
+    from flight.compiled import Loop, PlanKnots
+
+    u = len(qpos)
+    mj, law, plant, wind, box, _stats, state_, chunk, log = records(
+        u, k=1, mode=mode, integral=integral, track_yaw=yaw_ref is not None, sensing=Sensing()
     )
-    ff, spin = fast.prepare(
-        ref_p[None], ref_v[None], ref_a[None], None if yaw_ref is None else yaw_ref[None]
-    )
-    fast.measure()
-    np.testing.assert_allclose(fast.rpy(), rpy, atol=1e-12)
-    return fast(ff[0], spin[0]).copy()
+    mj.qpos[:] = qpos
+    mj.qpos[:, 3:] = Rotation.from_euler("ZYX", np.asarray(rpy)[:, ::-1]).as_quat()[:, [3, 0, 1, 2]]
+    mj.qvel[:] = qvel
+    p1 = ref_p + (ref_a + 6 * ref_v) / 6  # the second derivative at 0 of [0, 1] is ref_a
+    plan = PlanKnots(np.array([0.0, 1.0]), np.stack([ref_p, p1], 1), np.stack([ref_v, ref_v], 1))
+    if yaw_ref is not None:
+        spin = -np.exp(-1j * np.asarray(yaw_ref))
+        chunk.spin[0] = np.column_stack([spin.real, spin.imag])
+    k_reference(plan, law, Loop(0.0, 10, 1, 1), chunk, log, 0, 0, -1)
+    k_body(mj, law, plant, wind, box, state_, chunk, log, 0, 0, -1)
+    np.testing.assert_allclose(chunk.ref_p[0], ref_p, atol=1e-12)
+    return mj.ctrl.copy()
 
 
 def test_mixer_round_trips():
+    """The mixer's inputs x give the wrench [m x3, I Kp x0, -I Kp x1, -I Kp x2] (the attitude
+    PD and Eq. 32 folded): the actuators' forward map of the kernel's ctrl gives it back."""
     for name in BUILTINS:
         f = airframe(name)
-        hover = f.mass * f.gravity
-        wrench = np.column_stack(
-            [
-                RNG.uniform(0.5, 1.5, 50) * hover,
-                RNG.uniform(-0.1, 0.1, (50, 2)),
-                RNG.uniform(-0.01, 0.01, 50),
-            ]
-        )
-        ctrl = mix(wrench, f.inverse, f.ctrl_range[:, 0], f.ctrl_range[:, 1])
-        inside = np.all((ctrl > f.ctrl_range[:, 0]) & (ctrl < f.ctrl_range[:, 1]), axis=1)
-        assert inside.mean() > 0.9
-        np.testing.assert_allclose(allocate(ctrl[inside], f.allocation), wrench[inside], atol=1e-12)
+        law = make_law(f)
+        rec = law.record(dt=0.01, track_yaw=False)
+        for _ in range(50):
+            x = tuple(RNG.normal(0, 0.1, 3)) + (float(RNG.uniform(0.5, 1.5) * f.gravity),)
+            ctrl = np.array(k_mixer(rec, x, (0.0, 0.0, 0.0)))
+            wrench = [law.mass * x[3], law.att_kp[0] * x[0], -law.att_kp[1] * x[1],
+                      -law.att_kp[2] * x[2]]  # fmt: skip
+            np.testing.assert_allclose(allocate(ctrl[None], f.allocation)[0] + law.offset,
+                                       wrench, atol=1e-12)  # fmt: skip
         np.testing.assert_allclose(f.allocation @ f.inverse, np.eye(4), atol=1e-12)
 
 
-def test_mixer_saturates_at_the_rotor_limits_and_keeps_nan():
-    f = airframe("os4")
-    ctrl = mix(
-        np.array([[100.0, 0, 0, 0], [-5.0, 0, 0, 0], [np.nan, 0, 0, 0]]),
-        f.inverse,
-        f.ctrl_range[:, 0],
-        f.ctrl_range[:, 1],
-    )
-    np.testing.assert_array_equal(ctrl[0], f.ctrl_range[:, 1])
-    np.testing.assert_array_equal(ctrl[1], 0.0)
-    assert np.all(np.isnan(ctrl[2]))  # the loop must see a NaN, not a clipped number
+def test_the_mixer_keeps_nan():
+    rec = make_law(airframe("os4")).record(dt=0.01, track_yaw=False)
+    ctrl = k_mixer(rec, (np.nan, 0.0, 0.0, G), (0.0, 0.0, 0.0))
+    assert np.all(np.isnan(ctrl))  # the loop must see a NaN, not a clipped number
 
 
 @pytest.mark.parametrize("mode", ["default", "paper"])
-@pytest.mark.parametrize("track_yaw", [False, True])
-def test_fast_path_equals_the_plain_one(mode, track_yaw):
+def test_the_kernel_leaves_the_rotor_limits_to_mujoco(mode):
     law = make_law(airframe("os4"), mode=mode)
-    for _ in range(20):
-        qpos, qvel, rpy = state(5)
-        ref_p = qpos[:, :3] + RNG.normal(0, 0.5, (5, 3))
-        ref_v = qvel[:, :3] + RNG.normal(0, 0.5, (5, 3))
-        ref_a = RNG.normal(0, 2, (5, 3))
-        yaw_ref = RNG.uniform(-math.pi, math.pi, 5) if track_yaw else None
-        fast = fast_ctrl(law, qpos, qvel, rpy, ref_p, ref_v, ref_a, yaw_ref)
-        plain = cascade(
-            law,
-            ref_p,
-            ref_v,
-            ref_a,
-            qpos[:, :3],
-            qvel[:, :3],
-            rpy,
-            qvel[:, 3:],
-            yaw_ref=0.0 if yaw_ref is None else yaw_ref,
-        )
-        # Same equations, other operation order: round-off of products of ~1e4 (kp * p).
-        np.testing.assert_allclose(fast, plain, rtol=0, atol=1e-9)
-
-
-def test_unclamped_fast_path_leaves_the_limits_to_mujoco():
-    law = make_law(airframe("os4"))
     qpos, qvel, rpy = state(5, tilt=0.0)
     far = qpos[:, :3] + [0.0, 0.0, 50.0]  # 50 m below the reference: full thrust wanted
     zero = np.zeros((5, 3))
-    clamped = fast_ctrl(law, qpos, qvel, rpy, far, zero, zero)
-    free = fast_ctrl(law, qpos, qvel, rpy, far, zero, zero, clamp=False)
-    assert free.max() > law.ctrl_hi.max()
-    np.testing.assert_allclose(np.clip(free, law.ctrl_lo, law.ctrl_hi), clamped, atol=1e-12)
+    assert tick_ctrl(mode, qpos, qvel, rpy, far, zero, zero).max() > law.ctrl_hi.max()
 
 
 @pytest.mark.parametrize("mode", ["default", "paper"])
 def test_on_the_reference_at_rest_it_commands_hover(mode):
     f = airframe("os4")
-    law = make_law(f, mode=mode)
     qpos, qvel = np.zeros((3, 7)), np.zeros((3, 6))
     qpos[:, :3] = [[0, 0, 5], [100, -40, 300], [4000, 6000, 900]]
     zero = np.zeros((3, 3))
-    ctrl = fast_ctrl(law, qpos, qvel, np.zeros((3, 3)), qpos[:, :3].copy(), zero, zero)
-    np.testing.assert_allclose(ctrl, np.tile(f.hover_ctrl, (3, 1)), atol=1e-9)
+    for integral in (False, True):
+        ctrl = tick_ctrl(mode, qpos, qvel, np.zeros((3, 3)), qpos[:, :3].copy(), zero, zero,
+                         integral=integral)  # fmt: skip
+        np.testing.assert_allclose(ctrl, np.tile(f.hover_ctrl, (3, 1)), atol=1e-9)
 
 
 def test_tilt_is_limited_in_default_mode_not_in_paper_mode():
     f = airframe("os4")
     for mode, expect in (("default", Gains().tilt_max), ("paper", math.pi / 2)):
-        law = make_law(f, mode=mode)
-        force = np.array([[1e3, 0.0, G], [0.0, -1e3, G]])  # far too much horizontal demand
-        from flight.cascade import tilt_reference
-
-        att = tilt_reference(law, force, np.zeros(2))
-        assert att[0, 1] == pytest.approx(expect) and att[1, 0] == pytest.approx(expect)
+        rec = make_law(f, mode=mode).record(dt=0.01, track_yaw=False)
+        zero, integral = (0.0, 0.0, 0.0), np.zeros((1, 3))
+        for ff, axis in (([1e3, 0.0, G], 1), ([0.0, -1e3, G], 0)):  # far too much demand
+            x = k_controller(rec, zero, zero, zero, 1.0, np.array(ff), np.zeros(3), np.zeros(2),
+                             0.0, integral, 0)  # fmt: skip
+            assert abs(x[axis]) == pytest.approx(expect)
 
 
 def test_the_controller_is_yaw_aware():
     """Turning the whole situation about z (state, reference, yaw reference) turns nothing in
     the body frame: the rotor commands are the same."""
-    law = make_law(airframe("os4"))
     qpos, qvel, rpy = state(4, tilt=0.2)
     ref_p, ref_v = qpos[:, :3] + RNG.normal(0, 0.3, (4, 3)), RNG.normal(0, 1, (4, 3))
     ref_a, yaw_ref = RNG.normal(0, 1, (4, 3)), RNG.uniform(-1, 1, 4)
-    base = fast_ctrl(law, qpos, qvel, rpy, ref_p, ref_v, ref_a, yaw_ref)
+    base = tick_ctrl("default", qpos, qvel, rpy, ref_p, ref_v, ref_a, yaw_ref)
     alpha = 1.1
     rz = Rotation.from_euler("z", alpha)
     q2, v2 = qpos.copy(), qvel.copy()
     q2[:, :3], v2[:, :3] = rz.apply(qpos[:, :3]), rz.apply(qvel[:, :3])  # body rates unchanged
     r2 = rpy.copy()
     r2[:, 2] = (rpy[:, 2] + alpha + math.pi) % (2 * math.pi) - math.pi
-    turned = fast_ctrl(
-        law, q2, v2, r2, rz.apply(ref_p), rz.apply(ref_v), rz.apply(ref_a), yaw_ref + alpha
+    turned = tick_ctrl(
+        "default", q2, v2, r2, rz.apply(ref_p), rz.apply(ref_v), rz.apply(ref_a), yaw_ref + alpha
     )
     np.testing.assert_allclose(turned, base, atol=1e-9)
 
@@ -185,26 +154,7 @@ def test_gains_place_the_poles_at_the_chosen_bandwidth():
         make_law(airframe("os4"), mode="fancy")
 
 
-def test_euler_from_xmat_matches_scipy():
+def test_the_attitude_matches_scipy():
     rpy = np.column_stack([RNG.uniform(-1.2, 1.2, (50, 2)), RNG.uniform(-3, 3, 50)])
-    np.testing.assert_allclose(euler_from_xmat(xmat_of(rpy)), rpy, atol=1e-12)
-
-
-def test_fast_path_checks_its_arrays():
-    law = make_law(airframe("os4"))
-    with pytest.raises(ValueError, match="C-contiguous"):
-        FastCascade(
-            law,
-            qpos=np.zeros((2, 7)),
-            qvel=np.zeros((2, 6)),
-            xmat=np.zeros((2, 9)),
-            out=np.zeros((4, 2)).T,
-        )
-    with pytest.raises(ValueError, match=r"\(U, 7\)"):
-        FastCascade(
-            law,
-            qpos=np.zeros((2, 3)),
-            qvel=np.zeros((2, 6)),
-            xmat=np.zeros((2, 9)),
-            out=np.zeros((2, 4)),
-        )
+    got = np.array([k_attitude(tuple(r)) for r in xmat_of(rpy)]) * [1.0, -1.0, 1.0]
+    np.testing.assert_allclose(got, rpy, atol=1e-12)

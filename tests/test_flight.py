@@ -18,15 +18,16 @@ from contract.errors import ScenarioError
 from contract.flight import Disturbances, FlightParams
 from contract.scenario import UAV, Scenario, Target
 from contract.world import WorldBox
+from flight import loop
 from flight.control import make_law
 from flight.crashes import CrashMonitor
-from flight.fast_cascade import FastCascade
-from flight.loop import Flight, fly
+from flight.loop import Flight
 from flight.reference import SimplePlan, hermite, straight_plan
 from flight.state_views import StateViews
-from mjcf.flat import flat_surface, with_flat_ground
+from mjcf import scene
+from mjcf.flat import flat_surface, flat_world
 from mjcf.quadrotor import airframe
-from mjcf.scene import build_model, uav_index
+from mjcf.scene import uav_index
 
 G, M, K = 9.81, 0.65, 0.05
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,7 +43,28 @@ def scenario(starts=((20.0, 20.0, 10.0),), *, flight=None, disturbances=None, se
         disturbances=disturbances or Disturbances(),
         seed=seed,
     )
-    return with_flat_ground(s, flat_surface(s.world, 10.0))
+    _GROUND[id(s)] = (s, flat_world(s, flat_surface(s.world, 10.0)))
+    return s
+
+
+_GROUND: dict = {}  # id(scenario) -> (scenario, its flat world), made by scenario()
+
+
+def ground(s):
+    """The flat world ``scenario()`` made for s (else the box flat at 0, every 10 m)."""
+    if id(s) in _GROUND:
+        return _GROUND[id(s)][1]
+    return flat_world(s, flat_surface(s.world, 10.0))
+
+
+def fly(s, plan, **kw):
+    """``flight.loop.fly`` over s's flat world."""
+    return loop.fly(s, plan, world=ground(s), **kw)
+
+
+def build_model(s, **kw):
+    """``mjcf.scene.build_model`` over s's flat world."""
+    return scene.build_model(s, ground(s), **kw)
 
 
 def hold_plan(s, seconds):
@@ -114,27 +136,34 @@ def test_step_response_plus_and_x_alike(quad):
 
 
 def test_a_yaw_command_yields_yaw_and_no_roll_or_pitch():
+    """The kernel's tick (reference, body) and MuJoCo's steps, a yaw reference of 0.3 rad held:
+    the UAV turns to it, neither rolling nor pitching, and stays where it is."""
+    from test_kernel_flight import k_attitude, k_body, k_reference, k_rotation, records
+
+    from flight.compiled import Loop, Mj, PlanKnots
+    from mjcf.options import prepare_for_flight
+
     s = scenario()
     frame = airframe("os4")
     m = build_model(s, frame=frame)
+    idx = uav_index(m, s.names, frame)
+    prepare_for_flight(m, idx, frame)
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, 0)
-    idx = uav_index(m, s.names, frame)
     uavs = StateViews.of(d, idx)
-    fast = FastCascade(
-        make_law(frame), qpos=uavs.qpos, qvel=uavs.qvel, xmat=uavs.xmat, out=uavs.ctrl, yaw_ref=True
-    )
-    here = s.starts[None]
-    ff, spin = fast.prepare(here, 0 * here, 0 * here, np.array([[0.3]]))
+    _, law, plant, wind, box, _stats, state, chunk, log = records(1, k=1, track_yaw=True)
+    mj = Mj(uavs.qpos, uavs.qvel, uavs.ctrl, uavs.qfrc, np.zeros((1, 4)), (), 0, 0, 0, 0)
+    here = np.repeat(s.starts[:, None], 2, axis=1)
+    plan = PlanKnots(np.array([0.0, 10.0]), here, np.zeros_like(here))
+    chunk.spin[0, 0] = [-math.cos(0.3), math.sin(0.3)]  # -exp(-0.3 i)
     worst = 0.0
     for _ in range(400):  # 4 s at 100 Hz
-        mujoco.mj_step1(m, d)
-        fast.measure()
-        worst = max(worst, np.abs(fast.meas).max())
-        fast(ff[0], spin[0])
-        mujoco.mj_step2(m, d)
-        mujoco.mj_step(m, d, 4)
-    assert fast.yaw[0] == pytest.approx(0.3, abs=1e-3)
+        k_reference(plan, law, Loop(0.0, 10, 1, 1), chunk, log, 0, 0, -1)
+        k_body(mj, law, plant, wind, box, state, chunk, log, 0, 0, -1)
+        mujoco.mj_step(m, d, 5)
+        roll, minus_pitch, yaw = k_attitude(k_rotation(uavs.qpos, 0))
+        worst = max(worst, abs(roll), abs(minus_pitch))
+    assert yaw == pytest.approx(0.3, abs=1e-3)
     assert worst < 1e-3
     assert np.linalg.norm(uavs.pos[0] - s.starts[0]) < 1e-3
 
@@ -178,6 +207,8 @@ def test_leaving_the_box_is_a_crash():
 
 
 def test_flip_and_nan_are_crashes():
+    from test_kernel_flight import k_check, k_rotation
+
     s = scenario(((20.0, 20.0, 10.0), (60.0, 60.0, 10.0), (40.0, 40.0, 10.0)))
     frame = airframe("os4")
     m = build_model(s, frame=frame)
@@ -187,9 +218,11 @@ def test_flip_and_nan_are_crashes():
     idx = uav_index(m, s.names, frame)
     uavs = StateViews.of(d, idx)
     crashes = CrashMonitor(m, uavs, idx, s.world)
-    d.xmat[idx.body[0]] = np.diag([1.0, -1.0, -1.0]).ravel()  # upside down: R22 < 0
+    uavs.qpos[0, 3:] = [0.0, 1.0, 0.0, 0.0]  # upside down: R22 < 0
     uavs.qpos[2, 0] = np.nan
-    crashes.check_state(1.5)
+    r22 = np.array([k_rotation(uavs.qpos, i)[8] for i in range(3)])
+    assert not k_check(uavs.qpos, r22, crashes.record(), crashes.verdict)  # the kernel's
+    crashes.judge(1.5)
     assert crashes.reason == ["flip", "", "nan"]
     assert crashes.time[0] == 1.5 and np.isnan(crashes.time[1])
     uavs.ctrl[1, 2] = np.inf

@@ -1,4 +1,4 @@
-"""The compiled flight loop (``flight.loop_kernel``) steps MuJoCo through libmujoco's C
+"""The compiled flight loop (``flight.loop_kernel``, through ``flight.seam``) steps MuJoCo through libmujoco's C
 ``mj_step`` by address: the same physics as the bindings' ``mujoco.mj_step``, bit for bit,
 with the same warnings counted; ``mjData.ncon`` read where ``ncon_offset`` says; and no
 Python callback in play (``fly`` refuses the compiled path while one is set)."""
@@ -15,7 +15,8 @@ pytest.importorskip("numba")
 
 from numba import njit
 
-from flight.loop_kernel import _mj_step, mj_step_address, ncon_offset
+from flight.seam import mj_step as _mj_step
+from flight.seam import mj_step_address, ncon_offset
 
 # Free bodies on a plane (contacts come and go), a hinge with a motor and a filtered actuator
 # (act), so that a step exercises collision, constraints and actuator dynamics.
@@ -94,7 +95,7 @@ def test_the_compiled_flight_refuses_a_python_callback():
     mujoco.set_mjcb_control(lambda m, d: None)  # no MuJoCo call while it is set
     try:
         with pytest.raises(RuntimeError, match="mjcb_control is set"):
-            _no_callbacks()  # CompiledTick's first check (fly with compiled=True)
+            _no_callbacks()  # CompiledTick's first check
     finally:
         mujoco.set_mjcb_control(None)
     assert mujoco.get_mjcb_control() is None

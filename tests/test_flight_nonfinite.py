@@ -1,7 +1,7 @@
 """MuJoCo is never handed a non-finite state or input (``flight.mj_inputs``).
 
-Before every physics step both loops (compiled and the numpy reference) check qpos, qvel, act,
-ctrl and the applied forces; a UAV owning a bad entry crashes ("nan") and is frozen at its last
+Before every physics step the flight's loop (``flight.loop_kernel.finite``) checks qpos, qvel,
+act, ctrl and the applied forces; a UAV owning a bad entry crashes ("nan") and is frozen at its last
 good pose before the step, the others fly on, and MuJoCo's own warning counters stay at zero
 (it never saw the value). Some MuJoCo releases end the process with SIGSEGV on a NaN qvel with
 contacts: a regression here would kill the test process, so ``test_smoke.py`` runs these
@@ -17,19 +17,30 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from test_kernel_flight import k_finite
 
 import flight.loop
+import terrain.scenario_world as sw
 from contract.digest import plan_digest
-from flight.loop import fly
 from flight.mj_inputs import MAXVAL, MjInputs
 from harness.cli import main
-from harness.inputs import load_scenario
 from planner.api import Plan
+
+try:
+    from harness.setup import load_scenario
+except ImportError:  # before the harness's split
+    from harness.inputs import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ROOT / "scenarios" / "small.toml"
 BAD_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL),
                 int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADCTRL)]  # fmt: skip
+
+
+def fly(scenario, plan, **kw):
+    """``flight.loop.fly`` over the scenario's terrain."""
+    build = getattr(sw, "build_scenario_world", None) or sw.world_of
+    return flight.loop.fly(scenario, plan, world=build(scenario), **kw)
 
 
 def hover_plan(scenario, seconds: float = 3.0, dt: float = 0.1) -> Plan:
@@ -72,21 +83,11 @@ def poisoned(monkeypatch):
     return _Poisoned
 
 
-@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "reference"])
 @pytest.mark.parametrize("field", ["qvel", "qpos", "act"])
-def test_a_nan_state_crashes_its_uav_before_mujoco_steps_it(poisoned, monkeypatch, compiled, field):
+def test_a_nan_state_crashes_its_uav_before_mujoco_steps_it(poisoned, field):
     scenario = load_scenario(SMALL)  # the realistic plant: the rotors have an actuator state
     poisoned.field = field
-    if not compiled:  # the reference's every physics step: its inputs are finite
-        real = mujoco.mj_step
-
-        def checked(m, d, nstep=1):
-            for x in (d.qpos, d.qvel, d.act, d.ctrl, d.qfrc_applied, d.xfrc_applied):
-                assert np.all(np.abs(x) < MAXVAL), "a non-finite input reached mj_step"
-            real(m, d, nstep)
-
-        monkeypatch.setattr(flight.loop.mujoco, "mj_step", checked)
-    f = fly(scenario, hover_plan(scenario), compiled=compiled)
+    f = fly(scenario, hover_plan(scenario))
     assert f.crash_reason == ("", "nan", "")
     assert f.crash_time[1] == 0.0 and np.isnan(f.crash_time[[0, 2]]).all()
     assert np.isfinite(f.p).all() and np.isfinite(f.v).all()
@@ -96,19 +97,18 @@ def test_a_nan_state_crashes_its_uav_before_mujoco_steps_it(poisoned, monkeypatc
     assert d.warning.number[BAD_WARNINGS].sum() == 0  # MuJoCo never saw the NaN
 
 
-@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "reference"])
-def test_a_runaway_force_crashes_every_uav_before_any_step(compiled):
+def test_a_runaway_force_crashes_every_uav_before_any_step():
     scenario = load_scenario(SMALL)
     dist = dataclasses.replace(scenario.disturbances, wind=(1e308, 0.0, 0.0))
     scenario = dataclasses.replace(scenario, disturbances=dist)
-    f = fly(scenario, hover_plan(scenario), compiled=compiled)
+    f = fly(scenario, hover_plan(scenario))
     assert f.crash_reason == ("nan",) * 3 and np.all(f.crash_time == 0.0)
     assert np.isfinite(f.p).all()
 
 
 def test_the_inputs_are_owned_by_their_uav(poisoned):
     scenario = load_scenario(SMALL)
-    fly(scenario, hover_plan(scenario, seconds=0.2), compiled=False)
+    fly(scenario, hover_plan(scenario, seconds=0.2))
     d = poisoned.made[-1]
     m = d.model
     from mjcf.quadrotor import airframe
@@ -116,19 +116,19 @@ def test_the_inputs_are_owned_by_their_uav(poisoned):
 
     idx = uav_index(m, scenario.names, airframe(scenario.flight.quadrotor))
     inputs = MjInputs(m, d, idx)
-    assert inputs.finite()
+    assert k_finite(inputs.arrays)  # the kernel's check
     for u in range(3):
         for k, x in enumerate(inputs.arrays[:5]):
             mine = np.flatnonzero(inputs.owners[k] == u)
             assert mine.size, (u, k)
             keep = x[mine[0]]
             x[mine[0]] = np.inf
-            assert not inputs.finite()
+            assert not k_finite(inputs.arrays)
             bad, where = inputs.offenders()
             assert bad.tolist() == [u] and len(where) == 1
             x[mine[0]] = keep
     inputs.arrays[1][0] = 2 * MAXVAL  # finite, but a "huge value" to MuJoCo
-    assert not inputs.finite()
+    assert not k_finite(inputs.arrays)
 
 
 def test_fly_a_plan_that_drives_one_uav_non_finite_exits_1(tmp_path, capsys):

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flight.loop import fly
+from flight import loop
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -27,7 +27,7 @@ def test_five_uavs_follow_a_synthetic_simple_plan_within_half_a_metre():
     scenario = bench.simple_scenario()
     plan = bench.synthetic_plan(scenario)  # 1000 s, 7.2 m/s horizontal at most, from rest
     assert plan.t[-1] == 1000.0
-    flight = fly(scenario, plan)
+    flight = loop.fly(scenario, plan, world=bench.simple_world(scenario))
     assert flight.crash_reason == ("",) * 5
     err = flight.tracking_error()
     assert err.max() < 0.5, err.max(axis=1)
@@ -38,10 +38,10 @@ def test_five_uavs_follow_a_synthetic_simple_plan_within_half_a_metre():
 def test_five_uavs_follow_the_planners_simple_plan_within_half_a_metre():
     pytest.importorskip("terrain.world")
     api = pytest.importorskip("planner.api")
-    from harness.inputs import load_scenario
-
-    scenario = load_scenario(ROOT / "scenarios" / "simple.toml")
-    plan = api.plan(scenario)
-    flight = fly(scenario, plan)
+    bench = _bench()
+    scenario = bench.simple_scenario()
+    world = bench.simple_world(scenario)
+    plan = api.plan(scenario, world)
+    flight = loop.fly(scenario, plan, world=world)
     assert flight.crash_reason == ("",) * len(scenario.uav)
     assert flight.tracking_error().max() < 0.5

@@ -14,10 +14,10 @@ import pytest
 from contract.errors import ScenarioError
 from contract.scenario import UAV, Scenario, Target
 from contract.world import WorldBox, Zone
-from mjcf.flat import FlatSurface, flat_surface, with_flat_ground
+from mjcf import scene
+from mjcf.flat import FlatSurface, flat_surface, flat_world
 from mjcf.quadrotor import BUILTINS, airframe, load_spec, quadrotor_path
-from mjcf.scene import build_model, build_spec, hfield_arrays, uav_index
-from terrain.scenario_world import world_of
+from mjcf.scene import hfield_arrays, uav_index
 
 G = 9.81
 M, L, B, D = 0.65, 0.23, 3.13e-5, 7.5e-7  # Bouabdallah's OS4
@@ -32,7 +32,29 @@ def scenario(starts=((10.0, 10.0, 20.0), (30.0, 10.0, 20.0)), *, zones=(), surfa
         zones=zones,
         **kw,
     )
-    return with_flat_ground(s, surface if surface is not None else flat_surface(s.world, 5.0))
+    world = flat_world(s, surface if surface is not None else flat_surface(s.world, 5.0))
+    _GROUND[id(s)] = (s, world)
+    return s
+
+
+_GROUND: dict = {}  # id(scenario) -> (scenario, its flat world), made by scenario()
+
+
+def ground(s):
+    """The flat world ``scenario()`` made for s (else the box flat at 0, every 10 m)."""
+    if id(s) in _GROUND:
+        return _GROUND[id(s)][1]
+    return flat_world(s, flat_surface(s.world, 10.0))
+
+
+def build_model(s, **kw):
+    """``mjcf.scene.build_model`` over s's flat world."""
+    return scene.build_model(s, ground(s), **kw)
+
+
+def build_spec(s, **kw):
+    """``mjcf.scene.build_spec`` over s's flat world."""
+    return scene.build_spec(s, ground(s), **kw)
 
 
 def peaks_surface(box, resolution=5.0):
@@ -138,8 +160,7 @@ def test_custom_path_resolves_against_the_scenario(tmp_path):
     from contract.flight import FlightParams
 
     s = scenario(flight=FlightParams(quadrotor="mine.xml")).replace(base_dir=str(tmp_path))
-    s = with_flat_ground(s, flat_surface(s.world, 5.0))
-    m = build_model(s)
+    m = scene.build_model(s, flat_world(s, flat_surface(s.world, 5.0)))
     assert m.body("u0_frame").id > 0 and m.nu == 8
 
 
@@ -219,10 +240,15 @@ def test_real_terrain_scene_compiles(capfd):
     pytest.importorskip("terrain.world")
     from pathlib import Path
 
-    from harness.inputs import load_scenario
-
+    try:
+        from harness.setup import load_scenario
+    except ImportError:
+        from harness.inputs import load_scenario
+    sw = pytest.importorskip("terrain.scenario_world")
+    build = getattr(sw, "build_scenario_world", None) or sw.world_of
     s = load_scenario(Path(__file__).parents[1] / "scenarios" / "complex.toml")
-    m = build_model(s)
+    world = build(s)
+    m = scene.build_model(s, world)
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, 0)
     for _ in range(20):
@@ -231,7 +257,7 @@ def test_real_terrain_scene_compiles(capfd):
     assert "WARNING" not in out + err
     assert d.ncon == 0  # every start is above the terrain
     # The heightfield is at true heights: a ray down hits the surface grid's height.
-    surface = world_of(s).surface
+    surface = world.surface
     geomid = np.zeros(1, np.int32)
     rng = np.random.default_rng(0)
     for iy, ix in zip(
