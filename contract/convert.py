@@ -94,28 +94,31 @@ def convert(tp: Any, value: Any, key: str, meta: typing.Mapping[str, Any] | None
             raise ScenarioError(f"must be {_type_name(tp)} (got {_fmt(value)})", key=key)
         return value
     if origin is tuple:
-        args = get_args(tp)
-        if not isinstance(value, list | tuple):
-            raise ScenarioError(f"must be {_type_name(tp)} (got {_fmt(value)})", key=key)
-        if len(args) == 2 and args[1] is Ellipsis:
-            out = tuple(convert(args[0], v, f"{key}[{i}]", meta) for i, v in enumerate(value))
-        else:
-            if len(value) != len(args):
-                raise ScenarioError(
-                    f"must be a list of {len(args)} values (got {len(value)})", key=key
-                )
-            out = tuple(
-                convert(a, v, f"{key}[{i}]", meta)
-                for i, (a, v) in enumerate(zip(args, value, strict=False))
-            )
-        if meta.get("ordered") and len(out) == 2 and not out[0] < out[1]:
-            raise ScenarioError(
-                f"must be ordered [low, high] with low < high (got {list(out)})", key=key
-            )
-        return out
+        return _tuple(tp, value, key, meta)
     if dataclasses.is_dataclass(tp):
         return from_table(tp, value, key)
     raise TypeError(f"unsupported type {tp} for {key}")  # pragma: no cover - schema error
+
+
+def _tuple(tp: Any, value: Any, key: str, meta: typing.Mapping[str, Any]) -> tuple:
+    """A TOML list as the tuple type ``tp`` (fixed length, or ``tuple[X, ...]``)."""
+    args = get_args(tp)
+    if not isinstance(value, list | tuple):
+        raise ScenarioError(f"must be {_type_name(tp)} (got {_fmt(value)})", key=key)
+    if len(args) == 2 and args[1] is Ellipsis:
+        out = tuple(convert(args[0], v, f"{key}[{i}]", meta) for i, v in enumerate(value))
+    else:
+        if len(value) != len(args):
+            raise ScenarioError(f"must be a list of {len(args)} values (got {len(value)})", key=key)
+        out = tuple(
+            convert(a, v, f"{key}[{i}]", meta)
+            for i, (a, v) in enumerate(zip(args, value, strict=False))
+        )
+    if meta.get("ordered") and len(out) == 2 and not out[0] < out[1]:
+        raise ScenarioError(
+            f"must be ordered [low, high] with low < high (got {list(out)})", key=key
+        )
+    return out
 
 
 def from_table(cls: type, table: Any, key: str) -> Any:

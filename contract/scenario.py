@@ -10,9 +10,10 @@ rules, the flight's rate ratios, safe UAV names, every length of the geometry at
 ``MAX_LENGTH``, a target apart from the leader's start). The file itself must be a regular file
 of at most ``MAX_SCENARIO_BYTES`` (a FIFO or a device is refused, never read); a UTF-8
 byte-order mark is ignored. The checks that need the terrain built (a start under the
-clearance floor, a target inside a zone) come after it, in ``harness.inputs.load_scenario``,
-which is what users call (``uavform.load_scenario``). The world a scenario flies over is
-``terrain.world_of(scenario)``. Every key is documented in ``docs/scenario.md``, generated
+clearance floor, a target inside a zone) and the quadrotor model's come after it, in the one
+loader ``harness.setup.load_setup``, which returns the checked ``contract.setup.Setup``
+(scenario, world, airframe) the stages take; users call it as ``uavform.load_setup`` or
+``uavform.load_scenario``. Nothing is cached on a ``Scenario``. Every key is documented in ``docs/scenario.md``, generated
 from these dataclasses by ``scripts/scenario_reference.py``.
 """
 

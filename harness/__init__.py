@@ -1,8 +1,10 @@
-"""harness: the evaluation, on top of the pipeline; it may import every stage below it.
+"""harness: what a user sees and runs, on top of the stages; it may import every stage below it.
 
-The complete input checks (``inputs``), the run and its folder (``run``, ``rundir``), scoring
-against bounds recomputed from the saved arrays (``metrics``), the figures (``figures/``), the
-offscreen renders and the video (``render/``), the report (``report``), campaigns
-(``campaign/``), the benchmarks (``bench``), the command line (``cli``: the only place that
-prints) and the pytest plugin and helpers (``pytest_plugin``, ``pytest_helpers``).
+The one loader (``setup``, with the input checks of ``inputs``), the pipeline every command
+picks its stages from (``pipeline``), the run folder (``run_folder``, ``run_files``) and the
+main job (``run``), the figures (``figures/``), the offscreen renders and the video
+(``render/``), the report (``report``), compare, campaigns (``campaign/``), exports, the viewer,
+the benchmarks (``bench``), the command line (``cli``: the only place that prints) and the
+pytest plugin and helpers (``pytest_plugin``, ``pytest_helpers``). The scores themselves are
+the stage before, ``scoring``.
 """

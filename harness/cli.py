@@ -12,8 +12,9 @@ import sys
 import traceback
 from pathlib import Path
 
+from scoring.results import as_scores
+
 from . import cli_compare, cli_export, cli_view
-from .bounds import row_values
 from .cli_guard import (
     OneLineParser,
     check_campaign_folder,
@@ -24,6 +25,7 @@ from .cli_guard import (
     signals_as_interrupts,
 )
 from .progress import StageProgress
+from .run_folder import RunFolder
 
 EXIT_OK, EXIT_BOUND_FAILED, EXIT_ERROR = 0, 1, 2
 
@@ -36,28 +38,42 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bars")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _stage_parsers(sub)
+    _campaign_parser(sub)
+    cli_compare.add_parser(sub)
+    b = sub.add_parser("bench", help="the performance figures, as JSON")
+    b.add_argument("--out", type=Path, help="write the JSON here too")
+    b.add_argument("--quick", action="store_true", help="smaller problem sizes")
+    cli_export.add_parser(sub)
+    cli_view.add_parser(sub)
+    return p
 
+
+def _stage_parsers(sub) -> None:
+    """run, plan, fly and render."""
+    F = RunFolder
     r = sub.add_parser(
         "run", help="plan, fly, score, draw figures, render the video, write the report"
     )
     r.add_argument("scenario", type=Path)
     r.add_argument("--out", type=Path, help="run directory (default: a fresh runs/<name>-<time>)")
-    r.add_argument("--no-video", action="store_true", help="skip flight.mp4")
+    r.add_argument("--no-video", action="store_true", help=f"skip {F.VIDEO}")
     _video_args(r)
     _planner_arg(r)
 
-    pl = sub.add_parser("plan", help="plan only: scenario.json, terrain.npz, plan.npz")
+    pl = sub.add_parser("plan", help=f"plan only: {', '.join([*F.WORLD_FILES, *F.PLAN_FILES])}")
     pl.add_argument("scenario", type=Path)
     pl.add_argument("--out", type=Path)
     _planner_arg(pl)
 
-    f = sub.add_parser("fly", help="fly a saved plan in MuJoCo: flight.npz, metrics.json")
+    f = sub.add_parser("fly", help=f"fly a saved plan in MuJoCo: {', '.join(F.FLIGHT_FILES)}")
     f.add_argument("scenario", type=Path)
     f.add_argument(
         "--plan",
         type=Path,
         required=True,
-        help="a plan.npz, a CSV (t,x,y,z[,vx,vy,vz,ax,ay,az] with a uav column) or a folder of <uav>.csv",
+        help=f"a {F.PLAN}, a CSV (t,x,y,z[,vx,vy,vz,ax,ay,az] with a uav column) or a folder "
+        "of <uav>.csv",
     )
     f.add_argument("--out", type=Path, help="default: the plan's folder")
 
@@ -66,6 +82,8 @@ def _parser() -> argparse.ArgumentParser:
     rd.add_argument("--no-video", action="store_true")
     _video_args(rd)
 
+
+def _campaign_parser(sub) -> None:
     c = sub.add_parser("campaign", help="many perturbed runs: runs.csv, summary.json, figures")
     c.add_argument("scenario", type=Path)
     c.add_argument("--runs", type=int, required=True)
@@ -80,15 +98,6 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument(
         "--resume", action="store_true", help="keep the finished rows of --out, run the rest"
     )
-
-    cli_compare.add_parser(sub)
-
-    b = sub.add_parser("bench", help="the performance figures, as JSON")
-    b.add_argument("--out", type=Path, help="write the JSON here too")
-    b.add_argument("--quick", action="store_true", help="smaller problem sizes")
-    cli_export.add_parser(sub)
-    cli_view.add_parser(sub)
-    return p
 
 
 def _planner_arg(p: argparse.ArgumentParser) -> None:
@@ -107,7 +116,7 @@ def _video_args(p: argparse.ArgumentParser) -> None:
 
 
 def _video_options(args):
-    from .run import VideoOptions
+    from .pipeline import VideoOptions
 
     width = height = None
     if args.video_size:
@@ -127,13 +136,14 @@ def _video_options(args):
 
 
 def _cmd_run(args, bars) -> int:
-    from .run import as_scenario, run
+    from .pipeline import prepare
+    from .run import run
 
     options = _video_options(args)
-    scenario = as_scenario(args.scenario)
-    check_video(options, scenario, args)
+    setup = prepare(args.scenario, args.planner)
+    check_video(options, setup.scenario, args)
     result = run(
-        scenario,
+        setup,
         args.out,
         video=not args.no_video,
         video_options=options,
@@ -145,80 +155,79 @@ def _cmd_run(args, bars) -> int:
 
 
 def _cmd_plan(args, bars) -> int:
-    from .run import PLAN_FILES, WORLD_FILES, as_scenario, plan_stage, planned_scenario, write_world
-    from .rundir import claim_dir, fresh_run_dir
+    from . import pipeline
 
-    scenario = planned_scenario(as_scenario(args.scenario), args.planner)
-    out = (
-        fresh_run_dir(scenario.name)
+    setup = pipeline.prepare(args.scenario, args.planner)
+    folder = (
+        RunFolder.fresh(setup.scenario.name)
         if args.out is None
-        else claim_dir(args.out, (*WORLD_FILES, *PLAN_FILES), must_be_empty=False)
+        else RunFolder.claim(args.out, (*RunFolder.WORLD_FILES, *RunFolder.PLAN_FILES), whole=False)
     )
-    write_world(scenario, out)
-    result = plan_stage(scenario, out, bars, args.planner)
+    pipeline.world(setup, folder)
+    result = pipeline.plan(setup, folder, bars, args.planner)
     bars.close()
     print(
         f"plan: {len(result.names)} UAVs, {result.t[-1]:.1f} s mission, leader reached: {result.reached}"
     )
-    print(f"wrote {out}")
+    print(f"wrote {folder.path}")
     return EXIT_OK if result.reached else EXIT_BOUND_FAILED
 
 
 def _cmd_fly(args, bars) -> int:
     from contract.digest import check_plan_matches
 
+    from . import pipeline
     from .plan_files import load_plan
-    from .run import FLIGHT_FILES, PLAN_FILES, WORLD_FILES, as_scenario, fly_stage, write_world
-    from .run_files import check_folder_scenario, check_plan_fits
-    from .rundir import claim_dir
+    from .run_files import check_plan_fits
 
-    scenario = as_scenario(args.scenario)
-    plan = load_plan(args.plan, scenario)
-    check_plan_matches(getattr(plan, "digest", None), scenario, args.plan)
-    check_plan_fits(plan, scenario, args.plan)
+    setup = pipeline.prepare(args.scenario)
+    plan = load_plan(args.plan, setup.scenario)
+    check_plan_matches(getattr(plan, "digest", None), setup.scenario, args.plan)
+    check_plan_fits(plan, setup.scenario, args.plan)
     out = args.out or args.plan.parent
     # A CSV plan is written beside the flight as plan.npz, so the folder is a whole run.
     same = args.plan.suffix == ".npz" and out.resolve() == args.plan.parent.resolve()
-    extra = () if same else (*WORLD_FILES, *PLAN_FILES)
-    check_folder_scenario(out, scenario)
-    out = claim_dir(out, (*FLIGHT_FILES, *extra), must_be_empty=False)
+    extra = () if same else (*RunFolder.WORLD_FILES, *RunFolder.PLAN_FILES)
+    RunFolder(out).check_holds(setup.scenario)
+    folder = RunFolder.claim(out, (*RunFolder.FLIGHT_FILES, *extra), whole=False)
     if not same:
-        write_world(scenario, out)
-        plan.save(out / "plan.npz")
-    elif not (out / "scenario.json").exists():
-        write_world(scenario, out)
-    _, metrics = fly_stage(scenario, plan, out, bars)
+        pipeline.world(setup, folder)
+        folder.write_plan(plan)
+    elif not folder.has(folder.SCENARIO):
+        pipeline.world(setup, folder)
+    flight = pipeline.fly(setup, plan, folder, bars)
+    metrics = pipeline.score(setup, plan, flight, folder)
     bars.close()
-    return _print_bounds(out, metrics)
+    return _print_bounds(folder.path, metrics)
 
 
 def _cmd_render(args, bars) -> int:
-    from .run import outputs_stage
-    from .run_files import load_checked_run
+    from . import pipeline
 
     options = _video_options(args)
-    result = load_checked_run(args.dir)
-    check_video(options, result.scenario, args)
-    outputs_stage(
-        result.scenario,
-        result.plan,
-        result.flight,
-        result.metrics,
-        result.out,
+    files = RunFolder(args.dir).read(airframe=True)
+    check_video(options, files.scenario, args)
+    pipeline.outputs(
+        files.setup,
+        files.plan,
+        files.flight,
+        files.metrics,
+        RunFolder(files.folder),
         video=not args.no_video,
         video_options=options,
         progress=bars,
     )
     bars.close()
-    print(f"wrote figures and report in {result.out}")
+    print(f"wrote figures and report in {files.folder}")
     return EXIT_OK
 
 
 def _cmd_campaign(args, bars) -> int:
     from .campaign.runner import run_campaign
-    from .run import as_scenario
+    from .pipeline import prepare
 
-    scenario = as_scenario(args.scenario)
+    setup = prepare(args.scenario)
+    scenario = setup.scenario
     if args.runs < 1:
         raise _InputError("--runs: must be at least 1")
     if args.runs > scenario.caps.runs:
@@ -233,7 +242,7 @@ def _cmd_campaign(args, bars) -> int:
     if args.resume and args.out is not None:
         check_campaign_folder(args.out)
     summary = run_campaign(
-        scenario,
+        setup,
         runs=args.runs,
         backend=args.backend,
         out=args.out,
@@ -274,12 +283,12 @@ def _cmd_bench(args, bars) -> int:
 def _print_bounds(out: Path, metrics: dict) -> int:
     """Print the bounds table and where the run is; the exit code its bounds give."""
     print(f"{'bound':<30} {'value':>12} {'limit':>10}  result")
-    for row in metrics["bounds"]:
-        value, limit = row_values(row)
-        verdict = "pass" if row["pass"] else "FAIL" + (f": {row['why']}" if "why" in row else "")
-        print(f"{row['name']:<30} {value:>12} {limit:>10}  {verdict}")
+    scores = as_scores(metrics)
+    for row in scores.bounds:
+        value, limit = row.shown()
+        print(f"{row.name:<30} {value:>12} {limit:>10}  {row.verdict}")
     print(f"wrote {out}")
-    return EXIT_OK if all(r["pass"] for r in metrics["bounds"]) else EXIT_BOUND_FAILED
+    return EXIT_OK if scores.passed else EXIT_BOUND_FAILED
 
 
 class _InputError(Exception):
@@ -335,7 +344,7 @@ def main(argv: list[str] | None = None) -> int:
 def _known_errors() -> tuple[type[BaseException], ...]:
     from contract.errors import ScenarioError
 
-    from .rundir import RunDirError
+    from .run_folder import RunDirError
 
     known: list[type[BaseException]] = [ScenarioError, RunDirError, _InputError]
     try:

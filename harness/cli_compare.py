@@ -34,20 +34,20 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def run(args, bars) -> int:
-    from .compare import Variant, compare, parse_set
-    from .run import as_scenario
-    from .rundir import claim_dir
+    from .compare import TABLE_FILES, Variant, compare, parse_set
+    from .pipeline import prepare
+    from .run_folder import RunFolder
 
     if args.runs < 1:
         raise ValueError("--runs: must be at least 1")
-    scenarios = [as_scenario(p) for p in args.scenario]
+    setups = [prepare(p) for p in args.scenario]
     variants = [Variant(planner=name) for name in args.planner]
     variants += [Variant(overrides=parse_set(text)) for text in args.set]
     if not variants:
         variants = [Variant()]
-    out = claim_dir(args.out, ("compare.csv", "compare.md", "compare.png"), must_be_empty=True)
-    cells = compare(scenarios, variants, out, runs=args.runs, progress=bars)
+    out = RunFolder.claim(args.out, TABLE_FILES, whole=True).path
+    cells = compare(setups, variants, out, runs=args.runs, progress=bars)
     bars.close()
-    print((out / "compare.md").read_text(), end="")
+    print((out / TABLE_FILES[1]).read_text(), end="")
     print(f"wrote {out}")
     return EXIT_OK if all(c.passed for c in cells) else EXIT_BOUND_FAILED

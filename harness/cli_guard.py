@@ -39,8 +39,6 @@ __all__ = [
 SIGNALS = tuple(
     s for s in (getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s is not None
 )
-RUN_FILES = ("plan.npz", "flight.npz", "metrics.json", "report.md", "terrain.npz")
-CAMPAIGN_FILES = ("runs.csv", "summary.json")
 
 
 def one_line(text: str) -> str:
@@ -158,30 +156,33 @@ def check_campaign_folder(out: Path) -> None:
         return
     if not out.is_dir():
         raise ScenarioError("is not a folder; --resume refused", file=str(out), key="--out")
+    from .campaign.runner import FILES as CAMPAIGN_FILES
+    from .run_folder import RunFolder
+
     names = {p.name for p in out.iterdir() if not p.name.startswith(".")}
-    run = sorted(names & set(RUN_FILES))
+    run = sorted(names & {*RunFolder.RUN_FILES, RunFolder.REPORT} - {RunFolder.SCENARIO})
     if run:
         raise ScenarioError(
             f"holds a uavform run ({run[0]}), not a campaign; --resume refused",
             file=str(out),
             key="--out",
         )
-    if names and not names & {*CAMPAIGN_FILES, "scenario.json"}:
+    if names and not names & set(CAMPAIGN_FILES):
         raise ScenarioError(
             "is not a campaign folder (no runs.csv); --resume refused", file=str(out), key="--out"
         )
-    if "scenario.json" in names:
+    if RunFolder.SCENARIO in names:
         import json
 
         from contract.scenario import MAX_SCENARIO_BYTES, read_regular_file
 
-        path = out / "scenario.json"
+        path = out / RunFolder.SCENARIO
         raw = read_regular_file(path, max_bytes=MAX_SCENARIO_BYTES, file=str(path))
         try:
             json.loads(raw.decode("utf-8"))
         except (UnicodeDecodeError, ValueError, RecursionError):
             raise ScenarioError(
-                "not valid JSON: not a campaign's scenario.json; --resume refused", file=str(path)
+                f"not valid JSON: not a campaign's {path.name}; --resume refused", file=str(path)
             ) from None
 
 

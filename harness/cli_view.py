@@ -36,7 +36,7 @@ def run(args, bars) -> int:
 
     from contract.errors import ScenarioError
 
-    from .export.source import read_run
+    from .run_folder import RunFolder
 
     if args.frames is not None and args.frames < 1:
         raise ScenarioError(f"must be at least 1 (got {args.frames})", key="--frames")
@@ -44,7 +44,7 @@ def run(args, bars) -> int:
         raise ScenarioError(f"must be positive (got {args.speed:g})", key="--speed")
     if args.screenshot is not None and args.screenshot.suffix.lower() != ".png":
         raise ScenarioError(f"{str(args.screenshot)!r}: must be a .png file", key="--screenshot")
-    run_files = read_run(args.dir)
+    run_files = RunFolder(args.dir).read(metrics=False, airframe=True)
     t_end = float(run_files.flight.t[-1])
     if not 0.0 <= args.at <= t_end:
         raise ScenarioError(f"{args.at:g} s is outside the flight (0 to {t_end:.1f} s)", key="--at")

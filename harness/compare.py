@@ -9,7 +9,7 @@ A variant is a planner (``--planner NAME``: a built-in, an entry point, ``module
 and a set of scenario overrides (``--set KEY=VALUE``, e.g.
 ``planner.remedies.guide_path=false``; values are TOML). With ``runs`` > 1 each cell is flown
 ``runs`` times under the scenario's ``[campaign]`` perturbations (the campaign's run scenarios,
-``harness.campaign.runner.run_scenario``, planned once) and each number is reported as its
+``harness.campaign.runner.run_setup``, planned once) and each number is reported as its
 median with its 10 % and 90 % quantiles, so that a difference is not one seed's luck.
 """
 
@@ -29,9 +29,14 @@ import numpy as np
 
 from contract.atomic import save_json, save_text
 from contract.errors import ScenarioError
-from contract.scenario import Scenario, scenario_to_dict
+from contract.scenario import scenario_to_dict
+from contract.setup import Setup
+from scoring.results import as_scores
 
-# The columns after scenario, variant: each a metric of harness.metrics (missing ones blank).
+from .run_folder import RunFolder
+
+TABLE_FILES = ("compare.csv", "compare.md", "compare.png")  # in the compare's folder
+# The columns after scenario, variant: each a metrics.json key of scoring (missing ones blank).
 METRIC_COLUMNS = (
     "leader_reached",
     "formation_error_max",
@@ -84,12 +89,15 @@ def parse_set(text: str) -> tuple[tuple[str, Any], ...]:
     return tuple(out)
 
 
-def overridden(scenario: Scenario, overrides) -> Scenario:
-    """The scenario with dotted keys set (validated again, as a file would be)."""
+def overridden(setup: Setup, overrides) -> Setup:
+    """The setup with dotted keys set, checked again as a file would be (its world rebuilt)."""
     if not overrides:
-        return scenario
-    from harness.inputs import scenario_from_dict
+        return setup
+    from contract.scenario import parse_scenario
 
+    from .setup import load_setup
+
+    scenario = setup.scenario
     data = scenario_to_dict(scenario)
     for key, value in overrides:
         *path, last = key.split(".")
@@ -102,7 +110,8 @@ def overridden(scenario: Scenario, overrides) -> Scenario:
                 raise ScenarioError("is not a table", key=f"--set {key}")
         node[last] = value
     try:
-        return scenario_from_dict(data, base_dir=scenario.base_dir, source=scenario.source)
+        parsed = parse_scenario(data, base_dir=scenario.base_dir, source=scenario.source)
+        return load_setup(parsed)
     except ScenarioError as err:
         raise ScenarioError(f"--set: {err}") from None
 
@@ -120,37 +129,41 @@ class Cell:
 
 
 def compare(
-    scenarios: list[Scenario],
+    setups: list[Setup],
     variants: list[Variant],
     out: Path,
     *,
     runs: int = 1,
     progress: Callable[[str, float], None] | None = None,
 ) -> list[Cell]:
-    """Plan, fly and score every scenario under every variant; write the table and figure."""
-    from planner.api import PlanningError
-
-    from .run import fly_stage, plan_stage, planned_scenario, write_world
-
-    cells = []
-    for scenario in scenarios:
-        for variant in variants:
-            s = planned_scenario(overridden(scenario, variant.overrides), variant.planner)
-            folder = out / "cells" / f"{scenario.name}--{_slug(variant.label)}"
-            folder.mkdir(parents=True, exist_ok=True)
-            write_world(s, folder)
-            stage = None if progress is None else f"{scenario.name} {variant.label}"
-            t0 = time.perf_counter()
-            try:
-                plan = plan_stage(s, folder, _named(progress, stage, "plan"), variant.planner)
-            except PlanningError as err:
-                cells.append(Cell(scenario.name, variant.label, f"planning failed: {err}"))
-                continue
-            plan_s = time.perf_counter() - t0
-            metrics = _fly_runs(s, plan, folder, runs, fly_stage)
-            cells.append(_cell(scenario.name, variant.label, plan_s, metrics))
+    """Plan, fly and score every scenario's setup under every variant; write the table and
+    figure."""
+    cells = [
+        _run_cell(setup, variant, out, runs, progress) for setup in setups for variant in variants
+    ]
     write_table(cells, out)
     return cells
+
+
+def _run_cell(setup: Setup, variant: Variant, out: Path, runs: int, progress) -> Cell:
+    """One cell, as ``uavform run --no-video`` would, in ``out/cells/<scenario>--<variant>``."""
+    from planner.api import PlanningError
+
+    from . import pipeline
+
+    name = setup.scenario.name
+    cell = pipeline.prepare(overridden(setup, variant.overrides), variant.planner)
+    folder = RunFolder(out / "cells" / f"{name}--{_slug(variant.label)}")
+    folder.path.mkdir(parents=True, exist_ok=True)
+    pipeline.world(cell, folder)
+    stage = None if progress is None else f"{name} {variant.label}"
+    t0 = time.perf_counter()
+    try:
+        plan = pipeline.plan(cell, folder, _named(progress, stage, "plan"), variant.planner)
+    except PlanningError as err:
+        return Cell(name, variant.label, f"planning failed: {err}")
+    plan_s = time.perf_counter() - t0
+    return _cell(name, variant.label, plan_s, _fly_runs(cell, plan, folder, runs))
 
 
 def _named(progress, stage, part):
@@ -161,12 +174,14 @@ def _slug(text: str) -> str:
     return "".join(c if c.isalnum() or c in "-_=." else "_" for c in text)
 
 
-def _fly_runs(s: Scenario, plan, folder: Path, runs: int, fly_stage) -> list[dict]:
-    if runs <= 1:
-        return [fly_stage(s, plan, folder)[1]]
-    from .campaign.runner import fly_and_score, run_scenario
+def _fly_runs(setup: Setup, plan, folder: RunFolder, runs: int) -> list[dict]:
+    from . import pipeline
 
-    out = [fly_and_score(run_scenario(s, i), plan) for i in range(runs)]
+    if runs <= 1:
+        return [pipeline.score(setup, plan, pipeline.fly(setup, plan, folder), folder)]
+    from .campaign.runner import fly_and_score, run_setup
+
+    out = [fly_and_score(run_setup(setup, i), plan) for i in range(runs)]
     save_json(folder / "runs.json", [{k: m.get(k) for k in METRIC_COLUMNS} for m in out])
     return out
 
@@ -186,7 +201,7 @@ def _cell(name: str, label: str, plan_s: float, metrics: list[dict]) -> Cell:
                 if len(arr) == 1
                 else tuple(float(x) for x in np.nanquantile(arr, [0.1, 0.5, 0.9]))
             )
-    passed = all(all(r["pass"] for r in m["bounds"]) for m in metrics)
+    passed = all(as_scores(m).passed for m in metrics)
     return Cell(name, label, "ok" if passed else "bound failed", plan_s, values, passed)
 
 
@@ -213,13 +228,13 @@ def write_table(cells: list[Cell], out: Path) -> None:
         writer.writerow([c.scenario, c.variant, c.status, f"{c.plan_s:.2f}"] + [
             _csv(c.values.get(k)) for k in columns
         ])  # fmt: skip
-    save_text(out / "compare.csv", buf.getvalue())
+    save_text(out / TABLE_FILES[0], buf.getvalue())
     lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     for c in cells:
         row = [c.scenario, c.variant, c.status, f"{c.plan_s:.1f}"]
         lines.append("| " + " | ".join(row + [_fmt(c.values.get(k)) for k in columns]) + " |")
-    save_text(out / "compare.md", "\n".join(lines) + "\n")
-    draw_compare(cells, out / "compare.png")
+    save_text(out / TABLE_FILES[1], "\n".join(lines) + "\n")
+    draw_compare(cells, out / TABLE_FILES[2])
 
 
 def _csv(v: Any) -> str:

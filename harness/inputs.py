@@ -1,15 +1,11 @@
-"""Every input of a run checked up front, before any planning step: the scenario loader users call.
+"""The checks of a scenario's inputs that ``harness.setup.load_setup`` (the one loader) runs.
 
-``load_scenario(path)`` (``uavform.load_scenario``) reads a scenario file and checks it whole,
-in one pass, cheapest first: its keys (``contract.scenario.read_scenario``: types, ranges, the
-flight's rate ratios, cross-key rules), the cost estimate against ``[caps]``
-(``contract.caps``), the files it names (a DEM's ``.npy`` header: real numbers, 2-D, at most
-``[caps] terrain_cells``; a quadrotor MJCF: a regular file), the formation (slots apart by the
-separation, inside the box's reach), then the checks that need the terrain built
-(``terrain.world_of``): every start and the target inside the ``[world]`` box, at least
-``clearance`` above the terrain and outside every zone. ``scenario_from_dict`` does the same for
-a scenario given as a dict shaped like the TOML file. Both raise ``ScenarioError`` (one line:
-``FILE: KEY: problem``).
+``check_files``: the files it names, unread (a DEM's ``.npy`` header: real numbers, 2-D, at
+most ``[caps] terrain_cells``; a quadrotor MJCF: a regular file of a sane size);
+``check_formation``: the slots apart by the separation, inside the box's reach;
+``check_points``: on the built world, every start and the target inside the ``[world]`` box, at
+least ``clearance`` above the terrain, outside every zone and the repulsion band. Each raises
+``ScenarioError`` naming its key.
 """
 
 from __future__ import annotations
@@ -20,47 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-from contract.caps import check_costs
 from contract.errors import ScenarioError
-from contract.scenario import Scenario, parse_scenario, read_scenario
+from contract.scenario import Scenario
 from contract.slots import slot_offsets as formation_slots
-from mjcf.checks import check_model
-from terrain.scenario_world import world_of
 
-from .rigid import check_excuse_radii
-
-__all__ = ["check_files", "check_formation", "check_points", "load_scenario", "scenario_from_dict"]
+__all__ = ["check_files", "check_formation", "check_points"]
 
 MAX_MODEL_BYTES = 16 * 1024 * 1024  # an MJCF quadrotor larger than this is not a quadrotor
-
-
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file (TOML, or a run's ``scenario.json``)."""
-    scenario = read_scenario(path)
-    try:
-        check_scenario(scenario)
-    except ScenarioError as err:
-        raise err.with_file(str(path)) from None
-    return scenario
-
-
-def scenario_from_dict(
-    data: dict, *, base_dir: str = ".", source: str = "<memory>", default_name: str = "scenario"
-) -> Scenario:
-    """Validate a parsed scenario (a dict shaped like the TOML file)."""
-    scenario = parse_scenario(data, base_dir=base_dir, source=source, default_name=default_name)
-    check_scenario(scenario)
-    return scenario
-
-
-def check_scenario(s: Scenario) -> None:
-    """The checks after the keys', cheapest first; nothing is built before the caps pass."""
-    check_costs(s)
-    check_files(s)
-    check_model(s)  # the quadrotor can be flown as written (mjcf.checks)
-    check_formation(s)
-    check_excuse_radii(s)
-    check_points(s)
 
 
 def _refuse_special(path: Path, key: str) -> os.stat_result | None:
@@ -193,15 +155,9 @@ def check_formation(s: Scenario) -> None:
         )
 
 
-def check_points(s: Scenario) -> None:
-    """Every start and the target: inside the box, above terrain + clearance, outside the zones."""
-    try:
-        with np.errstate(all="ignore"):
-            world = world_of(s)
-    except ScenarioError:
-        raise  # already one line naming its key (a raster's own refusal)
-    except ValueError as err:  # e.g. a surface that is not finite
-        raise ScenarioError(f"the terrain cannot be built: {err}", key="[terrain]") from None
+def check_points(s: Scenario, world) -> None:
+    """Every start and the target: inside the box, above terrain + clearance, outside the zones
+    (``world``: the scenario's ``terrain.world.World``)."""
     lo, hi = np.array(s.world.lo), np.array(s.world.hi)
     points = [(f"[[uav]] #{i + 1} start", np.array(u.start)) for i, u in enumerate(s.uav)]
     points.append(("[target] position", np.array(s.target.position)))

@@ -48,15 +48,17 @@ _KEY = "--plan"
 def load_plan(path: str | Path, scenario):
     """The plan at ``path`` (``plan.npz``, a CSV file or a folder of per-UAV CSVs) for
     ``scenario``; raises ``ScenarioError`` naming the file and ``--plan``."""
+    from flight.reference import check_plan
     from planner.api import Plan
 
     from .run_files import load_npz
+    from .run_folder import RunFolder
 
     path = Path(path)
     if path.is_dir() or path.suffix.lower() == ".csv":
         return load_csv_plan(path, scenario)
     try:
-        plan = load_npz(path, Plan, "plan.npz")
+        plan = load_npz(path, Plan, RunFolder.PLAN, check_plan)
     except ScenarioError as err:
         raise ScenarioError(err.problem, file=str(path), key=_KEY) from None
     if tuple(plan.names) != scenario.names:
@@ -258,9 +260,9 @@ def _check_against(path: Path, scenario, p: np.ndarray) -> None:
 
 def rigid_slots(scenario, p_lead: np.ndarray, v_lead: np.ndarray) -> np.ndarray:
     """(U, N, 3) m: the mission target for the leader; for wingman i the rigid Eq. 8 slot the
-    harness judges against (``harness.rigid``), from the leader's positions and velocities."""
-    from .rigid import frame_directions, frame_rotations, offsets_of
-    from .rigid import rigid_slots as slots_along
+    harness judges against (``scoring.rigid``), from the leader's positions and velocities."""
+    from scoring.rigid import frame_directions, frame_rotations, offsets_of
+    from scoring.rigid import rigid_slots as slots_along
 
     n = p_lead.shape[0]
     goal = np.asarray(scenario.target.position, float)

@@ -1,11 +1,10 @@
-"""The files of a run folder checked to belong together, before ``fly`` or ``render`` use them.
+"""The files of a run folder checked one by one and against each other (``RunFolder.read``).
 
-A run folder holds one scenario's files: ``scenario.json``, the ``plan.npz`` planned for it (its
-recorded digest, ``contract.digest``), the ``flight.npz`` flown from that plan (the same UAVs,
-over the plan's time span) and ``metrics.json``. ``check_folder_scenario`` refuses to add a
-flight to a folder whose ``scenario.json`` is another scenario's; ``load_checked_run`` reads a
-finished run for ``uavform render`` and refuses files that do not belong together. Every
-refusal is a ``ScenarioError`` naming the file and what differs.
+Every refusal is a ``ScenarioError`` naming the file and what is wrong: a file that is missing,
+not regular or too large, not of its kind (an ``.npz`` that is not a zip archive, holds Python
+objects or lacks arrays; a ``metrics.json`` without its bounds list), a ``scenario.json`` that is
+another scenario's than the one being added, a plan whose digest names another scenario, or a
+flight with other UAVs or another time span than its plan.
 """
 
 from __future__ import annotations
@@ -15,6 +14,7 @@ import os
 import stat
 from pathlib import Path
 from typing import Any
+from zipfile import BadZipFile
 
 import numpy as np
 
@@ -23,9 +23,14 @@ from contract.errors import ScenarioError
 from contract.scenario import MAX_SCENARIO_BYTES, read_regular_file, scenario_to_dict
 from flight.reference import check_plan
 
-from .inputs import load_scenario
-
-__all__ = ["check_folder_scenario", "check_plan_fits", "load_checked_run", "load_npz"]
+__all__ = [
+    "check_plan_fits",
+    "check_same_scenario",
+    "load_flight",
+    "load_metrics",
+    "load_npz",
+    "load_run_plan",
+]
 
 MAX_RUN_FILE_BYTES = 4 * 1024**3  # a plan or flight file larger than this is refused unread
 
@@ -34,20 +39,17 @@ def _tables(data: dict) -> dict:
     return json.loads(json.dumps(data))  # tuples as lists, as in the JSON file
 
 
-def check_folder_scenario(out: Path, scenario: Any) -> None:
-    """Refuse adding files to ``out`` when its ``scenario.json`` is another scenario's."""
-    path = out / "scenario.json"
-    if not path.exists():
-        return
+def check_same_scenario(path: Path, scenario: Any) -> None:
+    """Refuse when the ``scenario.json`` at ``path`` is another scenario's than ``scenario``."""
     file = str(path)
     raw = read_regular_file(path, max_bytes=MAX_SCENARIO_BYTES, file=file)
     try:
         theirs = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, ValueError, RecursionError):
-        raise ScenarioError("not valid JSON: not a run folder's scenario.json", file=file) from None
+        raise ScenarioError(f"not valid JSON: not a run folder's {path.name}", file=file) from None
     ours = _tables(scenario_to_dict(scenario))
     if not isinstance(theirs, dict):
-        raise ScenarioError("not a run folder's scenario.json", file=file)
+        raise ScenarioError(f"not a run folder's {path.name}", file=file)
     differ = [name for name in ours if theirs.get(name) != ours[name]]
     if differ:
         shown = ", ".join(differ[:4]) + (" ..." if len(differ) > 4 else "")
@@ -59,8 +61,9 @@ def check_folder_scenario(out: Path, scenario: Any) -> None:
         )
 
 
-def load_npz(path: Path, cls: Any, what: str) -> Any:
-    """``cls.load(path)`` with every failure as one line naming the file."""
+def load_npz(path: Path, cls: Any, what: str, check: Any = None) -> Any:
+    """``cls.load(path)``, then ``check`` of it (a plan's: ``flight.reference.check_plan``: t
+    increasing, p, v, a (U, N, 3) and finite), every failure as one line naming the file."""
     file = str(path)
     read_regular_file_stat(path, file)
     try:
@@ -72,10 +75,10 @@ def load_npz(path: Path, cls: Any, what: str) -> Any:
         raise ScenarioError(f"not a {what} (not a NumPy .npz archive)", file=file)
     try:
         loaded = cls.load(path)
-        if what == "plan.npz":
-            check_plan(loaded)  # t increasing, p, v, a (U, N, 3) and finite
+        if check is not None:
+            check(loaded)  # t increasing, p, v, a (U, N, 3) and finite
         return loaded
-    except (ValueError, KeyError, OSError, EOFError, TypeError, IndexError) as err:
+    except (ValueError, KeyError, OSError, EOFError, TypeError, IndexError, BadZipFile) as err:
         problem = " ".join(str(err).split()) or type(err).__name__
         if "pickle" in problem:
             problem = "it holds Python objects, which uavform never loads"
@@ -110,29 +113,28 @@ def read_regular_file_stat(path: Path, file: str) -> None:
         raise ScenarioError(f"is {st.st_size} bytes, larger than a run's file may be", file=file)
 
 
-def load_checked_run(out: str | Path):
-    """A finished run (``harness.run.RunResult``) whose files belong together."""
-    from flight.loop import Flight
+def load_run_plan(path: Path, scenario: Any) -> Any:
+    """A run's plan: an ``.npz`` plan whose digest names ``scenario`` and whose UAVs are its."""
     from planner.api import Plan
 
-    from .run import RunResult
+    plan = load_npz(path, Plan, path.name, check_plan)
+    check_plan_matches(getattr(plan, "digest", None), scenario, path, key=None)
+    if tuple(plan.names) != scenario.names:
+        raise ScenarioError(
+            f"the plan's UAVs {list(plan.names)} are not the scenario's {list(scenario.names)}: "
+            "files of different runs",
+            file=str(path),
+        )
+    return plan
 
-    out = Path(out)
-    if not out.is_dir():
-        raise ScenarioError("not a run folder (no such folder)", file=str(out))
-    missing = [
-        f
-        for f in ("scenario.json", "plan.npz", "flight.npz", "metrics.json")
-        if not (out / f).exists()
-    ]
-    if missing:
-        raise ScenarioError(f"not a finished run (missing {', '.join(missing)})", file=str(out))
-    scenario = load_scenario(out / "scenario.json")
-    plan = load_npz(out / "plan.npz", Plan, "plan.npz")
-    check_plan_matches(getattr(plan, "digest", None), scenario, out / "plan.npz", key=None)
-    flight = load_npz(out / "flight.npz", Flight, "flight.npz")
-    file = str(out / "flight.npz")
-    if tuple(flight.names) != tuple(plan.names) or tuple(plan.names) != scenario.names:
+
+def load_flight(path: Path, scenario: Any, plan: Any) -> Any:
+    """A run's flight: the plan's UAVs over the plan's time span (to one log sample)."""
+    from flight.record import Flight
+
+    flight = load_npz(path, Flight, path.name)
+    file = str(path)
+    if tuple(flight.names) != tuple(plan.names):
         raise ScenarioError(
             f"its UAVs {list(flight.names)} are not the plan's {list(plan.names)} and the "
             f"scenario's {list(scenario.names)}: files of different runs",
@@ -150,12 +152,17 @@ def load_checked_run(out: str | Path):
             f"{t_plan[0]:.1f}-{t_plan[-1]:.1f} s: not the flight of this plan",
             file=file,
         )
-    metrics_file = str(out / "metrics.json")
-    raw = read_regular_file(out / "metrics.json", max_bytes=MAX_SCENARIO_BYTES, file=metrics_file)
+    return flight
+
+
+def load_metrics(path: Path) -> dict[str, Any]:
+    """A run's scores as written (a JSON object with its list of bounds)."""
+    file = str(path)
+    raw = read_regular_file(path, max_bytes=MAX_SCENARIO_BYTES, file=file)
     try:
         metrics = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, ValueError, RecursionError):
-        raise ScenarioError("not valid JSON", file=metrics_file) from None
+        raise ScenarioError("not valid JSON", file=file) from None
     if not isinstance(metrics, dict) or not isinstance(metrics.get("bounds"), list):
-        raise ScenarioError("not a run's metrics.json (no bounds list)", file=metrics_file)
-    return RunResult(out=out, scenario=scenario, plan=plan, flight=flight, metrics=metrics)
+        raise ScenarioError(f"not a run's {path.name} (no bounds list)", file=file)
+    return metrics

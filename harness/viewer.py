@@ -84,17 +84,17 @@ def replay(
     screenshot: str | Path | None = None,
     size: tuple[int, int] = (1280, 720),
 ) -> int:
-    """Replay ``run`` (``harness.export.source.RunFiles``) until the window closes or ``frames``
+    """Replay ``run`` (``harness.run_folder.RunFiles``) until the window closes or ``frames``
     frames were shown; returns the number of frames shown. ``screenshot``: a PNG path."""
     import mujoco
     import mujoco.viewer
 
-    from harness.render.scene import uav_qpos_addresses
     from harness.render.track import Track, targets_at
+    from harness.render.uavs import uav_qpos_addresses
     from mjcf.scene import build_model
 
     scenario, plan, flight = run.scenario, run.plan, run.flight
-    model = build_model(scenario)
+    model = build_model(scenario, run.setup.world)
     data = mujoco.MjData(model)
     qadr = uav_qpos_addresses(model, scenario.names)
     bodies = [int(model.jnt_bodyid[j]) for j in _free_joints(model, qadr)]

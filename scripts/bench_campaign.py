@@ -23,11 +23,13 @@ from pathlib import Path
 
 
 def bench_scenario(quick: bool = False):
-    """A 3-UAV mission over flat ground under a 5 m/s wind with gusts: about 60 s flown."""
-    from harness.inputs import scenario_from_dict
+    """A 3-UAV mission over flat ground under a 5 m/s wind with gusts: about 60 s flown (its
+    checked ``contract.setup.Setup``)."""
+    from contract.scenario import parse_scenario
+    from harness.setup import load_setup
 
     reach = 300.0 if quick else 600.0  # m, leader's run east and north
-    return scenario_from_dict(
+    scenario = parse_scenario(
         {
             "name": "bench_campaign",
             "seed": 5,
@@ -43,59 +45,33 @@ def bench_scenario(quick: bool = False):
             "target": {"position": [150.0 + reach, 150.0 + reach, 200.0]},
             "campaign": {"wind_speed": [5.0, 5.0], "gust_sigma": [1.0, 1.0], "timeout": 900.0},
         },
+        base_dir=".",
         source="<bench_campaign>",
+        default_name="scenario",
     )
+    return load_setup(scenario)
 
 
 def measure(quick: bool = False, runs: int | None = None, repeats: int | None = None) -> dict:
     """{"efficiency", "t1_s", "t2_s", ...}: the fastest of ``repeats`` alternated campaigns."""
-    from harness.campaign.runner import plan_key, plan_scenario, run_campaign
+    from harness.campaign.runner import plan_key, plan_scenario
 
-    scenario = bench_scenario(quick)
+    setup = bench_scenario(quick)
     runs = runs or (4 if quick else 8)
     repeats = repeats or (1 if quick else 2)
     t0 = time.perf_counter()
-    plan = plan_scenario(scenario)
+    plan = plan_scenario(setup)
     plan_s = time.perf_counter() - t0
-    key = plan_key(scenario)
+    key = plan_key(setup.scenario)
 
     def cached(s):
-        assert plan_key(s) == key
+        assert plan_key(s.scenario) == key
         return plan
 
-    times: dict[int, list[float]] = {1: [], 2: []}
-    run_s: dict[int, list[float]] = {1: [], 2: []}
-    ok: dict[int, list[int]] = {1: [], 2: []}
-    with tempfile.TemporaryDirectory(prefix="bench_campaign-") as tmp:
-        for n in range(repeats):
-            for workers in (1, 2) if n % 2 == 0 else (2, 1):  # alternated: drift hits both
-                out = Path(tmp) / f"w{workers}-{n}"
-                t0 = time.perf_counter()
-                summary = run_campaign(
-                    scenario, runs=runs, workers=workers, out=out, _plan_fn=cached
-                )
-                times[workers].append(time.perf_counter() - t0)
-                with open(out / "runs.csv", newline="") as fh:
-                    wall = [float(row["wall_s"]) for row in csv.DictReader(fh)]
-                run_s[workers].append(sum(wall) / len(wall))
-                ok[workers].append(summary["ok"])
+    times, run_s, ok = campaigns(setup, cached, runs=runs, repeats=repeats)
     t1, t2 = min(times[1]), min(times[2])
-    from harness.bench import row
-
-    table = [
-        row(
-            f"a campaign of {runs} runs ({len(scenario.uav)} UAVs each), 2 worker processes "
-            "against 1",
-            f"{t2:.1f} s against {t1:.1f} s: parallel efficiency {t1 / (2.0 * t2):.0%}",
-            t2 / t1,
-            dt=scenario.flight.physics_dt,
-            uavs=len(scenario.uav),
-            worlds=runs,
-            aim="efficiency >= 85 %",
-        )
-    ]
     return {
-        "table": table,
+        "table": table(setup.scenario, runs, t1, t2),
         "runs": runs,
         "repeats": repeats,
         "cores": len(os.sched_getaffinity(0))
@@ -112,6 +88,46 @@ def measure(quick: bool = False, runs: int | None = None, repeats: int | None = 
         "run_s_mean_2": run_s[2],
         "ok": ok,
     }
+
+
+def campaigns(setup, plan_fn, *, runs: int, repeats: int) -> tuple[dict, dict, dict]:
+    """The campaign on 1 and 2 workers, alternated ``repeats`` times: per worker count, the
+    wall times, each campaign's mean run time and its count of runs ok."""
+    from harness.campaign.runner import run_campaign
+
+    times: dict[int, list[float]] = {1: [], 2: []}
+    run_s: dict[int, list[float]] = {1: [], 2: []}
+    ok: dict[int, list[int]] = {1: [], 2: []}
+    with tempfile.TemporaryDirectory(prefix="bench_campaign-") as tmp:
+        for n in range(repeats):
+            for workers in (1, 2) if n % 2 == 0 else (2, 1):  # alternated: drift hits both
+                out = Path(tmp) / f"w{workers}-{n}"
+                t0 = time.perf_counter()
+                summary = run_campaign(setup, runs=runs, workers=workers, out=out, _plan_fn=plan_fn)
+                times[workers].append(time.perf_counter() - t0)
+                with open(out / "runs.csv", newline="") as fh:
+                    wall = [float(row["wall_s"]) for row in csv.DictReader(fh)]
+                run_s[workers].append(sum(wall) / len(wall))
+                ok[workers].append(summary["ok"])
+    return times, run_s, ok
+
+
+def table(scenario, runs: int, t1: float, t2: float) -> list[dict]:
+    """The performance table's row."""
+    from harness.bench import row
+
+    return [
+        row(
+            f"a campaign of {runs} runs ({len(scenario.uav)} UAVs each), 2 worker processes "
+            "against 1",
+            f"{t2:.1f} s against {t1:.1f} s: parallel efficiency {t1 / (2.0 * t2):.0%}",
+            t2 / t1,
+            dt=scenario.flight.physics_dt,
+            uavs=len(scenario.uav),
+            worlds=runs,
+            aim="efficiency >= 85 %",
+        )
+    ]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -49,7 +49,7 @@ def straight_formation(scenario, duration: float = 1000.0, dt: float = 0.1) -> d
     return {"t": t, "p": p, "v": np.gradient(p, t, axis=1), "rpy": rpy}
 
 
-def _frames_ms(scenario, flight, variants, *, width, height, n) -> dict[str, float]:
+def _frames_ms(setup, flight, variants, *, width, height, n) -> dict[str, float]:
     """ms a frame of ``SceneRenderer.frame`` for each variant (name -> SceneRenderer keywords),
     all renderers open together and taking turns frame by frame (so that a change of load
     hits them all): the median over n frames, and the median of the process CPU time."""
@@ -62,7 +62,7 @@ def _frames_ms(scenario, flight, variants, *, width, height, n) -> dict[str, flo
     cpu: dict[str, list[float]] = {name: [] for name in variants}
     with ExitStack() as stack:
         renderers = {
-            name: stack.enter_context(SceneRenderer(scenario, width=width, height=height, **kwargs))
+            name: stack.enter_context(SceneRenderer(setup, width=width, height=height, **kwargs))
             for name, kwargs in variants.items()
         }
         for r in renderers.values():
@@ -78,14 +78,14 @@ def _frames_ms(scenario, flight, variants, *, width, height, n) -> dict[str, flo
     return out
 
 
-def _writer_ms(scenario, model, flight, *, width, height, fps, n) -> float:
+def _writer_ms(setup, model, flight, *, width, height, fps, n) -> float:
     import imageio_ffmpeg
     import numpy as np
 
     from harness.render import SceneRenderer
     from harness.render.video import PRESET
 
-    with SceneRenderer(scenario, model, width=width, height=height) as r:
+    with SceneRenderer(setup, model, width=width, height=height) as r:
         frames = [
             r.frame(flight, float(t), planned=flight["p"]).copy()
             for t in np.linspace(flight["t"][0], flight["t"][-1], 8)
@@ -109,7 +109,7 @@ def _writer_ms(scenario, model, flight, *, width, height, fps, n) -> float:
         return 1e3 * (time.perf_counter() - t0) / n
 
 
-def _video_costs(scenario, flight, variants, *, seconds, repeats, **kwargs) -> dict:
+def _video_costs(setup, flight, variants, *, seconds, repeats, **kwargs) -> dict:
     """End to end, ``render_video`` (render and encoder sharing the CPU) of two lengths for
     each variant (name -> render_video keywords), alternated ``repeats`` times, the fastest
     kept: {name: (s of fixed cost: model, renderer, camera track; ms per frame)}."""
@@ -123,7 +123,7 @@ def _video_costs(scenario, flight, variants, *, seconds, repeats, **kwargs) -> d
                 for s in seconds:
                     t0 = time.perf_counter()
                     render_video(
-                        scenario, flight, flight, Path(tmp) / "v.mp4", seconds=s, **extra, **kwargs
+                        setup, flight, flight, Path(tmp) / "v.mp4", seconds=s, **extra, **kwargs
                     )
                     walls[name][s].append(time.perf_counter() - t0)
     frames = [round(s * fps) for s in seconds]
@@ -135,7 +135,7 @@ def _video_costs(scenario, flight, variants, *, seconds, repeats, **kwargs) -> d
     return out
 
 
-def nearest_distance(scenario, flight, *, width: int, height: int, fps: int) -> float:
+def nearest_distance(setup, flight, *, width: int, height: int, fps: int) -> float:
     """m: the nearest follow-camera distance of the default 60 s video of ``flight``, the one
     ``render_video`` decimates the terrain for."""
     import numpy as np
@@ -149,7 +149,7 @@ def nearest_distance(scenario, flight, *, width: int, height: int, fps: int) -> 
     poses = camera_track(
         flight,
         times,
-        scenario,
+        setup,
         smooth_s=SMOOTH_VIDEO_S * (t[-1] - t[0]) / 60.0,
         fovy=scene_fovy(),
         aspect=width / height,
@@ -167,25 +167,39 @@ def measure(
     """ms per frame over the full, the decimated and no terrain, the renderer before this
     issue (full terrain, even-stride paths), the writer's ms per frame, and the video end to
     end against that reference, at the video's default size and rate (or the ones given)."""
-    from harness.bench import row
-    from harness.inputs import load_scenario
-    from harness.render import RenderStyle
-    from harness.render.segments import available_cores
-    from harness.render.style import VIDEO_STYLE
-    from harness.render.terrain import render_model
     from harness.render.video import DEFAULT_FPS, DEFAULT_HEIGHT, DEFAULT_WIDTH
-    from mjcf.scene import build_model
+    from harness.setup import load_setup
 
-    scenario = load_scenario(SCENARIO)
-    flight = straight_formation(scenario)
+    setup = load_setup(SCENARIO)
+    flight = straight_formation(setup.scenario)
     n = 12 if quick else 40
     size = {"width": width or DEFAULT_WIDTH, "height": height or DEFAULT_HEIGHT}
     fps = fps or DEFAULT_FPS
-    out: dict[str, Any] = {**size, "fps": fps, "frames": n, "uavs": len(scenario.uav)}
-    full = build_model(scenario)
-    distance = nearest_distance(scenario, flight, fps=fps, **size)
+    out: dict[str, Any] = {**size, "fps": fps, "frames": n, "uavs": len(setup.scenario.uav)}
+    full, distance = scene_rows(out, setup, flight, fps=fps, size=size)
+    out.update(frame_rows(setup, flight, full, distance, n=n, size=size))
+    out["writer_ms"] = _writer_ms(setup, full, flight, fps=fps, n=4 * n, **size)
+    cores = video_rows(out, setup, flight, full, quick=quick, fps=fps, size=size)
+    out["cpu_count"] = os.cpu_count()
+    out["load_average"] = os.getloadavg()[0]
+    out = {k: round(v, 3) if isinstance(v, float) else v for k, v in out.items()}
+    px = f"{size['width']}x{size['height']}"
+    ctx = {"uavs": out["uavs"], "worlds": 1}
+    out["table"] = frame_table(out, px, ctx) + video_table(out, px, ctx, cores)
+    return out
+
+
+def scene_rows(out: dict[str, Any], setup, flight, *, fps: int, size: dict) -> tuple[Any, float]:
+    """The scene's full model and the video's nearest camera distance; into ``out`` that
+    distance, the full heightfield's size and its decimation for that distance."""
+    from harness.render import RenderStyle
+    from harness.render.terrain import render_model
+    from mjcf.scene import build_model
+
+    full = build_model(setup.scenario, setup.world)
+    distance = nearest_distance(setup, flight, fps=fps, **size)
     _, dec = render_model(
-        scenario, distance=distance, height=size["height"], terrain_px=RenderStyle().terrain_px
+        setup, distance=distance, height=size["height"], terrain_px=RenderStyle().terrain_px
     )
     out["nearest_camera_m"] = distance
     out["hfield"] = [int(full.hfield_nrow[0]), int(full.hfield_ncol[0])] if full.nhfield else None
@@ -193,9 +207,17 @@ def measure(
         out["hfield_decimated"] = list(dec.surface.z.shape)
         out["terrain_stride"], out["terrain_error_m"] = dec.stride, dec.error
         out["terrain_bound_m"] = dec.bound
+    return full, distance
+
+
+def frame_rows(setup, flight, full, distance: float, *, n: int, size: dict) -> dict[str, float]:
+    """ms a frame of each renderer variant (``_frames_ms``)."""
+    from harness.render import RenderStyle
+    from harness.render.style import VIDEO_STYLE
+
     old_style = RenderStyle(sky="skybox", body_min_px=0.0)
-    frames = _frames_ms(
-        scenario,
+    return _frames_ms(
+        setup,
         flight,
         {
             # the renderer before the decimation: the full grid, even-stride paths
@@ -211,8 +233,14 @@ def measure(
         n=n,
         **size,
     )
-    out.update(frames)
-    out["writer_ms"] = _writer_ms(scenario, full, flight, fps=fps, n=4 * n, **size)
+
+
+def video_rows(
+    out: dict[str, Any], setup, flight, full, *, quick: bool, fps: int, size: dict
+) -> int:
+    """The video end to end of each variant (``_video_costs``) into ``out``; the cores."""
+    from harness.render.segments import available_cores
+
     cores = available_cores()
     variants = {
         "reference": {"model": full, "threaded": False, "workers": 1},
@@ -221,7 +249,7 @@ def measure(
         "workers": {"workers": max(2, min(cores, 4))},  # harness.render.segments
     }
     costs = _video_costs(
-        scenario,
+        setup,
         flight,
         variants,
         seconds=(0.5, 2.0) if quick else (1.0, 4.0),
@@ -229,8 +257,8 @@ def measure(
         fps=fps,
         **size,
     )
-    (ref_setup, ref_frame), (setup, per_frame) = costs["reference"], costs["default"]
-    out["video_setup_s"], out["video_ms_per_frame"] = setup, per_frame
+    (ref_setup, ref_frame), (start, per_frame) = costs["reference"], costs["default"]
+    out["video_setup_s"], out["video_ms_per_frame"] = start, per_frame
     out["video_reference_ms_per_frame"] = ref_frame
     out["video_threaded_ms_per_frame"] = costs["threaded"][1]
     out["video_workers"] = variants["workers"]["workers"]
@@ -238,14 +266,16 @@ def measure(
     out["video_workers_s_60s"] = (
         out["video_workers_setup_s"] + out["video_workers_ms_per_frame"] * 60.0 * fps / 1e3
     )
-    out["video_s_60s"] = setup + per_frame * 60.0 * fps / 1e3
+    out["video_s_60s"] = start + per_frame * 60.0 * fps / 1e3
     out["video_reference_s_60s"] = ref_setup + ref_frame * 60.0 * fps / 1e3
-    out["cpu_count"] = os.cpu_count()
-    out["load_average"] = os.getloadavg()[0]
-    out = {k: round(v, 3) if isinstance(v, float) else v for k, v in out.items()}
-    px = f"{size['width']}x{size['height']}"
-    ctx = {"uavs": out["uavs"], "worlds": 1}
-    out["table"] = [
+    return cores
+
+
+def frame_table(out: dict[str, Any], px: str, ctx: dict) -> list[dict]:
+    """The performance table's rows of one frame."""
+    from harness.bench import row
+
+    return [
         row(
             f"one {px} frame, complex scene, terrain decimated against none (llvmpipe)",
             f"{out['frame_ms_terrain']:.1f} ms against {out['frame_ms_no_terrain']:.1f} ms",
@@ -258,6 +288,14 @@ def measure(
             out["frame_ms_terrain_full"] / out["frame_ms_no_terrain"],
             **ctx,
         ),
+    ]
+
+
+def video_table(out: dict[str, Any], px: str, ctx: dict, cores: int) -> list[dict]:
+    """The performance table's rows of the video end to end and of the frame's style."""
+    from harness.bench import row
+
+    return [
         row(
             "the video end to end, this renderer against the one before (full terrain, "
             "even-stride paths; the same encoder)",
@@ -275,6 +313,25 @@ def measure(
             out["video_threaded_ms_per_frame"] / out["video_ms_per_frame"],
             **ctx,
         ),
+        *style_table(out, px, ctx),
+        row(
+            f"the video end to end, {out['video_workers']} worker processes against one "
+            f"({cores} cores; harness.render.segments)",
+            f"{out['video_workers_ms_per_frame']:.1f} ms a frame + "
+            f"{out['video_workers_setup_s']:.1f} s to start against "
+            f"{out['video_ms_per_frame']:.1f} ms + {out['video_setup_s']:.1f} s; a 60 s video in "
+            f"{out['video_workers_s_60s']:.0f} s against {out['video_s_60s']:.0f} s",
+            out["video_workers_s_60s"] / out["video_s_60s"],
+            **ctx,
+        ),
+    ]
+
+
+def style_table(out: dict[str, Any], px: str, ctx: dict) -> list[dict]:
+    """The performance table's rows of the frame's sky and terrain styles."""
+    from harness.bench import row
+
+    return [
         row(
             f"one {px} frame, the flat sky and sub-pixel UAV bodies hidden against MuJoCo's "
             "skybox and every body drawn (harness.render.sky)",
@@ -290,18 +347,7 @@ def measure(
             out["frame_ms_video"] / out["frame_ms_terrain"],
             **ctx,
         ),
-        row(
-            f"the video end to end, {out['video_workers']} worker processes against one "
-            f"({cores} cores; harness.render.segments)",
-            f"{out['video_workers_ms_per_frame']:.1f} ms a frame + "
-            f"{out['video_workers_setup_s']:.1f} s to start against "
-            f"{out['video_ms_per_frame']:.1f} ms + {out['video_setup_s']:.1f} s; a 60 s video in "
-            f"{out['video_workers_s_60s']:.0f} s against {out['video_s_60s']:.0f} s",
-            out["video_workers_s_60s"] / out["video_s_60s"],
-            **ctx,
-        ),
     ]
-    return out
 
 
 def main(argv: list[str] | None = None) -> int:

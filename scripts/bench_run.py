@@ -57,10 +57,11 @@ def bare_seconds(scenario_path: Path, simulated: float, cap: float = 120.0) -> t
     most ``cap`` s, scaled), and the model."""
     import mujoco
 
-    from harness.inputs import load_scenario
+    from harness.setup import load_setup
     from mjcf.scene import build_model
 
-    model = build_model(load_scenario(scenario_path))
+    setup = load_setup(scenario_path)
+    model = build_model(setup.scenario, setup.world)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, 0)
     n = round(min(simulated, cap) / model.opt.timestep)
@@ -74,11 +75,12 @@ def bare_seconds(scenario_path: Path, simulated: float, cap: float = 120.0) -> t
 def measure(quick: bool = False, scenario: Path = COMPLEX) -> dict[str, Any]:
     from flight.loop import Flight
     from harness.bench import row
+    from harness.run_folder import RunFolder
 
     extra = ["--video-seconds", "10"] if quick else []
     with tempfile.TemporaryDirectory() as tmp:
         run = cold_run(scenario, Path(tmp) / "run", extra)
-        flight = Flight.load(Path(tmp) / "run" / "flight.npz")
+        flight = Flight.load(RunFolder(Path(tmp) / "run") / RunFolder.FLIGHT)
         simulated = float(flight.t[-1] - flight.t[0])
         uavs = len(flight.names)
     bare, model = bare_seconds(scenario, simulated)

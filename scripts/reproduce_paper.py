@@ -29,60 +29,62 @@ def _row(claim: str, paper: str, value: float | bool | None, unit: str, ok: bool
 
 def scenario_rows(name: str, m: dict) -> list[dict]:
     """The paper's claims for one scenario beside the run's metrics."""
+    rows = simple_rows(m) if name == "simple" else complex_rows(m)
+    return rows + limit_rows(name, m)
+
+
+def simple_rows(m: dict) -> list[dict]:
+    """The simple scenario's claims (Figs. 12-14)."""
+    dev = m["leader_lateral_deviation_max"]
+    fe = m["formation_error_max"]
+    te = m["tracking_error_max"]
+    return [
+        _row(
+            "simple: leader's path is straight (max lateral deviation)",
+            "straight line (Fig. 12)",
+            dev,
+            "m",
+            dev < 1.0,
+        ),
+        _row("simple: formation error once formed", "< 2 m (Fig. 13)", fe, "m", fe < 2.0),
+        _row("simple: path-following error", "< 2 m (Fig. 14)", te, "m", te < 2.0),
+    ]
+
+
+def complex_rows(m: dict) -> list[dict]:
+    """The complex scenario's claims (Figs. 16-20)."""
+    fe = m["formation_error_max"]
+    te = m["tracking_error_max"]
+    zp = m["zone_penetration_max"]
+    return [
+        _row(
+            "complex: leader reaches the target, no dead zone",
+            "yes (Fig. 16)",
+            m["leader_reached"],
+            "",
+            m["leader_reached"],
+        ),
+        _row(
+            "complex: formation error outside obstacles' influence",
+            "< 8 m (Fig. 18)",
+            fe,
+            "m",
+            fe < 8.0,
+        ),
+        _row(
+            "complex: path-following error (whole flight)",
+            "< 1 m in stable flight (Fig. 20)",
+            te,
+            "m",
+            te < 1.0,
+        ),
+        _row("complex: no-fly zones avoided (deepest penetration)", "avoided", zp, "m", zp == 0.0),
+    ]
+
+
+def limit_rows(name: str, m: dict) -> list[dict]:
+    """The planned speeds and accelerations within their limits (Figs. 14, 21)."""
     rows = []
-    if name == "simple":
-        dev = m["leader_lateral_deviation_max"]
-        rows.append(
-            _row(
-                "simple: leader's path is straight (max lateral deviation)",
-                "straight line (Fig. 12)",
-                dev,
-                "m",
-                dev < 1.0,
-            )
-        )
-        fe = m["formation_error_max"]
-        rows.append(
-            _row("simple: formation error once formed", "< 2 m (Fig. 13)", fe, "m", fe < 2.0)
-        )
-        te = m["tracking_error_max"]
-        rows.append(_row("simple: path-following error", "< 2 m (Fig. 14)", te, "m", te < 2.0))
-    else:
-        rows.append(
-            _row(
-                "complex: leader reaches the target, no dead zone",
-                "yes (Fig. 16)",
-                m["leader_reached"],
-                "",
-                m["leader_reached"],
-            )
-        )
-        fe = m["formation_error_max"]
-        rows.append(
-            _row(
-                "complex: formation error outside obstacles' influence",
-                "< 8 m (Fig. 18)",
-                fe,
-                "m",
-                fe < 8.0,
-            )
-        )
-        te = m["tracking_error_max"]
-        rows.append(
-            _row(
-                "complex: path-following error (whole flight)",
-                "< 1 m in stable flight (Fig. 20)",
-                te,
-                "m",
-                te < 1.0,
-            )
-        )
-        zp = m["zone_penetration_max"]
-        rows.append(
-            _row(
-                "complex: no-fly zones avoided (deepest penetration)", "avoided", zp, "m", zp == 0.0
-            )
-        )
     for key, label in (
         ("planned_v_horizontal_max", "horizontal speed"),
         ("planned_v_vertical_max", "vertical speed"),
@@ -122,42 +124,64 @@ def main(argv: list[str] | None = None) -> int:
     figures.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
     if "pd" in only:
-        import pd_demo
-
-        for mode in ("default", "paper"):
-            t0 = time.perf_counter()
-            flight, worst, rms = pd_demo.run(mode)
-            folder = args.out / f"pd_demo_{mode}"
-            folder.mkdir()
-            flight.save(folder / "flight.npz")
-            for fig in pd_demo.draw(flight, folder, mode):
-                shutil.copy(fig, figures / f"pd_demo_{mode}_{Path(fig).name}")
-            ok = worst < 0.1 if mode == "default" else None
-            rows.append(
-                _row(
-                    f"PD demo ({mode} controller): tracking error after 1 s",
-                    "small (Figs. 9-10)",
-                    worst,
-                    "m",
-                    ok,
-                )
-            )
-            print(
-                f"PD demo {mode}: max {worst:.4f} m, rms {rms:.4f} m ({time.perf_counter() - t0:.1f} s)"
-            )
-    from harness.run import run
-
+        rows += pd_rows(args.out, figures)
     for name in ("simple", "complex"):
-        if name not in only:
-            continue
+        if name in only:
+            rows += run_rows(name, args.out, figures, video=not args.no_video)
+    write_table(args.out, rows)
+    return 0 if all(r["holds"] is not False for r in rows) else 1
+
+
+def pd_rows(out: Path, figures: Path) -> list[dict]:
+    """The PD demo in both controller modes into ``out``, its figures copied to ``figures``."""
+    import pd_demo
+
+    from harness.run_folder import RunFolder
+
+    rows = []
+    for mode in ("default", "paper"):
         t0 = time.perf_counter()
-        result = run(ROOT / "scenarios" / f"{name}.toml", args.out / name, video=not args.no_video)
-        for fig in sorted((result.out / "figures").glob("*.png")):
-            shutil.copy(fig, figures / f"{name}_{fig.name}")
-        rows += scenario_rows(name, result.metrics)
-        print(
-            f"{name}: {'all bounds held' if result.passed else 'a bound FAILED'} ({time.perf_counter() - t0:.1f} s)"
+        flight, worst, rms = pd_demo.run(mode)
+        folder = out / f"pd_demo_{mode}"
+        folder.mkdir()
+        flight.save(folder / RunFolder.FLIGHT)
+        for fig in pd_demo.draw(flight, folder, mode):
+            shutil.copy(fig, figures / f"pd_demo_{mode}_{Path(fig).name}")
+        ok = worst < 0.1 if mode == "default" else None
+        rows.append(
+            _row(
+                f"PD demo ({mode} controller): tracking error after 1 s",
+                "small (Figs. 9-10)",
+                worst,
+                "m",
+                ok,
+            )
         )
+        print(
+            f"PD demo {mode}: max {worst:.4f} m, rms {rms:.4f} m ({time.perf_counter() - t0:.1f} s)"
+        )
+    return rows
+
+
+def run_rows(name: str, out: Path, figures: Path, *, video: bool) -> list[dict]:
+    """``uavform run`` of ``scenarios/<name>.toml`` into ``out/<name>``, its figures copied to
+    ``figures``; the paper's claims beside its metrics."""
+    from harness.run import run
+    from harness.run_folder import RunFolder
+
+    t0 = time.perf_counter()
+    result = run(ROOT / "scenarios" / f"{name}.toml", out / name, video=video)
+    for fig in sorted((result.out / RunFolder.FIGURES).glob("*.png")):
+        shutil.copy(fig, figures / f"{name}_{fig.name}")
+    rows = scenario_rows(name, result.metrics)
+    print(
+        f"{name}: {'all bounds held' if result.passed else 'a bound FAILED'} ({time.perf_counter() - t0:.1f} s)"
+    )
+    return rows
+
+
+def write_table(out: Path, rows: list[dict]) -> None:
+    """OUT/paper_vs_measured.md (printed too) and .json."""
     lines = [
         "# The paper's results beside ours",
         "",
@@ -172,11 +196,10 @@ def main(argv: list[str] | None = None) -> int:
         )
         holds = {True: "yes", False: "**no**", None: "(reported)"}[r["holds"]]
         lines.append(f"| {r['result']} | {r['paper']} | {value} | {holds} |")
-    (args.out / "paper_vs_measured.md").write_text("\n".join(lines) + "\n")
-    (args.out / "paper_vs_measured.json").write_text(json.dumps(rows, indent=2) + "\n")
+    (out / "paper_vs_measured.md").write_text("\n".join(lines) + "\n")
+    (out / "paper_vs_measured.json").write_text(json.dumps(rows, indent=2) + "\n")
     print("\n".join(lines))
-    print(f"wrote {args.out}")
-    return 0 if all(r["holds"] is not False for r in rows) else 1
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

@@ -17,18 +17,18 @@ import pytest
 
 from contract.flight import CampaignParams, Disturbances
 from contract.scenario import UAV, Scenario, Target
+from contract.setup import Setup
 from contract.world import WorldBox
 from harness.campaign import runner as campaign
 from harness.campaign.runner import CampaignError, draw_disturbances, run_campaign, run_scenario
-from terrain.scenario_world import WORLD_SLOT, with_world, world_of
 
 SEED = 40
 RAISES, SLEEPS, CRASHES, FAILS = SEED + 2, SEED + 3, SEED + 4, SEED + 5
 TIMEOUT = 1.0  # s, the fake sleeper's limit; it would sleep 60 s
 
 
-def fake_scenario(**campaign_fields) -> Scenario:
-    """A scenario built directly (no terrain is built: the fake run never looks at the world)."""
+def fake_scenario(**campaign_fields) -> Setup:
+    """A setup built directly (no terrain is built: the fake run never looks at the world)."""
     fields = dict(
         wind_speed=(0.0, 8.0), gust_sigma=(0.5, 1.5), mass_error=(-0.05, 0.05), timeout=TIMEOUT
     )
@@ -42,15 +42,18 @@ def fake_scenario(**campaign_fields) -> Scenario:
         disturbances=Disturbances(noise_position=0.25),
         campaign=CampaignParams(**fields),
     )
-    return with_world(s, "no world")
+    return Setup(scenario=s, world="no world")
 
 
-def fake_plan(scenario):
-    return {"planned_for": scenario.name}
+def fake_plan(setup):
+    assert setup.world == "no world"  # the base setup's world, not rebuilt
+    return {"planned_for": setup.scenario.name}
 
 
-def fake_run(scenario, plan) -> dict:
+def fake_run(setup, plan) -> dict:
     """Metrics from the seed and the disturbances only; special seeds raise, sleep, crash, fail."""
+    scenario = setup.scenario
+    assert setup.world == "no world"  # every run flies over the base setup's world
     d = scenario.disturbances
     assert plan == {"planned_for": "fake"}
     if scenario.seed == RAISES:
@@ -75,12 +78,12 @@ def fake_run(scenario, plan) -> dict:
     }
 
 
-def stuck_run(scenario, plan) -> dict:
+def stuck_run(setup, plan) -> dict:
     """Index 1 ignores SIGALRM (like a run inside one long C call): only the parent can stop it."""
-    if scenario.seed == SEED + 1:
+    if setup.scenario.seed == SEED + 1:
         signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})
         time.sleep(60.0)
-    return fake_run(scenario, plan)
+    return fake_run(setup, plan)
 
 
 def read(out: Path) -> list[dict[str, str]]:
@@ -93,7 +96,7 @@ def without_wall(rows):
 
 
 def test_draws_depend_on_the_run_seed_only():
-    s = fake_scenario()
+    s = fake_scenario().scenario
     a, b = draw_disturbances(s, 3), draw_disturbances(s, 3)
     assert a == b
     assert draw_disturbances(s, 4) != a
@@ -103,14 +106,16 @@ def test_draws_depend_on_the_run_seed_only():
     assert a.noise_position == 0.25  # not in [campaign]: the [disturbances] value is kept
     assert a.thrust_error == 0.0
     # Naming one more range leaves the other draws as they were (one stream per value).
-    more = draw_disturbances(fake_scenario(thrust_error=(-0.1, 0.1)), 3)
+    more = draw_disturbances(fake_scenario(thrust_error=(-0.1, 0.1)).scenario, 3)
     assert more.wind == a.wind and more.mass_error == a.mass_error and more.thrust_error != 0.0
-    fixed = draw_disturbances(fake_scenario(wind_speed=(5.0, 5.0), wind_direction=(90.0, 90.0)), 0)
+    fixed = draw_disturbances(
+        fake_scenario(wind_speed=(5.0, 5.0), wind_direction=(90.0, 90.0)).scenario, 0
+    )
     assert fixed.wind[1] == 5.0 and abs(fixed.wind[0]) < 1e-12
     run = run_scenario(s, 3)
     assert run.seed == SEED + 3 and run.disturbances == a
-    assert world_of(run) == "no world"  # the base scenario's world, not rebuilt from the seed
-    assert WORLD_SLOT not in vars(campaign._unpinned(s, 3))  # tasks ship without the world
+    kept = campaign.run_setup(fake_scenario(), 3)
+    assert kept.scenario == run and kept.world == "no world"  # the base world, not rebuilt
 
 
 def test_statuses_timeout_and_error_are_recorded(tmp_path):
@@ -153,9 +158,9 @@ def test_statuses_timeout_and_error_are_recorded(tmp_path):
 def test_plans_once_for_all_runs(tmp_path):
     calls = []
 
-    def counting_plan(scenario):
-        calls.append(scenario.seed)
-        return fake_plan(scenario)
+    def counting_plan(setup):
+        calls.append(setup.scenario.seed)
+        return fake_plan(setup)
 
     run_campaign(
         fake_scenario(),
@@ -228,7 +233,7 @@ def test_resume_runs_only_the_missing_indices(tmp_path):
     assert [r["index"] for r in rows] == ["0", "1", "2", "3"]
     again = run_campaign(s, runs=4, out=out, resume=True, _run_fn=fake_run, _plan_fn=fake_plan)
     assert again["runs_this_call"] == 0 and read(out) == rows
-    other = s.replace(seed=SEED + 100)
+    other = s.with_scenario(s.scenario.replace(seed=SEED + 100))
     with pytest.raises(CampaignError, match="another scenario"):
         run_campaign(other, runs=4, out=out, resume=True, _run_fn=fake_run, _plan_fn=fake_plan)
     with pytest.raises(CampaignError, match="--resume needs"):

@@ -15,7 +15,7 @@ import pytest
 
 from harness.campaign.runner import run_campaign
 from harness.cli import main
-from harness.inputs import load_scenario, scenario_from_dict
+from harness.setup import load_scenario, scenario_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 

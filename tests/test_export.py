@@ -17,8 +17,8 @@ from io_runs import small_run
 
 from contract.world import GeoOrigin
 from harness.cli import main
-from harness.export import read_run
 from harness.plan_files import load_plan
+from harness.run_folder import RunFolder
 from terrain.geo import to_enu
 
 ORIGIN = GeoOrigin(lat=47.3977419, lon=8.545594, alt=488.0)
@@ -27,7 +27,7 @@ ORIGIN_ARG = f"{ORIGIN.lat},{ORIGIN.lon},{ORIGIN.alt}"
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    return read_run(small_run(tmp_path_factory))
+    return RunFolder(small_run(tmp_path_factory)).read(metrics=False)
 
 
 def export(run, tmp_path, fmt, *extra):
@@ -113,9 +113,7 @@ def test_qgc_plan_round_trip(run, tmp_path):
         h = to_enu(ORIGIN, home[0], home[1], home[2])
         start = run.plan.p[i, 0]
         assert np.allclose(h[:2], start[:2], atol=0.01)
-        from terrain.scenario_world import world_of
-
-        assert h[2] == pytest.approx(float(world_of(run.scenario).surface_height(start[:2])))
+        assert h[2] == pytest.approx(float(run.setup.world.surface_height(start[:2])))
         fence = doc["geoFence"]["polygons"][0]
         assert fence["inclusion"] is True
         corners = to_enu(ORIGIN, *np.array(fence["polygon"]).T)

@@ -17,7 +17,7 @@ import pytest
 import flight.loop
 import planner.api
 from harness.cli import main
-from harness.inputs import load_scenario
+from harness.setup import load_scenario
 
 BASE = textwrap.dedent(
     """

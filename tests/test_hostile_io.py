@@ -244,10 +244,10 @@ def broken(tmp_path_factory):
 @pytest.mark.parametrize(
     ("case", "problem"),
     [
-        ("missing", "no such run folder"),
+        ("missing", "not a run folder (no such folder)"),
         ("a_file", "not a run folder (a file, not a folder)"),
-        ("no_plan", "not a finished run: no plan.npz"),
-        ("no_flight", "not a finished run: no flight.npz"),
+        ("no_plan", "not a finished run (missing plan.npz)"),
+        ("no_flight", "not a finished run (missing flight.npz)"),
     ],
 )
 def test_broken_run_folders(broken, capsys, command, case, problem):
@@ -262,7 +262,7 @@ def test_damaged_run_files(broken, capsys, command, monkeypatch):
     extra = ["--format", "csv"] if command == "export" else ["--frames", "1"]
     line = fails(capsys, [command, str(broken["bad_flight"]), *extra])
     assert line.startswith(
-        f"uavform: error: {broken['bad_flight'] / 'flight.npz'}: not a flight file ("
+        f"uavform: error: {broken['bad_flight'] / 'flight.npz'}: not a flight.npz ("
     )
     line = fails(capsys, [command, str(broken["bad_scenario"]), *extra])
     assert line.startswith(

@@ -12,7 +12,7 @@ from test_hostile import BASE, _case_dir, _fifo, _no_work, _raw, _refused
 
 from contract.digest import plan_digest
 from harness.cli import main
-from harness.inputs import load_scenario
+from harness.setup import load_scenario
 from planner.api import Plan
 
 __all__ = ["_no_work"]  # the autouse fixture that replaces the planner and the flight
@@ -117,9 +117,10 @@ def test_hostile_run_folders(tmp_path, capsys):
         f"{run}: not a finished run (missing scenario.json, plan.npz, flight.npz, metrics.json)"
     )
     # A run folder whose plan is another scenario's: scenario.json of s, plan of "other".
-    from harness.run import write_world
+    from harness.run_folder import RunFolder
+    from harness.setup import load_setup
 
-    write_world(s, run)
+    RunFolder(run).write_world(load_setup(s, airframe=False))
     _saved_plan(run, _other(d, BASE.replace("1800.0, 1800.0", "1700.0, 1800.0")))
     (run / "flight.npz").write_bytes(b"")
     (run / "metrics.json").write_text('{"bounds": []}')

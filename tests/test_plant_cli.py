@@ -8,7 +8,7 @@ import pytest
 from test_plant import G, M, write_quad
 
 from harness.cli import main
-from harness.inputs import load_scenario
+from harness.setup import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -14,7 +14,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco
 import numpy as np
 import pytest
-from test_render_synthetic import make_flight, make_model, make_plan, make_scenario
+from test_render_synthetic import (
+    make_checked_setup,
+    make_flight,
+    make_model,
+    make_plan,
+    make_setup,
+)
 
 from harness.figures import uav_color
 from harness.render import (
@@ -29,22 +35,21 @@ from harness.render import (
     text_overlay,
     uav_qpos_addresses,
 )
-from terrain.scenario_world import world_of
 
 W, H = 320, 240
 
 
 @pytest.fixture(scope="module")
 def run():
-    scenario = make_scenario()
-    plan = make_plan(scenario)
-    return scenario, plan, make_flight(plan)
+    setup = make_setup()
+    plan = make_plan(setup.scenario)
+    return setup, plan, make_flight(plan)
 
 
 @pytest.fixture(scope="module")
 def renderer(run):
-    scenario = run[0]
-    with SceneRenderer(scenario, make_model(scenario, sep="_"), width=W, height=H) as r:
+    setup = run[0]
+    with SceneRenderer(setup, make_model(setup, sep="_"), width=W, height=H) as r:
         yield r
 
 
@@ -68,8 +73,9 @@ def test_quaternion_is_zyx_euler():
 
 @pytest.mark.parametrize("sep", ["_", "/"])
 def test_free_joints_found_by_name_prefix(run, sep):
-    scenario = run[0]
-    model = make_model(scenario, sep=sep)
+    setup = run[0]
+    scenario = setup.scenario
+    model = make_model(setup, sep=sep)
     adr = uav_qpos_addresses(model, scenario.names)
     np.testing.assert_array_equal(adr, 7 * np.arange(5))
     # names matched, not order: reversed names give reversed addresses
@@ -115,12 +121,12 @@ def test_overlays_hold_text():
 
 
 def test_camera_track_keeps_everyone_in_view_and_above_ground(run):
-    scenario, _plan, flight = run
+    setup, _plan, flight = run
     times = np.linspace(0.0, 300.0, 121)
-    poses = camera_track(flight, times, scenario, smooth_s=5.0)
+    poses = camera_track(flight, times, setup, smooth_s=5.0)
     az = np.array([p.azimuth for p in poses])
     assert np.abs(np.diff(az)).max() < 10.0  # smooth: no swings between frames
-    surf = world_of(scenario).surface
+    surf = setup.world.surface
     for t, pose in zip(times, poses, strict=True):
         cam = pose.position
         k = np.searchsorted(flight.t, t)
@@ -131,7 +137,7 @@ def test_camera_track_keeps_everyone_in_view_and_above_ground(run):
 
 
 def test_camera_track_lets_a_crashed_uav_go(run):
-    scenario, _, flight = run
+    setup, _, flight = run
     p = flight.p.copy()
     down = flight.t > 100.0
     p[4, down] = p[4, np.argmax(down)] * [1, 1, 0]  # wingman4 lies where it fell ...
@@ -140,7 +146,7 @@ def test_camera_track_lets_a_crashed_uav_go(run):
         **{**vars(flight), "p": p, "crash_time": np.array([np.nan] * 3 + [100.0] * 2)}
     )
     times = np.linspace(0.0, 300.0, 61)
-    poses = camera_track(crashed, times, scenario, smooth_s=5.0)
+    poses = camera_track(crashed, times, setup, smooth_s=5.0)
     assert all(np.all(np.isfinite(pose.lookat)) and np.isfinite(pose.distance) for pose in poses)
     late = times > 150.0
     stuck = np.linalg.norm(p[4, -1] - np.array([pose.lookat for pose in poses])[late], axis=1)
@@ -156,7 +162,7 @@ def test_steady_time_is_inside_the_formed_stretch(run):
 
 @pytest.mark.render
 def test_overview_shows_the_terrain_below_an_empty_sky(renderer, run):
-    _scenario, plan, flight = run
+    _setup, plan, flight = run
     img = renderer.frame(
         flight, 150.0, camera="overview", planned=plan.p, flown=False, labels=False
     )
@@ -174,7 +180,7 @@ def test_overview_shows_the_terrain_below_an_empty_sky(renderer, run):
 @pytest.mark.render
 @pytest.mark.parametrize("camera", ["follow", "overview"])
 def test_each_drone_marker_is_at_its_projected_pixel(renderer, run, camera):
-    scenario, plan, flight = run
+    setup, plan, flight = run
     img = renderer.frame(flight, 200.0, camera=camera, planned=plan.p, labels=False)
     p = renderer.track(flight).state(200.0)[0]
     px = renderer.project(p)
@@ -183,7 +189,7 @@ def test_each_drone_marker_is_at_its_projected_pixel(renderer, run, camera):
         c, r = np.round(px[i]).astype(int)
         win = img[max(r - 2, 0) : r + 3, max(c - 2, 0) : c + 3].reshape(-1, 3).astype(float)
         dist = np.linalg.norm(win - 255 * np.array(uav_color(i)), axis=1)
-        assert dist.min() < 60, f"{scenario.names[i]}: no pixel of its colour at {c, r}"
+        assert dist.min() < 60, f"{setup.names[i]}: no pixel of its colour at {c, r}"
     # the check discriminates: far from every marker, no pixel has the leader's colour
     far = img[H - 12 :, :12].reshape(-1, 3).astype(float)
     assert np.linalg.norm(far - 255 * np.array(uav_color(0)), axis=1).min() > 60
@@ -196,9 +202,9 @@ def _uav_bodies(model, qpos_adr):
 
 @pytest.mark.render
 def test_each_uav_body_is_placed_from_the_flight(renderer, run):
-    scenario, _, flight = run
+    setup, _, flight = run
     renderer.frame(flight, 123, camera="follow")  # an int: sample 123
-    bodies = _uav_bodies(renderer.model, uav_qpos_addresses(renderer.model, scenario.names))
+    bodies = _uav_bodies(renderer.model, uav_qpos_addresses(renderer.model, setup.names))
     np.testing.assert_allclose(renderer.data.xpos[bodies], flight.p[:, 123], atol=1e-9)
     quat = np.array(renderer.data.xquat[bodies])
     np.testing.assert_allclose(
@@ -209,11 +215,12 @@ def test_each_uav_body_is_placed_from_the_flight(renderer, run):
 @pytest.mark.render
 def test_the_real_scene_places_every_uav():
     pytest.importorskip("terrain.world")  # the scenario loader needs the terrain package
-    from harness.inputs import load_scenario
+    from harness.setup import load_setup
 
-    scenario = load_scenario(Path(__file__).parents[1] / "scenarios" / "complex.toml")
+    setup = load_setup(Path(__file__).parents[1] / "scenarios" / "complex.toml")
+    scenario = setup.scenario
     starts = np.array([u.start for u in scenario.uav]) + [0.0, 0.0, 50.0]
-    with SceneRenderer(scenario, width=W, height=H) as r:  # mjcf.scene.build_model
+    with SceneRenderer(setup, width=W, height=H) as r:  # mjcf.scene.build_model
         img = r.frame(starts, 0, camera="overview")
         bodies = _uav_bodies(r.model, uav_qpos_addresses(r.model, scenario.names))
         np.testing.assert_allclose(r.data.xpos[bodies], starts, atol=1e-9)
@@ -222,7 +229,7 @@ def test_the_real_scene_places_every_uav():
 
 @pytest.mark.render
 def test_a_camera_pointed_away_sees_no_drone(renderer, run):
-    _scenario, _, flight = run
+    _setup, _, flight = run
     p = renderer.track(flight).state(200.0)[0]
     ahead = p.mean(0) + [2000.0, 0.0, 0.0]
     away = CameraPose(tuple(ahead), 1000.0, 0.0, 0.0)  # 1 km east of the group, looking east
@@ -234,8 +241,8 @@ def test_a_camera_pointed_away_sees_no_drone(renderer, run):
 
 @pytest.mark.render
 def test_positions_array_as_source(renderer, run):
-    scenario = run[0]
-    img = renderer.frame(np.array([u.start for u in scenario.uav]), 0, camera="follow")
+    setup = run[0]
+    img = renderer.frame(np.array([u.start for u in setup.scenario.uav]), 0, camera="follow")
     assert img.shape == (H, W, 3) and img.std() > 10
 
 
@@ -243,10 +250,9 @@ def test_positions_array_as_source(renderer, run):
 def test_render_views_writes_both_pngs(run, tmp_path):
     import imageio.v3 as iio
 
-    scenario, plan, flight = run
-    paths = render_views(
-        scenario, plan, flight, tmp_path, model=make_model(scenario), width=W, height=H
-    )
+    _, plan, flight = run
+    setup = make_checked_setup()  # a real scenario: the views' steady time judges the formation
+    paths = render_views(setup, plan, flight, tmp_path, model=make_model(setup), width=W, height=H)
     assert [p.name for p in paths] == ["overview.png", "formation_close.png"]
     for p in paths:
         img = iio.imread(p)
@@ -259,11 +265,11 @@ def test_renders_when_mujoco_was_imported_before_without_mujoco_gl(tmp_path):
     """`uavform run` imports mujoco for the flight before the renderer: GLFW, no display."""
     code = (
         f"import mujoco, sys; sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
-        "from test_render_synthetic import make_scenario, make_model\n"
+        "from test_render_synthetic import make_setup, make_model\n"
         "from harness.render import SceneRenderer\n"
-        "sc = make_scenario()\n"
+        "sc = make_setup()\n"
         "with SceneRenderer(sc, make_model(sc), width=64, height=48) as r:\n"
-        "    img = r.frame([u.start for u in sc.uav], 0, camera='overview')\n"
+        "    img = r.frame([u.start for u in sc.scenario.uav], 0, camera='overview')\n"
         "assert img.std() > 5, img.std()\n"
     )
     env = {

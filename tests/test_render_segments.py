@@ -31,10 +31,10 @@ def _straight(scenario, duration: float = 120.0, dt: float = 0.5) -> SimpleNames
 @pytest.fixture(scope="module")
 def small():
     pytest.importorskip("terrain.world")
-    from harness.inputs import load_scenario
+    from harness.setup import load_setup
 
-    scenario = load_scenario(ROOT / "scenarios" / "small.toml")
-    return scenario, _straight(scenario)
+    setup = load_setup(ROOT / "scenarios" / "small.toml")
+    return setup, _straight(setup.scenario)
 
 
 def _frames(path: Path) -> np.ndarray:
@@ -45,12 +45,12 @@ def _frames(path: Path) -> np.ndarray:
 
 @pytest.mark.render
 def test_two_workers_give_the_frames_of_one_process(small, tmp_path):
-    scenario, flight = small
+    setup, flight = small
     kw = {"seconds": 2.0, "fps": 12, "width": 320, "height": 180}
     seen: list[float] = []
-    one = render_video(scenario, flight, flight, tmp_path / "one.mp4", workers=1, **kw)
+    one = render_video(setup, flight, flight, tmp_path / "one.mp4", workers=1, **kw)
     two = render_video(
-        scenario, flight, flight, tmp_path / "two.mp4", workers=2, progress=seen.append, **kw
+        setup, flight, flight, tmp_path / "two.mp4", workers=2, progress=seen.append, **kw
     )
     a, b = _frames(one), _frames(two)
     assert a.shape == b.shape == (24, 180, 320, 3)
@@ -64,7 +64,7 @@ def test_two_workers_give_the_frames_of_one_process(small, tmp_path):
 
 @pytest.mark.render
 def test_a_failing_worker_is_reported_and_leaves_nothing(small, tmp_path):
-    job = {"scenario": None, "times": np.zeros(8)}  # the worker fails on it at once
+    job = {"setup": None, "times": np.zeros(8)}  # the worker fails on it at once
     with pytest.raises(RuntimeError, match=r"video frames (0-3|4-7): KeyError: .plan."):
         render_segments(job, tmp_path / "v.mp4", 8, 2)
     assert list(tmp_path.iterdir()) == []
@@ -85,8 +85,8 @@ def test_a_signal_during_the_workers_leaves_nothing(small, tmp_path):
     import sys
     import time
 
-    scenario, flight = small
-    (tmp_path / "in.pickle").write_bytes(pickle.dumps((scenario, flight)))
+    setup, flight = small
+    (tmp_path / "in.pickle").write_bytes(pickle.dumps((setup, flight)))
     code = (
         "import pickle, sys; from pathlib import Path\n"
         "from harness.cli_guard import signals_as_interrupts\n"
@@ -118,9 +118,9 @@ def test_a_signal_during_the_workers_leaves_nothing(small, tmp_path):
 def test_more_workers_than_frames_is_one_frame_a_worker(small, tmp_path):
     import imageio_ffmpeg
 
-    scenario, flight = small
+    setup, flight = small
     path = render_video(
-        scenario, flight, flight, tmp_path / "v.mp4", seconds=0.25, fps=12, width=160, height=90,
+        setup, flight, flight, tmp_path / "v.mp4", seconds=0.25, fps=12, width=160, height=90,
         workers=4,
     )  # fmt: skip
     assert imageio_ffmpeg.count_frames_and_secs(str(path))[0] == 3

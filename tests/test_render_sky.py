@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 import os
-from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -84,22 +83,19 @@ def test_only_the_bodies_below_a_pixel_are_hidden():
 
 
 @pytest.mark.render
-def test_a_built_scene_looks_as_with_the_skybox():
+def test_a_built_scene_looks_as_with_the_skybox(setup_of):
     pytest.importorskip("terrain.world")
-    from harness.inputs import load_scenario
     from harness.render import SceneRenderer
     from harness.render.camera import CameraPose
     from harness.render.terrain import render_model
 
-    scenario = load_scenario(Path(__file__).parents[1] / "scenarios" / "small.toml")
-    starts = np.array([u.start for u in scenario.uav]) + [0.0, 0.0, 50.0]
+    setup = setup_of("small")
+    starts = np.array([u.start for u in setup.scenario.uav]) + [0.0, 0.0, 50.0]
     look = CameraPose(lookat=starts[0], distance=600.0, azimuth=45.0, elevation=-12.0)
     frames = []
     for built in (True, False):
-        model = (
-            None if built else render_model(scenario, distance=600.0, height=H, terrain_px=4.0)[0]
-        )
-        with SceneRenderer(scenario, model, width=W, height=H, terrain_distance=600.0) as r:
+        model = None if built else render_model(setup, distance=600.0, height=H, terrain_px=4.0)[0]
+        with SceneRenderer(setup, model, width=W, height=H, terrain_distance=600.0) as r:
             frames.append(r.frame(starts, 0, camera=look).astype(float))
             assert (r._sky is not None) == built
     diff = np.abs(frames[0] - frames[1]).max(axis=2)
@@ -110,19 +106,18 @@ def test_a_built_scene_looks_as_with_the_skybox():
 
 
 @pytest.mark.render
-def test_the_videos_flat_terrain_keeps_the_textured_terrains_tone():
+def test_the_videos_flat_terrain_keeps_the_textured_terrains_tone(setup_of):
     pytest.importorskip("terrain.world")
-    from harness.inputs import load_scenario
     from harness.render import RenderStyle, SceneRenderer
     from harness.render.camera import CameraPose
     from harness.render.style import VIDEO_STYLE
 
-    scenario = load_scenario(Path(__file__).parents[1] / "scenarios" / "small.toml")
-    starts = np.array([u.start for u in scenario.uav])
+    setup = setup_of("small")
+    starts = np.array([u.start for u in setup.scenario.uav])
     look = CameraPose(lookat=starts[0], distance=600.0, azimuth=45.0, elevation=-60.0)
     means = []
     for style in (RenderStyle(), VIDEO_STYLE):
-        with SceneRenderer(scenario, width=W, height=H, style=style, terrain_distance=600.0) as r:
+        with SceneRenderer(setup, width=W, height=H, style=style, terrain_distance=600.0) as r:
             hf = r.model.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD
             assert (r.model.geom_matid[hf] == -1).all() != style.terrain_texture
             img = r.frame(starts, 0, camera=look, labels=False).astype(float)

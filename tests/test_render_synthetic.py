@@ -17,8 +17,8 @@ import numpy as np
 from contract.planning import Limits
 from contract.scenario import UAV, Target
 from contract.scoring import Bounds
+from contract.setup import Setup
 from contract.world import WorldBox, Zone
-from terrain.scenario_world import world_of
 
 NAMES = ("lead", "wingman1", "wingman2", "wingman3", "wingman4")
 SLOTS = np.array(
@@ -40,7 +40,7 @@ class SynthScenario:
     uav: tuple[UAV, ...]
     target: Target
     zones: tuple[Zone, ...]
-    world_model: SimpleNamespace
+    world_model: SimpleNamespace  # the synthetic terrain (``make_setup`` passes it as the world)
     limits: Limits = field(default_factory=Limits)
     bounds: Bounds = field(
         default_factory=lambda: Bounds(tracking_error_max=1.0, formation_error_max=2.0)
@@ -76,6 +76,36 @@ def make_scenario(n_uav: int = 5) -> SynthScenario:
         ),
         world_model=SimpleNamespace(surface=SimpleNamespace(x=x, y=y, z=z)),
     )
+
+
+def make_setup(n_uav: int = 5) -> Setup:
+    """The synthetic scenario with its synthetic world, as the render and figure code takes it."""
+    scenario = make_scenario(n_uav)
+    return Setup(scenario=scenario, world=scenario.world_model)
+
+
+def make_checked_setup(n_uav: int = 5) -> Setup:
+    """The synthetic mission as a real, checked ``Setup`` (``harness.setup.load_setup``): its
+    box, starts, target, zones and slots (``SLOTS``) over the same two hills, for what judges
+    the formation (``harness.render.views.steady_time``)."""
+    from harness.setup import load_setup
+
+    sc = make_scenario(n_uav)
+    zones = [{"kind": z.kind, "center": list(z.center), "radius": z.radius}
+             | ({"z": list(z.z)} if z.z else {}) for z in sc.zones]  # fmt: skip
+    peaks = [{"x": 2400.0, "y": 900.0, "height": 500.0, "sigma": 350.0},
+             {"x": 700.0, "y": 2300.0, "height": 350.0, "sigma": 300.0}]  # fmt: skip
+    data = {
+        "name": sc.name,
+        "world": {"x": list(sc.world.x), "y": list(sc.world.y), "z": list(sc.world.z)},
+        "terrain": {"kind": "peaks", "resolution": 50.0, "peaks": peaks},
+        "zones": zones,
+        "formation": {"shape": "custom", "slots": SLOTS[: n_uav - 1].tolist()},
+        "uav": [{"name": u.name, "start": list(u.start)} for u in sc.uav],
+        "target": {"position": list(sc.target.position)},
+        "bounds": {"tracking_error_max": 1.0, "formation_error_max": 2.0},
+    }
+    return load_setup(data, airframe=False)
 
 
 def make_plan(scenario: SynthScenario, dt: float = 0.5, duration: float = 300.0) -> SimpleNamespace:
@@ -139,13 +169,17 @@ def make_flight(plan: SimpleNamespace, dt: float = 0.1) -> SimpleNamespace:
     )
 
 
-def make_model(scenario: SynthScenario, sep: str = "/"):
-    """A throwaway scene: the terrain as a heightfield at true heights, zones, one small
-    quadrotor-like body with a free joint per UAV named ``<name><sep>base``."""
+def make_model(source: Setup | SynthScenario, sep: str = "/"):
+    """A throwaway scene of a synthetic setup (or scenario): the terrain as a heightfield at
+    true heights, zones, one small quadrotor-like body with a free joint per UAV named
+    ``<name><sep>base``."""
     import mujoco
 
+    if isinstance(source, Setup):
+        scenario, surf = source.scenario, source.world.surface
+    else:
+        scenario, surf = source, source.world_model.surface
     s = mujoco.MjSpec()
-    surf = world_of(scenario).surface
     z = np.asarray(surf.z)
     lo, hi = float(z.min()), float(z.max())
     (x0, x1), (y0, y1) = scenario.world.x, scenario.world.y

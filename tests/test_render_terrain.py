@@ -18,11 +18,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from harness.inputs import load_scenario
 from harness.render.terrain import decimated, height_error, pixel_size, render_model
 from harness.render.track import Track, simplified
 from terrain.heightfield import Heightfield, grid_height
-from terrain.scenario_world import world_of
 
 H = 25.0  # m, grid spacing of the synthetic surfaces
 
@@ -62,11 +60,11 @@ def test_a_zero_bound_keeps_the_full_grid_and_a_plane_is_decimated_to_the_coarse
     assert dec.stride == 32 and dec.error < 1e-9  # 60 / 32 is not whole: resampled evenly
 
 
-def test_the_complex_terrain_stays_within_its_pixel_bound():
-    scenario = load_scenario("scenarios/complex.toml")
-    full = world_of(scenario).surface
+def test_the_complex_terrain_stays_within_its_pixel_bound(setup_of):
+    setup = setup_of("complex")
+    full = setup.world.surface
     distance, height, px = 795.0, 540, 4.0  # the complex video's nearest camera distance
-    model, dec = render_model(scenario, distance=distance, height=height, terrain_px=px)
+    model, dec = render_model(setup, distance=distance, height=height, terrain_px=px)
     bound = px * pixel_size(distance, 45.0, height)
     assert dec.bound == pytest.approx(bound) and dec.stride >= 2
     # the heights MuJoCo holds, read back from the compiled model, against the full grid
@@ -112,17 +110,17 @@ def test_simplified_paths_stay_within_the_tolerance():
 
 
 @pytest.mark.render
-def test_a_frame_over_the_decimated_terrain_looks_like_the_full_one():
+def test_a_frame_over_the_decimated_terrain_looks_like_the_full_one(setup_of):
     from harness.render import SceneRenderer
     from mjcf.scene import build_model
 
-    scenario = load_scenario("scenarios/complex.toml")
+    setup = setup_of("complex")
     angle = np.linspace(0.0, 2 * np.pi, 5, endpoint=False)  # a ring of 262 m: seen from 795 m
     p = np.stack([2600 + 262 * np.cos(angle), 5000 + 262 * np.sin(angle), 1000 + 0 * angle], -1)
     w, h = 480, 270
     images = []
-    for model, distance in ((build_model(scenario), None), (None, 795.0)):
-        with SceneRenderer(scenario, model, width=w, height=h, terrain_distance=distance) as r:
+    for model, distance in ((build_model(setup.scenario, setup.world), None), (None, 795.0)):
+        with SceneRenderer(setup, model, width=w, height=h, terrain_distance=distance) as r:
             images.append(r.frame(p, 0, camera="follow", labels=False).astype(int))
             if distance is not None:
                 assert r.decimation is not None and r.decimation.stride >= 2
@@ -132,11 +130,11 @@ def test_a_frame_over_the_decimated_terrain_looks_like_the_full_one():
 
 
 @pytest.mark.render
-def test_the_sky_is_left_out_only_where_the_terrain_hides_it(monkeypatch):
+def test_the_sky_is_left_out_only_where_the_terrain_hides_it(monkeypatch, setup_of):
     import harness.render.scene as scene_module
     from harness.render import SceneRenderer
 
-    scenario = load_scenario("scenarios/complex.toml")
+    setup = setup_of("complex")
     angle = np.linspace(0.0, 2 * np.pi, 5, endpoint=False)
     # a tight formation mid-terrain: the follow camera is 100 m away, its frame spans 0.5 km
     p = np.stack([3600 + 20 * np.cos(angle), 4500 + 20 * np.sin(angle), 900 + 0 * angle], -1)
@@ -148,7 +146,7 @@ def test_the_sky_is_left_out_only_where_the_terrain_hides_it(monkeypatch):
         return seen[-1]
 
     monkeypatch.setattr(scene_module, "terrain_fills_view", spy)
-    with SceneRenderer(scenario, width=320, height=180, terrain_distance=795.0) as r:
+    with SceneRenderer(setup, width=320, height=180, terrain_distance=795.0) as r:
         follow = r.frame(p, 0, camera="follow", labels=False).copy()
         assert seen == [True]
         overview = r.frame(p, 0, camera="overview", labels=False).copy()

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from contract.atomic import atomic_path, save_json, save_npz
-from harness.rundir import RunDirError, claim_dir, fresh_run_dir
+from harness.run_folder import RunDirError, RunFolder
 
 
 def test_atomic_write_leaves_nothing_on_failure(tmp_path):
@@ -32,21 +32,21 @@ def test_atomic_write_replaces_only_when_complete(tmp_path):
 
 def test_claim_dir_refuses_an_earlier_run(tmp_path):
     out = tmp_path / "run"
-    claim_dir(out, ["plan.npz"], must_be_empty=True)
+    RunFolder.claim(out, ["plan.npz"], whole=True)
     (out / "plan.npz").write_text("earlier")
     with pytest.raises(RunDirError, match="earlier run"):
-        claim_dir(out, ["plan.npz"], must_be_empty=True)
+        RunFolder.claim(out, ["plan.npz"], whole=True)
     with pytest.raises(RunDirError, match=r"plan\.npz"):
-        claim_dir(out, ["plan.npz"], must_be_empty=False)
-    assert claim_dir(out, ["flight.npz"], must_be_empty=False) == out  # adding files is fine
+        RunFolder.claim(out, ["plan.npz"], whole=False)
+    assert RunFolder.claim(out, ["flight.npz"], whole=False).path == out  # adding files is fine
     assert (out / "plan.npz").read_text() == "earlier"
     (tmp_path / "file").write_text("x")
     with pytest.raises(RunDirError, match="not a folder"):
-        claim_dir(tmp_path / "file", [], must_be_empty=True)
+        RunFolder.claim(tmp_path / "file", [], whole=True)
 
 
 def test_fresh_run_dirs_never_collide(tmp_path):
-    a = fresh_run_dir("simple", tmp_path)
-    b = fresh_run_dir("simple", tmp_path)
+    a = RunFolder.fresh("simple", tmp_path).path
+    b = RunFolder.fresh("simple", tmp_path).path
     assert a != b and a.is_dir() and b.is_dir()
     assert a.name.startswith("simple-") and b.parent == tmp_path

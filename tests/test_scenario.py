@@ -6,6 +6,7 @@ and no output files at all.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import tomllib
 from pathlib import Path
@@ -16,8 +17,7 @@ import pytest
 from contract.errors import ScenarioError
 from contract.scenario import scenario_to_dict
 from harness.cli import main
-from harness.inputs import load_scenario, scenario_from_dict
-from terrain.scenario_world import WORLD_SLOT, with_world, world_of
+from harness.setup import load_scenario, load_setup, scenario_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 SIMPLE = ROOT / "scenarios" / "simple.toml"
@@ -70,27 +70,28 @@ def test_scenario_json_round_trip(tmp_path):
     data = scenario_to_dict(s)
     path = tmp_path / "scenario.json"
     path.write_text(json.dumps(data))
-    again = load_scenario(path)
-    assert scenario_to_dict(again) == data
-    np.testing.assert_array_equal(world_of(again).surface.z, world_of(s).surface.z)
+    again = load_setup(path, airframe=False)
+    assert scenario_to_dict(again.scenario) == data
+    built = load_setup(s, airframe=False)
+    np.testing.assert_array_equal(again.world.surface.z, built.world.surface.z)
 
 
 def test_defaults_and_seeded_peaks_are_reproducible(tmp_path):
     text = BASE.replace('kind = "flat"', 'kind = "peaks"\ncount = 4\nheight = [50.0, 150.0]')
-    a = load_scenario(write(tmp_path, text, "a.toml"))
-    b = load_scenario(write(tmp_path, text, "b.toml"))
-    np.testing.assert_array_equal(world_of(a).surface.z, world_of(b).surface.z)
-    c = load_scenario(write(tmp_path, text.replace("seed = 3", "seed = 4"), "c.toml"))
-    assert not np.array_equal(world_of(a).surface.z, world_of(c).surface.z)
-    assert a.terrain.clearance == 30.0 and a.terrain.resolution == 25.0
+    a = load_setup(write(tmp_path, text, "a.toml"), airframe=False)
+    b = load_setup(write(tmp_path, text, "b.toml"), airframe=False)
+    np.testing.assert_array_equal(a.world.surface.z, b.world.surface.z)
+    c = load_setup(write(tmp_path, text.replace("seed = 3", "seed = 4"), "c.toml"), airframe=False)
+    assert not np.array_equal(a.world.surface.z, c.world.surface.z)
+    assert a.scenario.terrain.clearance == 30.0 and a.scenario.terrain.resolution == 25.0
 
 
 def test_file_terrain_relative_path(tmp_path):
     heights = np.fromfunction(lambda r, c: 0.05 * c, (41, 41))
     np.save(tmp_path / "dem.npy", heights)
     text = BASE.replace('kind = "flat"', 'kind = "file"\npath = "dem.npy"')
-    s = load_scenario(write(tmp_path, text))
-    assert world_of(s).surface.z.max() == pytest.approx(2.0, abs=1e-6)
+    setup = load_setup(write(tmp_path, text), airframe=False)
+    assert setup.world.surface.z.max() == pytest.approx(2.0, abs=1e-6)
 
 
 BAD = [
@@ -223,34 +224,51 @@ def test_scenario_from_dict_matches_file():
     assert scenario_to_dict(s) == scenario_to_dict(load_scenario(SIMPLE))
 
 
-def test_with_world_keeps_the_terrain_across_seeds(tmp_path):
+def test_a_setup_keeps_its_world_under_another_scenario(tmp_path):
+    """A campaign run's scenario (another seed) flies over its base setup's terrain; built anew
+    from that seed, the seeded terrain differs. Nothing is cached on the frozen Scenario."""
     text = BASE.replace('kind = "flat"', 'kind = "peaks"\ncount = 4\nheight = [50.0, 150.0]')
-    base = load_scenario(write(tmp_path, text))
-    rebuilt = base.replace(seed=base.seed + 1)
-    assert not np.array_equal(world_of(rebuilt).surface.z, world_of(base).surface.z)
-    kept = with_world(base.replace(seed=base.seed + 1), world_of(base))
-    assert kept.seed == base.seed + 1 and world_of(kept) is world_of(base)
-
-
-def test_world_of_builds_once_and_a_copy_builds_its_own(tmp_path):
-    s = load_scenario(write(tmp_path, BASE))
-    assert world_of(s) is world_of(s)  # cached on the instance
-    assert world_of(s.replace()) is not world_of(s)  # derived data: replace() drops it
+    base = load_setup(write(tmp_path, text), airframe=False)
+    other = base.scenario.replace(seed=base.scenario.seed + 1)
+    rebuilt = load_setup(other, airframe=False)
+    assert not np.array_equal(rebuilt.world.surface.z, base.world.surface.z)
+    kept = base.with_scenario(other)
+    assert kept.scenario.seed == other.seed and kept.world is base.world
+    assert vars(base.scenario).keys() == {f.name for f in dataclasses.fields(base.scenario)}
 
 
 def test_the_key_reader_checks_keys_and_the_loader_checks_the_terrain_too(tmp_path):
     """contract.scenario.read_scenario needs no terrain: a start under the clearance floor passes it;
-    harness.inputs.load_scenario (uavform.load_scenario) builds the world and refuses it."""
+    harness.setup.load_scenario (uavform.load_scenario) builds the world and refuses it, and
+    neither imports MuJoCo."""
     import uavform
     from contract.scenario import read_scenario
 
     path = write(
         tmp_path, BASE.replace("start = [150.0, 100.0, 300.0]", "start = [150.0, 100.0, 10.0]")
     )
-    s = read_scenario(path)
-    assert WORLD_SLOT not in vars(s)  # nothing was built
+    read_scenario(path)  # the keys alone: nothing built
     with pytest.raises(
         ScenarioError, match=r"s\.toml: \[\[uav\]\] #2 start: .* under the clearance"
     ):
         load_scenario(path)
     assert uavform.load_scenario is load_scenario
+
+
+def test_loading_a_scenario_imports_no_mujoco():
+    """The one loader stops short of the airframe for ``load_scenario``: MuJoCo is imported
+    by the airframe's check (``load_setup``) and the stages that fly, never by loading."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; import uavform; s = uavform.load_scenario(sys.argv[1]); "
+        "assert 'mujoco' not in sys.modules, 'mujoco imported'; "
+        "setup = uavform.load_setup(sys.argv[1]); "
+        "assert 'mujoco' in sys.modules and setup.airframe is not None; print(s.name)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(SIMPLE)], capture_output=True, text=True, cwd=ROOT
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "simple"

@@ -17,8 +17,8 @@ from contract.digest import check_plan_matches, plan_digest
 from contract.errors import ScenarioError
 from contract.scenario import scenario_to_dict
 from harness.campaign.runner import run_scenario
-from harness.inputs import load_scenario, scenario_from_dict
-from harness.rundir import CLAIM, NAME_MAX, RunDirError, claim_dir, folder_name, fresh_run_dir
+from harness.run_folder import NAME_MAX, RunDirError, RunFolder, folder_name
+from harness.setup import load_scenario, scenario_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ROOT / "scenarios" / "small.toml"
@@ -45,7 +45,7 @@ def test_folder_names_are_one_safe_component(name, folder):
 def test_fresh_run_dirs_stay_inside_runs(tmp_path):
     root = tmp_path / "runs"
     for name in ("../../up", "/abs/path", "..", "a/b/c"):
-        out = fresh_run_dir(name, root)
+        out = RunFolder.fresh(name, root).path
         assert out.parent == root and out.is_dir()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"]
 
@@ -53,12 +53,12 @@ def test_fresh_run_dirs_stay_inside_runs(tmp_path):
 def test_an_empty_out_is_claimed_once(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
-    assert claim_dir(out, ["plan.npz"], must_be_empty=True) == out
-    assert (out / CLAIM).is_dir()
+    assert RunFolder.claim(out, ["plan.npz"], whole=True).path == out
+    assert (out / RunFolder.CLAIM).is_dir()
     with pytest.raises(RunDirError, match="earlier run"):  # the second claimant loses
-        claim_dir(out, ["plan.npz"], must_be_empty=True)
+        RunFolder.claim(out, ["plan.npz"], whole=True)
     fresh = tmp_path / "new"
-    assert claim_dir(fresh, [], must_be_empty=True) == fresh and list(fresh.iterdir()) == []
+    assert RunFolder.claim(fresh, [], whole=True).path == fresh and list(fresh.iterdir()) == []
 
 
 def test_two_runs_on_one_out_cannot_both_claim_it(tmp_path):
@@ -66,9 +66,9 @@ def test_two_runs_on_one_out_cannot_both_claim_it(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     code = (
-        "import sys, time; from harness.rundir import claim_dir, RunDirError\n"
+        "import sys, time; from harness.run_folder import RunFolder, RunDirError\n"
         f"time.sleep(max(0.0, {time.time() + 1.5!r} - time.time()))\n"
-        "try:\n    claim_dir(sys.argv[1], [], must_be_empty=True); print('won')\n"
+        "try:\n    RunFolder.claim(sys.argv[1], [], whole=True).path; print('won')\n"
         "except RunDirError:\n    print('lost')\n"
     )
     env = {**os.environ, "PYTHONPATH": str(ROOT)}

@@ -23,7 +23,7 @@ import pytest
 
 from contract.convert import to_plain
 from contract.errors import ScenarioError
-from harness.inputs import scenario_from_dict
+from harness.setup import scenario_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "scenario_reference.py"

@@ -1,7 +1,8 @@
 """uavform: multi-UAV formation path planning (Chen et al. 2014) evaluated in MuJoCo.
 
 The public Python API (docs/python.md). Imports are lazy so that ``import uavform`` (and the scenario
-loader) never pulls in MuJoCo: only ``build_model``, ``fly`` and ``run`` do.
+loader, ``load_scenario``) never pulls in MuJoCo: only ``load_setup`` (the airframe's check),
+``build_model``, ``fly`` and ``run`` do.
 """
 
 from __future__ import annotations
@@ -12,13 +13,15 @@ from typing import Any
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "load_scenario": "harness.inputs",
+    "load_scenario": "harness.setup",
+    "load_setup": "harness.setup",
+    "Setup": "contract.setup",
     "Scenario": "contract.scenario",
     "ScenarioError": "contract.errors",
-    "plan": "planner.api",
+    "plan": "harness.api",
     "Plan": "planner.api",
-    "build_model": "mjcf.scene",
-    "fly": "flight.loop",
+    "build_model": "harness.api",
+    "fly": "harness.api",
     "Flight": "flight.record",
     "run": "harness.run",
     "RunResult": "harness.run",

@@ -34,7 +34,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from harness.mujoco_log import mujoco_log_off
-from terrain.scenario_world import with_world
 
 log = logging.getLogger("uavform")
 
@@ -49,8 +48,8 @@ class RunTimeout(BaseException):
 class WorkerContext:
     """What every run of a campaign shares; shipped once to each worker."""
 
-    run_fn: Callable[[Any, Any], dict]  # (scenario, plan) -> metrics dict, top-level (picklable)
-    world: Any  # terrain.world.World of the base scenario (every run flies over it)
+    run_fn: Callable[[Any, Any], dict]  # (setup, plan) -> metrics dict, top-level (picklable)
+    setup: Any  # contract.setup.Setup of the base scenario (every run flies over its world)
     plans: dict[str, Any]  # plan key -> planner.api.Plan
     timeout: float  # s of wall time per run
     classify: Callable[[dict], tuple[str, dict[str, Any]]]  # metrics -> (status, row values)
@@ -99,9 +98,9 @@ def run_task(context: WorkerContext, task: RunTask) -> dict[str, Any]:
     """Run one task; never raises: the outcome is ``{"status", "error", "values", "wall_s"}``."""
     t0 = time.perf_counter()
     try:
-        scenario = with_world(task.scenario, context.world)
+        setup = context.setup.with_scenario(task.scenario)
         with soft_timeout(context.timeout):
-            metrics = context.run_fn(scenario, context.plans[task.key])
+            metrics = context.run_fn(setup, context.plans[task.key])
         status, values = context.classify(metrics)
         return {"status": status, "error": "", "values": values, "wall_s": time.perf_counter() - t0}
     except RunTimeout as err:

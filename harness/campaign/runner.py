@@ -5,9 +5,9 @@ the ``[campaign]`` ranges (``contract.flight.CampaignParams``) by generators see
 seed only, one stream per drawn value; the run then flies ``scenario.replace(seed=seed + i,
 disturbances=drawn)``, so the flight's own random draws (gusts, sensor noise, start offsets,
 which derive from ``scenario.seed``) differ from run to run too. The world does not: every run
-flies over the base scenario's terrain (seeded terrain would otherwise change with the seed;
-see ``terrain.with_world``). ``run_scenario(scenario, i)`` is that run's scenario, to
-reproduce one row on its own. A row depends only on the scenario and its index: the same
+flies over the base scenario's terrain (seeded terrain would otherwise change with the seed):
+``run_setup(setup, i)`` is the base ``Setup``'s world and airframe under that run's scenario
+(``run_scenario(scenario, i)``), to reproduce one row on its own. A row depends only on the scenario and its index: the same
 seeds give the same rows on either backend and for any number of workers, bit for bit, except
 ``wall_s``.
 
@@ -47,8 +47,8 @@ from contract.atomic import save_json
 from contract.errors import ScenarioError
 from contract.flight import Disturbances
 from contract.scenario import Scenario, scenario_to_dict
-from harness.rundir import RunDirError, claim_dir, fresh_run_dir
-from terrain.scenario_world import with_world, world_of
+from contract.setup import Setup
+from harness.run_folder import RunDirError, RunFolder
 
 from .backends import (
     RAY_MISSING,
@@ -70,7 +70,7 @@ BACKENDS = ("local", "ray")
 # The Scenario fields the planner reads (besides the world, which every run shares).
 PLAN_FIELDS = ("world", "terrain", "zones", "uav", "target", "formation", "limits", "planner")
 HARD_GRACE = 30.0  # s past the timeout before the parent abandons a run that does not answer
-FILES = ("scenario.json", "runs.csv", "summary.json")
+FILES = (RunFolder.SCENARIO, "runs.csv", "summary.json")
 
 
 class CampaignError(ScenarioError):
@@ -107,13 +107,13 @@ def draw_disturbances(scenario: Scenario, index: int) -> Disturbances:
     return dataclasses.replace(scenario.disturbances, **changes)
 
 
+def run_setup(setup: Setup, index: int) -> Setup:
+    """What run ``index`` flies: its scenario over the base setup's world and airframe."""
+    return setup.with_scenario(run_scenario(setup.scenario, index))
+
+
 def run_scenario(scenario: Scenario, index: int) -> Scenario:
-    """The scenario run ``index`` flies (over the base scenario's world)."""
-    return with_world(_unpinned(scenario, index), world_of(scenario))
-
-
-def _unpinned(scenario: Scenario, index: int) -> Scenario:
-    """Run ``index``'s scenario without its world (what a task ships; the worker sets it)."""
+    """Run ``index``'s scenario (what a task ships; the worker adds the base world)."""
     return scenario.replace(
         seed=run_seed(scenario, index), disturbances=draw_disturbances(scenario, index)
     )
@@ -128,29 +128,28 @@ def plan_key(scenario: Scenario) -> str:
 # ---- the default run: plan once, fly and score each run -----------------------------------------
 
 
-def plan_scenario(scenario: Scenario, progress: Callable[[float], None] | None = None) -> Any:
+def plan_scenario(setup: Setup, progress: Callable[[float], None] | None = None) -> Any:
     from planner.api import plan
 
-    return plan(scenario, progress=progress)
+    return plan(setup.scenario, setup.world, progress=progress)
 
 
-def fly_and_score(scenario: Scenario, plan: Any) -> dict[str, Any]:
-    """Fly ``plan`` under the scenario's disturbances; the metrics of ``harness.metrics``."""
-    from flight.loop import fly
-    from harness.metrics import compute_metrics
+def fly_and_score(setup: Setup, plan: Any) -> dict[str, Any]:
+    """Fly ``plan`` under the scenario's disturbances; its scores (``harness.pipeline``)."""
+    from harness import pipeline
 
-    return compute_metrics(scenario, plan, fly(scenario, plan))
+    return pipeline.score(setup, plan, pipeline.fly(setup, plan))
 
 
 def _claim(scenario: Scenario, out, resume: bool) -> Path:
     if out is None:
         if resume:
             raise CampaignError("--resume needs the --out of the campaign to resume")
-        return fresh_run_dir(f"{scenario.name}-campaign")
+        return RunFolder.fresh(f"{scenario.name}-campaign").path
     out = Path(out)
-    if not resume or not (out / "scenario.json").exists():
-        return claim_dir(out, FILES, must_be_empty=not resume)
-    stored = json.loads((out / "scenario.json").read_text())
+    if not resume or not (out / RunFolder.SCENARIO).exists():
+        return RunFolder.claim(out, FILES, whole=not resume).path
+    stored = json.loads((out / RunFolder.SCENARIO).read_text())
     if stored != json.loads(json.dumps(scenario_to_dict(scenario))):
         raise CampaignError(f"{out} holds a campaign of another scenario; --resume refused")
     return out
@@ -160,7 +159,7 @@ def _claim(scenario: Scenario, out, resume: bool) -> Path:
 
 
 def run_campaign(
-    scenario: Scenario | str | Path,
+    scenario: Setup | Scenario | str | Path,
     *,
     runs: int,
     backend: str = "local",
@@ -169,21 +168,69 @@ def run_campaign(
     address: str | None = None,
     resume: bool = False,
     progress: Progress | None = None,
-    _run_fn: Callable[[Scenario, Any], dict] = fly_and_score,
-    _plan_fn: Callable[[Scenario], Any] | None = None,
+    _run_fn: Callable[[Setup, Any], dict] = fly_and_score,
+    _plan_fn: Callable[[Setup], Any] | None = None,
 ) -> dict[str, Any]:
     """Run ``runs`` perturbed runs of ``scenario`` (see the module docstring); the summary.
 
     backend: "local" (a process pool of ``workers`` processes, default: the cores) or "ray"
     (the cluster at ``address``, e.g. "auto" or "ray://host:10001", or a local one of
     ``workers`` CPUs). Raises ``CampaignError`` (bad arguments, ray missing, --out refused).
-    ``_run_fn(scenario, plan) -> metrics`` and ``_plan_fn(scenario) -> plan`` replace the real
+    ``_run_fn(setup, plan) -> metrics`` and ``_plan_fn(setup) -> plan`` replace the real
     pipeline (``fly_and_score``, ``plan_scenario``) in tests; ``_run_fn`` must be a top-level
     (picklable) function.
     """
-    from harness.run import as_scenario
+    from harness.pipeline import prepare
 
-    scenario = as_scenario(scenario)
+    setup = prepare(scenario)
+    scenario = setup.scenario
+    _check_arguments(runs, backend, workers, address)
+    header = columns(scenario)
+    out, rows = _open(scenario, out, resume, header)
+    save_json(out / RunFolder.SCENARIO, scenario_to_dict(scenario))
+    t_start = time.perf_counter()
+    tasks = _tasks(scenario, runs, rows)
+    plans, t_plan = _plan_all(tasks, _plan_fn, setup, progress)
+    for task in tasks.values():  # the runs of a failed plan are finished already
+        if isinstance(plans[task.key], str):
+            rows[task.index] = make_row(header, task, failure("error", plans[task.key], 0.0))
+    todo = [t for t in tasks.values() if t.index not in rows]
+    write_rows(out / "runs.csv", header, rows)
+    slots = workers or default_workers()
+    if todo:
+        context = WorkerContext(
+            run_fn=_run_fn,
+            setup=setup,
+            timeout=scenario.campaign.timeout,
+            plans={k: p for k, p in plans.items() if not isinstance(p, str)},
+            classify=classify,
+        )
+        record = _recorder(out, header, rows, len(todo), progress)
+        slots = _execute(context, todo, backend, workers, address, record)
+    summary = summarise(rows, backend=backend, workers=slots, out=out)
+    summary.update(runs_this_call=len(todo), plan_s=t_plan, wall_s=time.perf_counter() - t_start)
+    save_json(out / "summary.json", summary)
+    from .figures import draw_campaign_figures
+
+    draw_campaign_figures(numeric(rows), out / "figures")
+    return summary
+
+
+def _open(scenario: Scenario, out, resume: bool, header: list[str]) -> tuple[Path, dict]:
+    """The campaign's folder claimed (or the one to resume) and the rows it holds."""
+    try:
+        out = _claim(scenario, out, resume)
+    except RunDirError as err:
+        raise CampaignError(str(err)) from None
+    try:
+        rows = read_rows(out / "runs.csv", header) if resume else {}
+    except ValueError as err:
+        raise CampaignError(f"{err}; --resume refused", file=str(out / "runs.csv")) from None
+    return out, rows
+
+
+def _check_arguments(runs: int, backend: str, workers: int | None, address: str | None) -> None:
+    """The campaign's own arguments, refused before anything is claimed."""
     if runs < 1:
         raise CampaignError(f"must be at least 1 (got {runs})", key="--runs")
     if backend not in BACKENDS:
@@ -196,56 +243,19 @@ def run_campaign(
         raise CampaignError(RAY_MISSING, key="--backend")
     if backend == "local" and address is not None:
         raise CampaignError("is read by --backend ray only", key="--address")
-    try:
-        out = _claim(scenario, out, resume)
-    except RunDirError as err:
-        raise CampaignError(str(err)) from None
-    header = columns(scenario)
-    try:
-        rows = read_rows(out / "runs.csv", header) if resume else {}
-    except ValueError as err:
-        raise CampaignError(f"{err}; --resume refused", file=str(out / "runs.csv")) from None
-    save_json(out / "scenario.json", scenario_to_dict(scenario))
-    t_start = time.perf_counter()
+
+
+def _tasks(scenario: Scenario, runs: int, rows: dict) -> dict[int, RunTask]:
+    """The runs still to do (those without a row), each with its scenario and plan key."""
     tasks = {}
     for index in range(runs):
         if index not in rows:
-            run = _unpinned(scenario, index)
+            run = run_scenario(scenario, index)
             tasks[index] = RunTask(index=index, scenario=run, key=plan_key(run))
-    plans, t_plan = _plan_all(tasks, _plan_fn, world_of(scenario), progress)
-    for task in tasks.values():  # the runs of a failed plan are finished already
-        if isinstance(plans[task.key], str):
-            rows[task.index] = make_row(header, task, failure("error", plans[task.key], 0.0))
-    todo = [t for t in tasks.values() if t.index not in rows]
-    write_rows(out / "runs.csv", header, rows)
-    slots = workers or default_workers()
-    if todo:
-        context = WorkerContext(
-            run_fn=_run_fn,
-            world=world_of(scenario),
-            timeout=scenario.campaign.timeout,
-            plans={k: p for k, p in plans.items() if not isinstance(p, str)},
-            classify=classify,
-        )
-        slots = _execute(
-            context,
-            todo,
-            backend,
-            workers,
-            address,
-            scenario.campaign.timeout,
-            _recorder(out, header, rows, len(todo), progress),
-        )
-    summary = summarise(rows, backend=backend, workers=slots, out=out)
-    summary.update(runs_this_call=len(todo), plan_s=t_plan, wall_s=time.perf_counter() - t_start)
-    save_json(out / "summary.json", summary)
-    from .figures import draw_campaign_figures
-
-    draw_campaign_figures(numeric(rows), out / "figures")
-    return summary
+    return tasks
 
 
-def _plan_all(tasks: dict[int, RunTask], plan_fn, world, progress) -> tuple[dict, float]:
+def _plan_all(tasks: dict[int, RunTask], plan_fn, setup: Setup, progress) -> tuple[dict, float]:
     """One plan per distinct key (a ``str``: the failure message of a plan that raised)."""
     t0 = time.perf_counter()
     plans: dict[str, Any] = {}
@@ -257,7 +267,7 @@ def _plan_all(tasks: dict[int, RunTask], plan_fn, world, progress) -> tuple[dict
             progress("plan", n / len(first))
         fn = plan_fn or partial(plan_scenario, progress=_part(progress, n, len(first)))
         try:
-            plans[key] = fn(with_world(scenario.replace(), world))
+            plans[key] = fn(setup.with_scenario(scenario))
         except Exception as err:
             plans[key] = f"planning failed: {one_line(err)}"
     if progress and first:
@@ -289,14 +299,13 @@ def _recorder(out: Path, header: list[str], rows: dict, total: int, progress: Pr
     return record
 
 
-def _execute(
-    context, todo: list[RunTask], backend: str, workers, address, timeout: float, record
-) -> int:
+def _execute(context, todo: list[RunTask], backend: str, workers, address, record) -> int:
     """Run ``todo`` keeping at most ``slots`` in flight; ``record(task, outcome)`` as each ends."""
     if backend == "local":
         runner = LocalBackend(context, min(workers or default_workers(), len(todo)))
     else:
         runner = RayBackend(context, workers, address)
+    timeout = context.timeout
     pending = deque(todo)
     flying: dict[int, tuple[RunTask, float]] = {}  # index -> (task, deadline)
     try:

@@ -11,14 +11,12 @@
 
 the mission formats from waypoints decimated within a tolerance of the plan
 (``harness.export.mission``), placed on WGS84 through the scenario's origin
-(``terrain.geo``). ``read_run`` (``harness.export.source``) reads a run folder with one-line
-errors.
+(``terrain.geo``). The run folder is read, checked, by ``harness.run_folder.RunFolder.read``.
 """
 
 from __future__ import annotations
 
 from .mission import ALTITUDE_FRAMES, MissionOptions
 from .run_export import FORMATS, export_run
-from .source import RunFiles, read_run
 
-__all__ = ["ALTITUDE_FRAMES", "FORMATS", "MissionOptions", "RunFiles", "export_run", "read_run"]
+__all__ = ["ALTITUDE_FRAMES", "FORMATS", "MissionOptions", "export_run"]

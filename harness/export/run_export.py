@@ -7,9 +7,9 @@ from pathlib import Path
 
 from contract.atomic import save_text
 from contract.errors import ScenarioError
+from harness.run_folder import RunFolder
 
 from .mission import ALTITUDE_FRAMES, MissionOptions, fence_polygon, make_mission
-from .source import read_run
 
 __all__ = ["FORMATS", "export_run", "output_files"]
 
@@ -44,8 +44,6 @@ def export_run(
     ``terrain.geo_origin(scenario)``. Raises ``ScenarioError`` for a broken run folder, a
     scenario without an origin (qgc, wpl), a bad option; ``RunDirError`` rather than overwrite.
     """
-    from harness.rundir import claim_dir
-
     options = options or MissionOptions()
     if options.altitude not in (*ALTITUDE_FRAMES, "auto"):
         raise ScenarioError(
@@ -53,17 +51,17 @@ def export_run(
         )
     if not options.tolerance > 0:
         raise ScenarioError(f"must be positive (got {options.tolerance:g})", key="--tolerance")
-    run = read_run(folder)
+    run = RunFolder(folder).read(metrics=False)
     names = run.scenario.names
     files = output_files(fmt, names)
-    out = Path(out) if out is not None else run.folder / "export"
+    out = Path(out) if out is not None else run.folder / RunFolder.EXPORT
     if fmt == "csv":
         from .tables import write_tables
 
-        claim_dir(out, files, must_be_empty=False)
+        RunFolder.claim(out, files, whole=False)
         return write_tables(run.plan, run.flight, out)
     origin = origin or _origin(run)
-    claim_dir(out, files, must_be_empty=False)
+    RunFolder.claim(out, files, whole=False)
     return _write_missions(run, fmt, out, origin, options)
 
 
@@ -75,7 +73,7 @@ def _origin(run):
         raise ScenarioError(
             "the scenario has no place on the Earth: add [world] origin = {lat, lon, alt} to it, "
             "or pass --origin LAT,LON[,ALT]",
-            file=str(run.folder / "scenario.json"),
+            file=str(run.folder / RunFolder.SCENARIO),
             key="[world] origin",
         )
     return origin
@@ -84,14 +82,12 @@ def _origin(run):
 def _write_missions(run, fmt: str, out: Path, origin, options: MissionOptions) -> list[Path]:
     import numpy as np
 
-    from terrain.scenario_world import world_of
-
     from .qgc import plan_json
     from .wpl import fence_text, mission_text
 
     s, plan = run.scenario, run.plan
     fence = fence_polygon(s.world, origin)
-    ground = world_of(s).surface_height(np.asarray(plan.p)[:, 0, :2])
+    ground = run.setup.world.surface_height(np.asarray(plan.p)[:, 0, :2])
     written = []
     for i, name in enumerate(s.names):
         mission = make_mission(name, plan.t, plan.p[i], origin, float(ground[i]), options)

@@ -35,9 +35,10 @@ logging.getLogger("OpenGL.acceleratesupport").setLevel(logging.WARNING)
 
 from .camera import CameraPose, camera_track, formation_pose, overview_pose  # noqa: E402
 from .overlays import blend, legend_overlay, text_overlay  # noqa: E402
-from .scene import SceneRenderer, uav_qpos_addresses  # noqa: E402  (imports mujoco)
+from .scene import SceneRenderer  # noqa: E402  (imports mujoco)
 from .style import RenderStyle  # noqa: E402
 from .track import quat_from_rpy  # noqa: E402
+from .uavs import uav_qpos_addresses  # noqa: E402
 from .video import DEFAULT_FPS, DEFAULT_HEIGHT, DEFAULT_WIDTH, render_video  # noqa: E402
 from .views import render_views, steady_time  # noqa: E402
 

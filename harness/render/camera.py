@@ -42,11 +42,13 @@ def _view_fit(radius: float, fovy: float, aspect: float, margin: float) -> float
     return margin * radius / math.sin(half)
 
 
-def overview_pose(scenario: Any, *, fovy: float = 45.0, aspect: float = 16 / 9) -> CameraPose:
-    """The whole world box, seen from behind the starts toward the target, 40 deg down."""
+def overview_pose(setup: Any, *, fovy: float = 45.0, aspect: float = 16 / 9) -> CameraPose:
+    """The whole world box of the setup (``contract.setup.Setup``), seen from behind the
+    starts toward the target, 40 deg down."""
+    scenario = setup.scenario
     w = scenario.world
     lo, hi = np.array(w.lo, float), np.array(w.hi, float)
-    surface = surface_of(scenario)
+    surface = surface_of(setup)
     ground = float(np.mean(surface.z)) if surface is not None else lo[2]
     top = float(np.max(surface.z)) if surface is not None else lo[2]
     centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (ground + top) / 2])
@@ -83,7 +85,7 @@ def formation_pose(
 def camera_track(
     source: Any,
     times: np.ndarray,
-    scenario: Any,
+    setup: Any,
     *,
     smooth_s: float = 10.0,
     fovy: float = 45.0,
@@ -100,7 +102,7 @@ def camera_track(
     """
     style = style or RenderStyle()
     tr = Track(source, 2)
-    fallback = np.asarray(scenario.target.position, float)[:2]
+    fallback = np.asarray(setup.scenario.target.position, float)[:2]
     crash = field_of(source, "crash_time")
     crash = np.inf if crash is None else np.nan_to_num(np.asarray(crash, float), nan=np.inf)
     groups, raw = [], []
@@ -124,7 +126,7 @@ def camera_track(
         ]
     )
     d = np.exp(_smooth_above(np.log(need), sigma))
-    surface = surface_of(scenario)
+    surface = surface_of(setup)
     if surface is not None:
         back = (d * np.cos(np.radians(el)))[:, None] * np.stack([np.cos(az), np.sin(az)], -1)
         cam_xy = look[:, :2] - back

@@ -22,7 +22,6 @@ import itertools
 import math
 import os
 import platform
-from collections.abc import Sequence
 from typing import Any
 
 import mujoco  # after the package set MUJOCO_GL
@@ -35,8 +34,9 @@ from .sky import SkyBands, hidden_bodies
 from .style import TERRAIN_FLAT_RGBA, RenderStyle
 from .terrain import pixel_size, terrain_box, terrain_fills_view
 from .track import Track, simplified
+from .uavs import uav_qpos_addresses
 
-__all__ = ["SceneRenderer", "uav_qpos_addresses"]
+__all__ = ["SceneRenderer"]
 
 _LINE = mujoco.mjtGeom.mjGEOM_LINE
 _SPHERE = mujoco.mjtGeom.mjGEOM_SPHERE
@@ -45,58 +45,19 @@ _EYE = np.eye(3).ravel()
 _ZERO = np.zeros(3)
 
 
-def uav_qpos_addresses(model: mujoco.MjModel, names: Sequence[str]) -> np.ndarray:
-    """(U,) int: the qpos address of each UAV's free joint, found by body name prefix.
-
-    ``mjcf.scene`` attaches one copy of the quadrotor per UAV with the prefix ``f"{name}_"``
-    (body ``lead_base``); ``name/``, ``name-``, ``name.`` and ``uav<i>_`` are accepted too. A
-    name that is a prefix of another's (``lead``, ``lead_2``) does not take the other's body.
-    If some UAV matches no single free body and the model has exactly U free joints, they are
-    taken in model order (the attach order is the scenario's).
-    """
-    free = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
-    body = {
-        j: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.jnt_bodyid[j]) or ""
-        for j in free
-    }
-
-    def owns(name: str, i: int, b: str) -> bool:
-        return b == name or b.startswith((*(name + s for s in "/_-.:"), f"uav{i}_", f"uav{i}/"))
-
-    out = []
-    for i, name in enumerate(names):
-        longer = [(k, n) for k, n in enumerate(names) if n != name and n.startswith(name)]
-        hits = [
-            j
-            for j in free
-            if owns(name, i, body[j]) and not any(owns(n, k, body[j]) for k, n in longer)
-        ]
-        if len(hits) != 1:
-            break
-        out.append(int(model.jnt_qposadr[hits[0]]))
-    else:
-        return np.asarray(out, int)
-    if len(free) == len(names):
-        return np.asarray([model.jnt_qposadr[j] for j in free], int)
-    raise ValueError(
-        f"cannot find one free joint per UAV {tuple(names)} among the free bodies "
-        f"{sorted(body.values())}: adapt harness.render.scene.uav_qpos_addresses to mjcf.scene's names"
-    )
-
-
 class SceneRenderer:
     """A ``mujoco.Renderer`` over the run's scene, with the UAVs placed from a flight.
 
     model: None builds the scene: with ``terrain_distance`` (m, the nearest camera distance
     it will be used at) its terrain decimated to ``style.terrain_px`` pixels there
     (``harness.render.terrain.render_model``, the result in ``self.decimation``), else
-    ``mjcf.scene.build_model(scenario)``. A given model is drawn as it is. A context manager;
+    ``mjcf.scene.build_model`` of the setup (``contract.setup.Setup``). A given model is drawn as it is. A context manager;
     ``close()`` frees the OpenGL context. One renderer per thread.
     """
 
     def __init__(
         self,
-        scenario: Any,
+        setup: Any,
         model: mujoco.MjModel | None = None,
         *,
         width: int = 1280,
@@ -111,17 +72,10 @@ class SceneRenderer:
         self.style = style or RenderStyle()
         self.decimation = None
         built = model is None
-        if model is None and terrain_distance is not None:
-            from .terrain import render_model
-
-            model, self.decimation = render_model(
-                scenario, distance=terrain_distance, height=height, terrain_px=self.style.terrain_px
-            )
-        elif model is None:
-            from mjcf.scene import build_model
-
-            model = build_model(scenario)
-        self.scenario, self.model = scenario, model
+        if built:
+            model = self._build(setup, terrain_distance, height)
+        scenario = setup.scenario
+        self.setup, self.scenario, self.model = setup, scenario, model
         # m: paths are simplified to line_px pixels of the nearest view (None: even strides)
         self._line_tol = (
             None
@@ -143,26 +97,45 @@ class SceneRenderer:
         self._option = mujoco.MjvOption()
         self._tracks: dict[int, Track] = {}
         self._planned: dict[int, tuple[Any, list[np.ndarray]]] = {}
-        self._hidden = (
-            [g for g in range(model.ngeom) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_HFIELD]
-            if not show_terrain
-            else []
-        )
-        # the scene built here gets the cheap sky and, for a known nearest distance, loses the
-        # UAV bodies smaller than a pixel there (harness.render.sky); a given model is as it is
+        self._hidden = self._hide(built, show_terrain, terrain_distance, height)
+        # the scene built here gets the cheap sky; a given model is as it is
         self._sky = SkyBands() if built and self.style.sky == "bands" else None
+        target = np.asarray(scenario.target.position, float)
+        self._fallback_heading = target[:2]
+        self.pose: CameraPose | None = None  # the camera of the last frame
+
+    def _build(self, setup: Any, terrain_distance: float | None, height: int) -> mujoco.MjModel:
+        """The scene of the setup; with a nearest distance, its terrain decimated for it."""
+        if terrain_distance is not None:
+            from .terrain import render_model
+
+            model, self.decimation = render_model(
+                setup, distance=terrain_distance, height=height, terrain_px=self.style.terrain_px
+            )
+            return model
+        from mjcf.scene import build_model
+
+        return build_model(setup.scenario, setup.world)
+
+    def _hide(
+        self, built: bool, show_terrain: bool, terrain_distance: float | None, height: int
+    ) -> list[int]:
+        """The geoms not drawn (alpha 0: ``mjv_updateScene`` skips them): the terrain when it is
+        not shown; in a scene built here, the flat terrain colour of a style without texture,
+        and, for a known nearest distance, the UAV bodies smaller than a pixel there
+        (``harness.render.sky``)."""
+        model = self.model
+        hf = model.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD
+        hidden = [] if show_terrain else [int(g) for g in np.flatnonzero(hf)]
         if built and not self.style.terrain_texture:
-            hf = model.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD
             model.geom_matid[hf] = -1
             model.geom_rgba[hf] = TERRAIN_FLAT_RGBA
         if built and terrain_distance is not None and self.style.body_min_px > 0:
             pixel = pixel_size(terrain_distance, float(model.vis.global_.fovy), height)
-            self._hidden += hidden_bodies(model, self._qadr, pixel, self.style.body_min_px)
-        self._hidden_alpha = model.geom_rgba[self._hidden, 3].copy()
-        model.geom_rgba[self._hidden, 3] = 0.0  # mjv_updateScene skips geoms of alpha 0
-        target = np.asarray(scenario.target.position, float)
-        self._fallback_heading = target[:2]
-        self.pose: CameraPose | None = None  # the camera of the last frame
+            hidden += hidden_bodies(model, self._qadr, pixel, self.style.body_min_px)
+        self._hidden_alpha = model.geom_rgba[hidden, 3].copy()
+        model.geom_rgba[hidden, 3] = 0.0
+        return hidden
 
     @property
     def data(self) -> mujoco.MjData:
@@ -202,7 +175,7 @@ class SceneRenderer:
         aspect = self.width / self.height
         fovy = float(self.model.vis.global_.fovy)
         if camera == "overview":
-            return overview_pose(self.scenario, fovy=fovy, aspect=aspect)
+            return overview_pose(self.setup, fovy=fovy, aspect=aspect)
         if camera == "follow":
             return formation_pose(
                 tr.state(when)[0],
@@ -245,30 +218,13 @@ class SceneRenderer:
         self._place(p, quat)
         pose = self.pose = self.pose_for(camera, tr, index_or_time)
         self._apply_camera(pose)
-        scene = self._renderer.scene
-        self._renderer.update_scene(self._data, self._camera, self._option)
-        scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.style.shadows
-        # the skybox costs a third of a llvmpipe frame even when the terrain hides all of it
-        sky = not terrain_fills_view(
-            scene.camera[0], self.width / self.height, terrain_box(self.model, self._data)
-        )
-        scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = sky and self._sky is None
-        if sky and self._sky is not None:
-            self._sky.add(scene, self.width / self.height)
+        self._update_scene()
         pix = 2.0 * math.tan(math.radians(self.model.vis.global_.fovy) / 2) / self.height
         cam = pose.position
         names = self._markers(p, v, cam, pix, self.style.labels if labels is None else labels)
         if targets is not None:
             self._targets(np.asarray(targets, float), cam, pix)
-        if flown:
-            for i in range(len(p)):
-                pts = np.concatenate([tr.trail(i, k, self._line_tol), p[i][None]])
-                self._polyline(pts, self._colors[i], self.style.flown_px)
-        if planned is not None:
-            for i, pts in enumerate(self._decimated(planned)):
-                rgba = self._colors[i].copy()
-                rgba[3] = self.style.planned_alpha
-                self._polyline(pts, rgba, self.style.planned_px)
+        self._paths(tr, k, p, flown, planned)
         img = self._renderer.render(out=out)
         if names:
             at = self.project(np.array([q for _, q in names]))
@@ -291,6 +247,32 @@ class SceneRenderer:
         return px
 
     # -- internals -------------------------------------------------------------------------
+
+    def _update_scene(self) -> None:
+        """The scene of the placed UAVs and the camera, shadows as styled, and the sky: none
+        where the terrain fills the view (the skybox costs a third of a llvmpipe frame even
+        when the terrain hides all of it), else the flat bands or MuJoCo's skybox."""
+        scene = self._renderer.scene
+        self._renderer.update_scene(self._data, self._camera, self._option)
+        scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.style.shadows
+        sky = not terrain_fills_view(
+            scene.camera[0], self.width / self.height, terrain_box(self.model, self._data)
+        )
+        scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = sky and self._sky is None
+        if sky and self._sky is not None:
+            self._sky.add(scene, self.width / self.height)
+
+    def _paths(self, tr: Track, k: int, p: np.ndarray, flown: bool, planned) -> None:
+        """Each UAV's flown trail up to sample ``k`` and the planned paths, faint."""
+        if flown:
+            for i in range(len(p)):
+                pts = np.concatenate([tr.trail(i, k, self._line_tol), p[i][None]])
+                self._polyline(pts, self._colors[i], self.style.flown_px)
+        if planned is not None:
+            for i, pts in enumerate(self._decimated(planned)):
+                rgba = self._colors[i].copy()
+                rgba[3] = self.style.planned_alpha
+                self._polyline(pts, rgba, self.style.planned_px)
 
     def _place(self, p: np.ndarray, quat: np.ndarray) -> None:
         qpos = self._data.qpos

@@ -96,9 +96,9 @@ def decimated(surface: Any, max_error: float) -> Decimation:
 
 
 def render_model(
-    scenario: Any, *, distance: float, height: int, terrain_px: float
+    setup: Any, *, distance: float, height: int, terrain_px: float
 ) -> tuple[mujoco.MjModel, Decimation | None]:
-    """The scene of ``scenario`` (``mjcf.scene.build_spec``) with its heightfield replaced by
+    """The scene of ``setup`` (``contract.setup.Setup``; ``mjcf.scene.build_spec``) with its heightfield replaced by
     ``decimated(surface, terrain_px * pixel_size(distance, fovy, height))``: drawn within
     ``terrain_px`` pixels of the full terrain for a camera ``distance`` m away or farther. The
     heights are written after compiling in the full heightfield's frame (geom position, z
@@ -106,10 +106,9 @@ def render_model(
     the scene has no terrain)."""
     from mjcf.scene import build_spec
     from terrain.export import hfield_arrays
-    from terrain.scenario_world import world_of
 
-    spec = build_spec(scenario)
-    surface = world_of(scenario).surface
+    spec = build_spec(setup.scenario, setup.world)
+    surface = setup.world.surface
     hfields = [h for h in spec.hfields if h.name == "terrain"]
     if surface is None or not hfields:
         return spec.compile(), None

@@ -68,7 +68,7 @@ SMOOTH_VIDEO_S = 1.0  # s of video over which the follow camera is smoothed (Gau
 
 
 def render_video(
-    scenario: Any,
+    setup: Any,
     plan: Any,
     flight: Any,
     path: str | Path,
@@ -84,7 +84,8 @@ def render_video(
     threaded: bool = False,
     workers: int | None = None,
 ) -> Path:
-    """Render the flight (the plan if flight is None) to an H.264 MP4 at ``path``; return it.
+    """Render the flight (the plan if flight is None) over the setup (``contract.setup.Setup``)
+    to an H.264 MP4 at ``path``; return it.
 
     seconds: length of the video (the mission is sped up to fit); fps: frames per second;
     width, height: even pixel sizes; progress: called with the fraction done (after each frame,
@@ -95,12 +96,7 @@ def render_video(
     blocks of frames (``harness.render.segments``; None: ``default_workers(n)``, 1: this
     process alone; a given ``model`` is always rendered here).
     """
-    if seconds <= 0 or fps <= 0:
-        raise ValueError(f"seconds and fps must be positive, got seconds={seconds}, fps={fps}")
-    if width % 2 or height % 2:
-        raise ValueError(f"H.264 (yuv420p) needs even sizes, got {width} x {height}")
-    if workers is not None and workers < 1:
-        raise ValueError(f"workers must be at least 1, got {workers}")
+    _check_options(seconds, fps, width, height, workers)
     path = Path(path)
     source = plan if flight is None else flight
     t = np.asarray(field_of(source, "t"), float)
@@ -112,14 +108,14 @@ def render_video(
     poses = camera_track(
         source,
         times,
-        scenario,
+        setup,
         smooth_s=SMOOTH_VIDEO_S * speed,
         fovy=fovy,
         aspect=width / height,
         style=style,
     )
     job = {
-        "scenario": scenario, "plan": plan, "flight": flight, "model": model, "style": style,
+        "setup": setup, "plan": plan, "flight": flight, "model": model, "style": style,
         "times": times, "poses": poses, "speed": speed, "fps": fps, "width": width,
         "height": height, "quality": quality, "threaded": threaded,
         "nearest": min(p.distance for p in poses),  # the terrain is drawn for the closest view
@@ -131,6 +127,15 @@ def render_video(
         else:
             render_segments(job, tmp, n, count, progress=progress)
     return path
+
+
+def _check_options(seconds: float, fps: int, width: int, height: int, workers) -> None:
+    if seconds <= 0 or fps <= 0:
+        raise ValueError(f"seconds and fps must be positive, got seconds={seconds}, fps={fps}")
+    if width % 2 or height % 2:
+        raise ValueError(f"H.264 (yuv420p) needs even sizes, got {width} x {height}")
+    if workers is not None and workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
 
 
 def default_workers(n: int) -> int:
@@ -150,7 +155,8 @@ def render_block(
     """Frames j0..j1-1 of ``job`` (``render_video``'s) to the MP4 ``out``; ``counter.add()``
     (a worker's count, ``harness.render.worker``) or ``progress`` (the fraction of all frames)
     after each."""
-    scenario, plan, times = job["scenario"], job["plan"], job["times"]
+    setup, plan, times = job["setup"], job["plan"], job["times"]
+    scenario = setup.scenario
     source = plan if job["flight"] is None else job["flight"]
     planned = None if plan is None else np.asarray(field_of(plan, "p"), float)
     width, height, speed = job["width"], job["height"], job["speed"]
@@ -158,7 +164,7 @@ def render_block(
     clock_size = max(10, height // 32)
     with (
         SceneRenderer(
-            scenario, job["model"], width=width, height=height, style=job["style"],
+            setup, job["model"], width=width, height=height, style=job["style"],
             terrain_distance=job["nearest"],
         ) as r,
         FrameEncoder(

@@ -26,10 +26,10 @@ __all__ = ["render_views", "steady_time"]
 STEADY_ERROR = 10.0  # m: a still view of the formation wants every wingman this near its slot
 
 
-def steady_time(plan: Any, scenario: Any = None) -> float:
+def steady_time(plan: Any, setup: Any = None) -> float:
     """s: the middle of the longest stretch where every wingman is scored (formed, not excused;
     ``harness.figures.formation_error_series``) and within ``STEADY_ERROR`` of its slot."""
-    s = formation_error_series(plan, scenario)
+    s = formation_error_series(plan, setup)
     t = s.t
     if not len(s.names):
         return float(t[len(t) // 2])
@@ -44,7 +44,7 @@ def steady_time(plan: Any, scenario: Any = None) -> float:
 
 
 def render_views(
-    scenario: Any,
+    setup: Any,
     plan: Any,
     flight: Any,
     out_dir: str | Path,
@@ -58,8 +58,9 @@ def render_views(
     written into ``out_dir`` (a run's ``figures/``). flight None renders the plan itself.
     """
     out = Path(out_dir)
+    scenario = setup.scenario
     source = plan if flight is None else flight
-    when = steady_time(plan, scenario)
+    when = steady_time(plan, setup)
     planned = np.asarray(field_of(plan, "p"), float)
     targets = targets_at(plan, when)
     paths = []
@@ -67,13 +68,13 @@ def render_views(
     fallback = np.asarray(scenario.target.position, float)[:2]
     fovy = float(model.vis.global_.fovy) if model is not None else scene_fovy()
     nearest = min(  # the terrain is drawn for the closer of the two views
-        overview_pose(scenario, fovy=fovy, aspect=width / height).distance,
+        overview_pose(setup, fovy=fovy, aspect=width / height).distance,
         formation_pose(
             track.state(when)[0], track.heading(when, fallback), fovy=fovy, aspect=width / height
         ).distance,
     )
     with SceneRenderer(
-        scenario,
+        setup,
         model,
         width=width,
         height=height,

@@ -1,0 +1,36 @@
+"""One checked mission, passed down the stages: the scenario, its world and its airframe.
+
+``harness.setup.load_setup`` is the one loader that builds it: every check of a scenario (its
+keys, the costs against ``[caps]``, the files it names, the formation, the exclusion radii, the
+points against the terrain and the zones, and the quadrotor model) runs there, once, before any
+stage starts. The stages take a ``Setup`` and never rebuild what it holds; nothing is cached on
+the frozen ``Scenario`` itself.
+
+A campaign's runs keep their base mission's world and airframe with another scenario (another
+seed, mass or wind): ``setup.with_scenario(run_scenario)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = ["Setup"]
+
+
+@dataclass(frozen=True)
+class Setup:
+    """A scenario with the world it flies over and the airframe it flies, all checked."""
+
+    scenario: Any  # contract.scenario.Scenario
+    world: Any  # terrain.world.World: the surface, the zones and their distance queries
+    airframe: Any = None  # mjcf.quadrotor.Airframe of the scenario's quadrotor (None: unchecked)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return self.scenario.names
+
+    def with_scenario(self, scenario: Any) -> Setup:
+        """The same world and airframe under another scenario (a campaign run's)."""
+        return dataclasses.replace(self, scenario=scenario)
