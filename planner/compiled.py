@@ -60,7 +60,7 @@ def run(world, mission, starts: np.ndarray, *, progress=None) -> Trace:
     dt, n_uav = mission.params.dt, starts.shape[0]
     n_max = math.ceil(mission.params.t_max / dt) + 1
     every = max(1, n_max // 200) if progress is not None else 0
-    prm, ist = mission.record(n_max, every), np.zeros(K.N_IST, np.int64)
+    prm, ist = K.as_record(mission.record(n_max, every)), np.zeros(K.N_IST, np.int64)
     p, v, a = starts.astype(float).copy(), np.zeros((n_uav, 3)), np.zeros((n_uav, 3))
     frame, lead, hist = np.zeros(4), np.zeros(8), np.zeros((3, n_uav, 3))
     arms = mission.arms.record()
@@ -123,7 +123,7 @@ def warm() -> float:
     rec = [np.zeros((n, u, 3)) for _ in range(5)]
     surf = SurfaceRecord(np.zeros((4, 1)), 0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 2, 2)
     arms = mission.arms.record()
-    steps(mission.record(n, 0), np.zeros(K.N_IST, np.int64), np.full((u, 3), 50.0),
+    steps(K.as_record(mission.record(n, 0)), np.zeros(K.N_IST, np.int64), np.full((u, 3), 50.0),
           np.zeros((u, 3)), np.zeros((u, 3)), np.zeros(4), np.zeros(8), np.zeros((2, 1)),
           np.zeros((3, u, 3)), np.full((kk, u), 1e9), np.zeros((kk, u, 3)),
           np.full((kk, u, 3), 50.0), np.zeros(u, np.int64), np.zeros(u, np.int64), arms, zones,

@@ -74,7 +74,7 @@ SOURCES = (
     "terrain/heightfield.py",
     "terrain/zones.py",
 )
-SOURCES_DIGEST = "355ab41808de3f54"
+SOURCES_DIGEST = "e0d419559efc30e6"
 
 
 @njit(**INNER)

@@ -125,12 +125,12 @@ def start(prm, lead, frame, guide, tmp):
     along its tangent there (without a guide path: from the leader's start to T), its
     inclination within theta_max with frame_smoothing (else +-pi/2)."""
     lead[0], lead[1] = 0.0, 0.0
-    t = prm.heading
+    t0, t1, t2 = prm.heading[0], prm.heading[1], prm.heading[2]
     if prm.guide:
         guide_at(guide, 0.0, tmp)
         for j in range(6):
             lead[2 + j] = tmp[j]
-        t = lead[5:8]
+        t0, t1, t2 = lead[5], lead[6], lead[7]
     theta_max = prm.frame.theta_max if prm.smooth else math.pi / 2.0
-    angles_of(t[0], t[1], t[2], theta_max, frame)
+    angles_of(t0, t1, t2, theta_max, frame)
     frame[2], frame[3] = 0.0, 0.0

@@ -1,8 +1,8 @@
 """The compiled planner's record and state layout (``planner.kernel``).
 
 The mission's parameters reach the kernels as one typed record, ``StepParams`` (a
-``typing.NamedTuple``, which numba types field by field and caches with ``cache=True``), built
-by ``planner.mission.Mission.record``; its nested records are built by the dataclasses that own
+``typing.NamedTuple``) built by ``planner.mission.Mission.record`` and handed to the kernel as
+the numpy record of the same fields (``as_record``: one pointer for numba); its nested records are built by the dataclasses that own
 them: ``Gains.record`` (``planner.riccati``), ``HardBounds.record`` (``planner.mission``),
 ``FrameLimits.record`` (``planner.formation``). The world and the mission's arrays come as
 their own records: ``Heightfield.record`` (``terrain.heightfield``), ``GuidePath.record``
@@ -74,6 +74,41 @@ class StepParams(NamedTuple):
 
 
 # ist: the integer state a call leaves behind
+def as_record(values: tuple) -> np.record:
+    """``values`` (a NamedTuple of floats, ints, bools, float arrays and nested NamedTuples, such
+    as ``StepParams``) as one numpy record of the same fields. numba passes a record as one
+    pointer and a NamedTuple field by field (an array as seven values): StepParams passed to
+    each kernel that way tripled the kernel's compile time. Both are read alike, ``prm.dt``,
+    ``prm.hard.lo[0]``, compiled and interpreted (``numpy.record``)."""
+    out = np.zeros(1, _dtype(values))
+    _fill(out[0], values)
+    return np.rec.array(out)[0]
+
+
+def _dtype(values: tuple) -> np.dtype:
+    fields = []
+    for name, v in zip(values._fields, values, strict=True):
+        if isinstance(v, tuple) and hasattr(v, "_fields"):
+            fields.append((name, _dtype(v)))
+        elif isinstance(v, np.ndarray):
+            fields.append((name, np.float64, v.shape))
+        elif isinstance(v, bool | np.bool_):
+            fields.append((name, np.bool_))
+        elif isinstance(v, int | np.integer):
+            fields.append((name, np.int64))
+        else:
+            fields.append((name, np.float64))
+    return np.dtype(fields)
+
+
+def _fill(row, values: tuple) -> None:
+    for name, v in zip(values._fields, values, strict=True):
+        if isinstance(v, tuple) and hasattr(v, "_fields"):
+            _fill(row[name], v)
+        else:
+            row[name] = v
+
+
 K_NEXT, STATUS, EVENTS, ZONEQ, BADUAV, REACHED, SETTLED, INIT = range(8)
 N_IST = 8
 PROGRESS, NEED_TERRAIN, DONE, BAD = 0, 1, 2, 3
