@@ -30,7 +30,7 @@ from .quadrotor import BUILTINS, KEY, Airframe, airframe_of_model, load_spec, qu
 
 __all__ = ["HOVER_MARGIN", "check_model"]
 
-HOVER_MARGIN = 1.2  # 1, least thrust-to-weight at full command (the and SPEC's figure)
+HOVER_MARGIN = 1.2  # 1, least thrust-to-weight at full command (docs/flight.md)
 
 
 def check_model(scenario) -> Airframe:

@@ -1,6 +1,6 @@
 """The planner end to end on the paper's scenarios (planner.api, Chen et al. 2014, Secs. 2-4, 6-7).
 
-Tolerances are the issue's "done when" bounds; the measured values are far inside them.
+Tolerances are the bounds the planner is held to; the measured values are far inside them.
 """
 
 from __future__ import annotations

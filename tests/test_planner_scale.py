@@ -19,7 +19,7 @@ from terrain.scenario_world import build_scenario_world
 
 
 def tiny(**changes):
-    """A 300 m world, 15 m spacing, 5 m separation (the issue's tiny world)."""
+    """A 300 m world, 15 m spacing, 5 m separation (a tiny world)."""
     data = {
         "name": "tiny",
         "world": {"x": [0.0, 300.0], "y": [0.0, 300.0], "z": [0.0, 100.0]},
