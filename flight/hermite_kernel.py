@@ -63,6 +63,14 @@ def point(pp, vp, i, c, i0, h, outside, end, w):
     return rp, rv, ra
 
 
+# numba keys the cache of ``hermite_many`` on this file alone: this digest of the other files its
+# code comes from changes this file whenever they change (``scripts/kernel_digest.sh``)
+SOURCES = (
+    "flight/kmath.py",
+)
+SOURCES_DIGEST = "7ec924b96aeebc74"
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
 def hermite_many(tp, pp, vp, times, out):
     """out (3, K, U, 3): the position, velocity and acceleration of the plan's Hermite at each

@@ -115,7 +115,7 @@ SOURCES = (
     "flight/seam.py",
     "flight/tick_kernel.py",
 )
-SOURCES_DIGEST = "2bda7f21097d0c19"
+SOURCES_DIGEST = "f0e34852d9a1aa98"
 
 
 @njit(cache=True, error_model="numpy", nogil=True)

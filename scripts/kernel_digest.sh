@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # Rewrite the SOURCES_DIGEST of each cached kernel module after an edit of the files its kernels
-# compile in: numba keys the cache of planner.kernel.steps on planner/kernel.py alone, and of
-# flight.loop_kernel.run on flight/loop_kernel.py alone. The digest is the sha256 of the files of
-# the module's SOURCES, concatenated in that order, its first 16 hex digits
+# compile in: numba keys the cache of a kernel on its own file alone (planner.kernel.steps,
+# flight.loop_kernel.run, flight.hermite_kernel.hermite_many). The digest is the sha256 of the
+# files of the module's SOURCES, concatenated in that order, its first 16 hex digits
 # (tests/test_layout_kernels.py checks it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-for module in planner/kernel.py flight/loop_kernel.py; do
+for module in $(grep -l '^SOURCES_DIGEST = ' planner/*.py flight/*.py); do
     mapfile -t sources < <(sed -n '/^SOURCES = (/,/^)/p' "$module" | sed -n 's/^ *"\(.*\)",$/\1/p')
     [ "${#sources[@]}" -gt 0 ] || { echo "no SOURCES in $module" >&2; exit 1; }
     digest=$(cat "${sources[@]}" | sha256sum | cut -c1-16)

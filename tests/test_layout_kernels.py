@@ -98,14 +98,44 @@ def test_a_kernel_is_compiled_here(module):
     assert any(hasattr(v, "py_func") for v in vars(m).values())
 
 
-@pytest.mark.parametrize("module", ["planner.kernel", "flight.loop_kernel"])
-def test_a_cached_kernels_digest_covers_the_files_inlined_into_it(module):
+def _cached_kernel_modules() -> list[str]:
+    return [m for m in _kernel_modules() if "@njit(cache=True" in _path(m).read_text()]
+
+
+def _path(module: str) -> Path:
+    return ROOT.joinpath(*module.split(".")).with_suffix(".py")
+
+
+def _kernel_imports(module: str, kernels: set[str]) -> set[str]:
+    """The kernel modules whose code ``module`` compiles in: those it imports, transitively."""
+    from test_layout import _imports
+
+    out, todo = set(), [module]
+    while todo:
+        for m in _imports(_path(todo.pop())):
+            if m in kernels and m not in out and m != module:
+                out.add(m)
+                todo.append(m)
+    return out
+
+
+def test_the_cached_kernels_are_known():
+    assert {"planner.kernel", "flight.loop_kernel"} <= set(_cached_kernel_modules())
+
+
+@pytest.mark.parametrize("module", _cached_kernel_modules())
+def test_a_cached_kernels_digest_covers_the_files_it_compiles_in(module):
     """numba keys a cached kernel on its own file; SOURCES_DIGEST there must change with every
-    file whose kernels it compiles in, so that an edit of them recompiles
+    file whose kernels it compiles in, so that an edit of them recompiles: SOURCES names every
+    kernel module it imports (transitively), and the digest is theirs
     (``bash scripts/kernel_digest.sh`` rewrites it)."""
     import hashlib
 
     m = importlib.import_module(module)
+    needed = {
+        str(_path(k).relative_to(ROOT)) for k in _kernel_imports(module, set(_kernel_modules()))
+    }
+    assert needed <= set(m.SOURCES), f"{module}.SOURCES lacks {sorted(needed - set(m.SOURCES))}"
     h = hashlib.sha256()
     for name in m.SOURCES:
         h.update((ROOT / name).read_bytes())
