@@ -78,6 +78,15 @@ SOURCES_DIGEST = "e0d419559efc30e6"
 
 
 @njit(**INNER)
+def _copy(src, dst):
+    """dst[:, :] = src, element by element (a slice assignment compiles numba's broadcasting
+    and its error messages: about 2 s of the cold JIT)."""
+    for r in range(src.shape[0]):
+        for c in range(src.shape[1]):
+            dst[r, c] = src[r, c]
+
+
+@njit(**INNER)
 def _references(prm, p, frame, fold, lead, arms, zones, surf, rot, want, cand, gap, fold_next,
                 pts, raw, wt, moved, ref):  # fmt: skip
     """1. T*_i of Eq. 8 (raw), the wingmen's targets (wt, moved) and all references (ref); with
@@ -89,7 +98,7 @@ def _references(prm, p, frame, fold, lead, arms, zones, surf, rot, want, cand, g
     virtual_targets(p[0], slot, rot, raw)
     if prm.fold:
         fold_arms(arms, zones, p[0], rot, prm.target_margin, fold[0], want, cand, gap)
-        fold_next[:, :] = fold
+        _copy(fold, fold_next)
         follow_fold(fold_next, want, arms, prm.dt)
         place_targets(prm, arms, zones, surf, p[0], rot, fold_next, raw, pts, wt, moved)
     elif prm.reloc:
@@ -283,12 +292,14 @@ def steps(prm, ist, p, v, a, frame, lead, fold, hist, gap, normal, at, supplied,
     vn, pn, fb, near = np.empty((n_u, 3)), np.empty((n_u, 3)), np.empty((n_u, 3)), np.empty(n_u)
     gaps, fresh, pred = np.empty((n_k, n_u)), np.zeros((n_k, n_u), np.bool_), np.empty((n_k, n_u))
     tmp, zq, qa, wa = np.empty(6), np.empty((n_k, 7)), np.empty((n_u, 3)), np.empty((n_u, 3))
-    rot, pts, want, fold_next = np.empty((3, 3)), np.empty((n_w, 3)), np.empty(n_a), fold.copy()
+    rot, pts, want, fold_next = np.empty((3, 3)), np.empty((n_w, 3)), np.empty(n_a), np.empty_like(fold)
+    _copy(fold, fold_next)
     cand, cgap = np.empty(FOLD_STEPS + 1), np.empty(FOLD_STEPS + 1)
     length = guide.s[guide.s.shape[0] - 1]
     if ist[INIT] == 0:
         start(prm, lead, frame, guide, tmp)
-        fold[0, :], fold[1, :] = arms.own, 0.0
+        for c in range(fold.shape[1]):
+            fold[0, c], fold[1, c] = arms.own[c], 0.0
         ist[INIT] = 1
     k = ist[K_NEXT]
     while k < n_max:
@@ -319,7 +330,7 @@ def steps(prm, ist, p, v, a, frame, lead, fold, hist, gap, normal, at, supplied,
             for j in range(3):
                 p[u, j], v[u, j], a[u, j] = pn[u, j], vn[u, j], an[u, j]
         if prm.fold:
-            fold[:, :] = fold_next
+            _copy(fold_next, fold)
         if prm.smooth and prm.guide:
             follow_leader(frame, v[0, 0], v[0, 1], v[0, 2], lead[5:8], prm.dt, prm.frame, tmp)
         elif prm.smooth:
