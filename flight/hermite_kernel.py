@@ -65,9 +65,7 @@ def point(pp, vp, i, c, i0, h, outside, end, w):
 
 # numba keys the cache of ``hermite_many`` on this file alone: this digest of the other files its
 # code comes from changes this file whenever they change (``scripts/kernel_digest.sh``)
-SOURCES = (
-    "flight/kmath.py",
-)
+SOURCES = ("flight/kmath.py",)
 SOURCES_DIGEST = "7ec924b96aeebc74"
 
 

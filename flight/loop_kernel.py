@@ -115,7 +115,7 @@ SOURCES = (
     "flight/seam.py",
     "flight/tick_kernel.py",
 )
-SOURCES_DIGEST = "f0e34852d9a1aa98"
+SOURCES_DIGEST = "f3d2c524ee2f0e96"
 
 
 @njit(cache=True, error_model="numpy", nogil=True)

@@ -61,6 +61,7 @@ def run(world, mission, starts: np.ndarray, *, progress=None) -> Trace:
     n_max = math.ceil(mission.params.t_max / dt) + 1
     every = max(1, n_max // 200) if progress is not None else 0
     prm, ist = K.as_record(mission.record(n_max, every)), np.zeros(K.N_IST, np.int64)
+    variant = specialised(mission)
     p, v, a = starts.astype(float).copy(), np.zeros((n_uav, 3)), np.zeros((n_uav, 3))
     frame, lead, hist = np.zeros(4), np.zeros(8), np.zeros((3, n_uav, 3))
     arms = mission.arms.record()
@@ -72,7 +73,8 @@ def run(world, mission, starts: np.ndarray, *, progress=None) -> Trace:
     records = (rec.p, rec.v, rec.a, rec.target, rec.raw, rec.influence)
     start_gap = max(float(np.linalg.norm(p[0] - mission.target)), 1e-9)
     while True:
-        steps(prm, ist, p, v, a, frame, lead, fold, hist, *cache.arrays(), *world_records, *records)
+        steps(prm, ist, p, v, a, frame, lead, fold, hist, *cache.arrays(), *world_records, *records,
+              *variant)  # fmt: skip
         status = ist[K.STATUS]
         if status == K.NEED_TERRAIN:
             cache.answer(p)
@@ -92,6 +94,23 @@ def run(world, mission, starts: np.ndarray, *, progress=None) -> Trace:
         guide=mission.guide, hard_events=int(ist[K.EVENTS]), queries=cache.queries,
         zone_queries=int(ist[K.ZONEQ]),
     )  # fmt: skip
+
+
+# The variants ``warm`` compiles: the default method's remedies and the paper method (no remedy)
+WARM = ((None, None, None), (True, None, None))
+
+
+def specialised(mission) -> tuple:
+    """``steps``' last arguments (paper, fold_on, smooth_on): None for what the mission does
+    not use, whose code numba then prunes before compiling (a branch on ``x is None`` of an
+    argument typed None). Each combination is its own cached compile, so a mission compiles
+    only its method: the default method about half the kernel."""
+    rem, prm = mission.remedies, mission.params
+    return (
+        None if rem.frozen_gain else True,
+        True if rem.target_relocation and prm.fold_arms else None,
+        True if rem.frame_smoothing else None,
+    )
 
 
 def warm() -> float:
@@ -123,9 +142,10 @@ def warm() -> float:
     rec = [np.zeros((n, u, 3)) for _ in range(5)]
     surf = SurfaceRecord(np.zeros((4, 1)), 0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 2, 2)
     arms = mission.arms.record()
-    steps(K.as_record(mission.record(n, 0)), np.zeros(K.N_IST, np.int64), np.full((u, 3), 50.0),
-          np.zeros((u, 3)), np.zeros((u, 3)), np.zeros(4), np.zeros(8), np.zeros((2, 1)),
-          np.zeros((3, u, 3)), np.full((kk, u), 1e9), np.zeros((kk, u, 3)),
-          np.full((kk, u, 3), 50.0), np.zeros(u, np.int64), np.zeros(u, np.int64), arms, zones,
-          surf, GuideRecord.none(), *rec, np.zeros((n, u), bool))  # fmt: skip
+    for variant in WARM:  # the two methods as shipped: uavform's remedies, the paper's
+        steps(K.as_record(mission.record(n, 0)), np.zeros(K.N_IST, np.int64), np.full((u, 3), 50.0),
+              np.zeros((u, 3)), np.zeros((u, 3)), np.zeros(4), np.zeros(8), np.zeros((2, 1)),
+              np.zeros((3, u, 3)), np.full((kk, u), 1e9), np.zeros((kk, u, 3)),
+              np.full((kk, u, 3), 50.0), np.zeros(u, np.int64), np.zeros(u, np.int64), arms, zones,
+              surf, GuideRecord.none(), *rec, np.zeros((n, u), bool), *variant)  # fmt: skip
     return time.perf_counter() - t0

@@ -74,7 +74,7 @@ SOURCES = (
     "terrain/heightfield.py",
     "terrain/zones.py",
 )
-SOURCES_DIGEST = "e0d419559efc30e6"
+SOURCES_DIGEST = "7749f3f0a0c6b06d"
 
 
 @njit(**INNER)
@@ -88,7 +88,7 @@ def _copy(src, dst):
 
 @njit(**INNER)
 def _references(prm, p, frame, fold, lead, arms, zones, surf, rot, want, cand, gap, fold_next,
-                pts, raw, wt, moved, ref):  # fmt: skip
+                pts, raw, wt, moved, ref, fold_on=True):  # fmt: skip
     """1. T*_i of Eq. 8 (raw), the wingmen's targets (wt, moved) and all references (ref); with
     fold_arms the fold after this step into fold_next (the state keeps the fold before it: a
     step is redone after a terrain query). Scratch: rot, want, cand, gap, pts."""
@@ -96,11 +96,16 @@ def _references(prm, p, frame, fold, lead, arms, zones, surf, rot, want, cand, g
     n_w = slot.shape[0]
     rotation(frame[0], frame[1], rot)
     virtual_targets(p[0], slot, rot, raw)
-    if prm.fold:
-        fold_arms(arms, zones, p[0], rot, prm.target_margin, fold[0], want, cand, gap)
-        _copy(fold, fold_next)
-        follow_fold(fold_next, want, arms, prm.dt)
-        place_targets(prm, arms, zones, surf, p[0], rot, fold_next, raw, pts, wt, moved)
+    folded = False
+    if fold_on is not None:  # None: no fold in this mission, its code not compiled (SPECIALISED)
+        if prm.fold:
+            fold_arms(arms, zones, p[0], rot, prm.target_margin, fold[0], want, cand, gap)
+            _copy(fold, fold_next)
+            follow_fold(fold_next, want, arms, prm.dt)
+            place_targets(prm, arms, zones, surf, p[0], rot, fold_next, raw, pts, wt, moved)
+            folded = True
+    if folded:
+        pass
     elif prm.reloc:
         band_targets(raw, wt, moved, zones, surf, prm.hard.clearance, prm.d_safe, prm.space_lo,
                      prm.space_hi)  # fmt: skip
@@ -157,7 +162,7 @@ def _proximity(prm, p, gap, normal, at, supplied, due, zones, gaps, fresh, tmp):
 
 @njit(**INNER)
 def _forces(prm, k, any_fresh, p, v, hist, ref, gaps, fresh, normal, e, es, fb, near, vel, acc,
-            qa, wa, an):  # fmt: skip
+            qa, wa, an, paper=True):  # fmt: skip
     """3-4. The references' motion, the potential and additional forces, the command an: with
     frozen_gain the frozen Riccati gain, else the paper's G(k) (``kernel_paper``)."""
     n_u, n_k = p.shape[0], gaps.shape[0]
@@ -232,11 +237,12 @@ def _forces(prm, k, any_fresh, p, v, hist, ref, gaps, fresh, normal, e, es, fb, 
             if ff:
                 uu = uu + acc[u, j] + prm.kz * vel[u, j]
             an[u, j] = qj + uu - prm.kz * v[u, j]
-    if not prm.frozen:
-        scheduled_force(prm, qa, e, wa, p, gaps, normal, fresh, an)
-        for u in range(n_u):
-            for j in range(3):
-                an[u, j] = qa[u, j] + an[u, j] - prm.kz * v[u, j]
+    if paper is not None:  # None: the frozen gain only, the paper's not compiled (SPECIALISED)
+        if not prm.frozen:
+            scheduled_force(prm, qa, e, wa, p, gaps, normal, fresh, an)
+            for u in range(n_u):
+                for j in range(3):
+                    an[u, j] = qa[u, j] + an[u, j] - prm.kz * v[u, j]
 
 
 @njit(**INNER)
@@ -272,7 +278,7 @@ def _record(prm, k, length, p, v, an, ref, raw, moved, gaps, near, lead, rp, rv,
 
 @njit(cache=True, error_model="numpy")
 def steps(prm, ist, p, v, a, frame, lead, fold, hist, gap, normal, at, supplied, due, arms, zones,
-          surf, guide, rp, rv, ra, rt, rr, ri):  # fmt: skip
+          surf, guide, rp, rv, ra, rt, rr, ri, paper=True, fold_on=True, smooth_on=True):  # fmt: skip
     """Run steps from ist[K_NEXT] until a return is needed; see the module's docstring.
 
     prm: ``kernel_layout.StepParams``; arms, surf, guide: ``steering.ArmRecord``,
@@ -292,7 +298,12 @@ def steps(prm, ist, p, v, a, frame, lead, fold, hist, gap, normal, at, supplied,
     vn, pn, fb, near = np.empty((n_u, 3)), np.empty((n_u, 3)), np.empty((n_u, 3)), np.empty(n_u)
     gaps, fresh, pred = np.empty((n_k, n_u)), np.zeros((n_k, n_u), np.bool_), np.empty((n_k, n_u))
     tmp, zq, qa, wa = np.empty(6), np.empty((n_k, 7)), np.empty((n_u, 3)), np.empty((n_u, 3))
-    rot, pts, want, fold_next = np.empty((3, 3)), np.empty((n_w, 3)), np.empty(n_a), np.empty_like(fold)
+    rot, pts, want, fold_next = (
+        np.empty((3, 3)),
+        np.empty((n_w, 3)),
+        np.empty(n_a),
+        np.empty_like(fold),
+    )
     _copy(fold, fold_next)
     cand, cgap = np.empty(FOLD_STEPS + 1), np.empty(FOLD_STEPS + 1)
     length = guide.s[guide.s.shape[0] - 1]
@@ -304,14 +315,14 @@ def steps(prm, ist, p, v, a, frame, lead, fold, hist, gap, normal, at, supplied,
     k = ist[K_NEXT]
     while k < n_max:
         _references(prm, p, frame, fold, lead, arms, zones, surf, rot, want, cand, cgap, fold_next,
-                    pts, raw, wt, moved, ref)  # fmt: skip
+                    pts, raw, wt, moved, ref, fold_on)  # fmt: skip
         flags = _proximity(prm, p, gap, normal, at, supplied, due, zones, gaps, fresh, tmp)
         if flags < 0:
             ist[K_NEXT], ist[STATUS] = k, NEED_TERRAIN
             return
         ist[ZONEQ] += flags & 1
         _forces(prm, k, flags >= 2, p, v, hist, ref, gaps, fresh, normal, e, es, fb, near, vel,
-                acc, qa, wa, an)  # fmt: skip
+                acc, qa, wa, an, paper)  # fmt: skip
         constrain(prm, p, v, a, gaps, normal, an, vn)
         got = _record(prm, k, length, p, v, an, ref, raw, moved, gaps, near, lead, rp, rv, ra, rt,
                       rr, ri)  # fmt: skip
@@ -331,11 +342,16 @@ def steps(prm, ist, p, v, a, frame, lead, fold, hist, gap, normal, at, supplied,
                 p[u, j], v[u, j], a[u, j] = pn[u, j], vn[u, j], an[u, j]
         if prm.fold:
             _copy(fold_next, fold)
-        if prm.smooth and prm.guide:
-            follow_leader(frame, v[0, 0], v[0, 1], v[0, 2], lead[5:8], prm.dt, prm.frame, tmp)
-        elif prm.smooth:
-            follow_leader(frame, v[0, 0], v[0, 1], v[0, 2], prm.heading, prm.dt, prm.frame, tmp)
-        else:
+        smoothed = False
+        if smooth_on is not None:  # None: no frame smoothing, its code not compiled (SPECIALISED)
+            if prm.smooth and prm.guide:
+                follow_leader(frame, v[0, 0], v[0, 1], v[0, 2], lead[5:8], prm.dt, prm.frame, tmp)
+                smoothed = True
+            elif prm.smooth:
+                follow_leader(frame, v[0, 0], v[0, 1], v[0, 2], prm.heading, prm.dt, prm.frame,
+                              tmp)  # fmt: skip
+                smoothed = True
+        if not smoothed:
             along_velocity(frame, v[0, 0], v[0, 1], v[0, 2], prm.frame_speed_min)
         k += 1
         if every > 0 and (k - 1) % every == 0:

@@ -15,6 +15,7 @@ statuses PROGRESS, NEED_TERRAIN, DONE, BAD.
 
 from __future__ import annotations
 
+import os
 from typing import NamedTuple
 
 import numpy as np
@@ -113,6 +114,12 @@ K_NEXT, STATUS, EVENTS, ZONEQ, BADUAV, REACHED, SETTLED, INIT = range(8)
 N_IST = 8
 PROGRESS, NEED_TERRAIN, DONE, BAD = 0, 1, 2, 3
 # The kernels called from other kernels: no cache of their own (the cached ``steps`` holds their
-# code, ``kernel.SOURCES_DIGEST``); their Python wrapper is built only if Python calls them
-# (the tests, against the same source interpreted).
-INNER = {"cache": False, "error_model": "numpy", "no_cfunc_wrapper": True}
+# code, ``kernel.SOURCES_DIGEST``), and no Python wrapper, whose build is about 2 s of a cold
+# compile, except under the tests, which call them from Python to hold each to the same source
+# interpreted (tests/conftest.py sets UAVFORM_KERNEL_WRAPPERS=1).
+INNER = {
+    "cache": False,
+    "error_model": "numpy",
+    "no_cfunc_wrapper": True,
+    "no_cpython_wrapper": os.environ.get("UAVFORM_KERNEL_WRAPPERS") != "1",
+}

@@ -7,7 +7,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 for module in $(grep -l '^SOURCES_DIGEST = ' planner/*.py flight/*.py); do
-    mapfile -t sources < <(sed -n '/^SOURCES = (/,/^)/p' "$module" | sed -n 's/^ *"\(.*\)",$/\1/p')
+    mapfile -t sources < <(python3 -c 'import ast, sys
+tree = ast.parse(open(sys.argv[1]).read())
+for node in tree.body:
+    if isinstance(node, ast.Assign) and [t.id for t in node.targets if isinstance(t, ast.Name)] == ["SOURCES"]:
+        print("\n".join(ast.literal_eval(node.value)))' "$module")
     [ "${#sources[@]}" -gt 0 ] || { echo "no SOURCES in $module" >&2; exit 1; }
     digest=$(cat "${sources[@]}" | sha256sum | cut -c1-16)
     sed -i "s/^SOURCES_DIGEST = \".*\"/SOURCES_DIGEST = \"$digest\"/" "$module"

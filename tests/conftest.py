@@ -12,6 +12,9 @@ import pytest
 # Before anything imports mujoco or matplotlib.pyplot.
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("MPLBACKEND", "Agg")
+# the planner's inner kernels get their Python wrappers: the tests call them one by one
+# (planner.kernel_layout.INNER)
+os.environ["UAVFORM_KERNEL_WRAPPERS"] = "1"
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
