@@ -113,9 +113,10 @@ def specialised(mission) -> tuple:
     )
 
 
-def warm() -> float:
-    """Compile the kernel, or load it from numba's cache, on a tiny mission of the planner's
-    types; returns the seconds it took (the JIT's cost, outside any plan's timing)."""
+def warm(variants: tuple = WARM) -> float:
+    """Compile the kernel's ``variants`` (``specialised``'s tuples; default: both methods as
+    shipped), or load them from numba's cache, on a tiny mission of the planner's types; returns
+    the seconds it took (the JIT's cost, outside any plan's timing)."""
     import time
 
     from contract.planning import Limits, PlannerParams
@@ -142,7 +143,7 @@ def warm() -> float:
     rec = [np.zeros((n, u, 3)) for _ in range(5)]
     surf = SurfaceRecord(np.zeros((4, 1)), 0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 2, 2)
     arms = mission.arms.record()
-    for variant in WARM:  # the two methods as shipped: uavform's remedies, the paper's
+    for variant in variants:
         steps(K.as_record(mission.record(n, 0)), np.zeros(K.N_IST, np.int64), np.full((u, 3), 50.0),
               np.zeros((u, 3)), np.zeros((u, 3)), np.zeros(4), np.zeros(8), np.zeros((2, 1)),
               np.zeros((3, u, 3)), np.full((kk, u), 1e9), np.zeros((kk, u, 3)),

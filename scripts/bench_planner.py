@@ -27,8 +27,8 @@ DEFAULT = [ROOT / "scenarios" / "complex.toml", ROOT / "scenarios" / "simple.tom
 AIM_STEP_US = 40.0  # us a step (the aim: 10x the numpy loop's 0.40 ms)
 AIM_SHARE = 0.2  # % of the simulated mission, CPU, JIT included (the aim)
 _JIT_PROBE = (
-    "import time; t0 = time.perf_counter(); from planner import compiled; s = compiled.warm(); "
-    "print(s, time.perf_counter() - t0)"
+    "import time; t0 = time.perf_counter(); from planner import compiled; "
+    "s = compiled.warm(compiled.WARM[:1]); print(s, time.perf_counter() - t0)"
 )
 
 
@@ -137,7 +137,7 @@ def _rows(rows: list[dict], jit: dict | None) -> list[dict]:
     if jit is not None:
         table.append(
             row(
-                "planner kernel JIT (numba, fresh process)",
+                "planner kernel JIT, the default method (numba, fresh process)",
                 f"cold {jit['cold_jit_s']:.1f} s (empty cache; {jit['cold_import_and_jit_s']:.1f}"
                 f" s with the imports), warm {jit['warm_jit_s']:.2f} s (cached; "
                 f"{jit['warm_import_and_jit_s']:.2f} s with the imports)",
