@@ -140,7 +140,7 @@ def _cmd_run(args, bars) -> int:
     from .run import run
 
     options = _video_options(args)
-    setup = prepare(args.scenario, args.planner)
+    setup = prepare(args.scenario)  # run() sets the planner's method (loading it once)
     check_video(options, setup.scenario, args)
     result = run(
         setup,
@@ -157,14 +157,16 @@ def _cmd_run(args, bars) -> int:
 def _cmd_plan(args, bars) -> int:
     from . import pipeline
 
-    setup = pipeline.prepare(args.scenario, args.planner)
+    setup = pipeline.prepare(args.scenario)
+    chosen = pipeline.choose(args.planner, setup.scenario)
+    setup = pipeline.prepare(setup, chosen)
     folder = (
         RunFolder.fresh(setup.scenario.name)
         if args.out is None
         else RunFolder.claim(args.out, (*RunFolder.WORLD_FILES, *RunFolder.PLAN_FILES), whole=False)
     )
     pipeline.world(setup, folder)
-    result = pipeline.plan(setup, folder, bars, args.planner)
+    result = pipeline.plan(setup, folder, bars, chosen)
     bars.close()
     print(
         f"plan: {len(result.names)} UAVs, {result.t[-1]:.1f} s mission, leader reached: {result.reached}"

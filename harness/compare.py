@@ -152,17 +152,21 @@ def _run_cell(setup: Setup, variant: Variant, out: Path, runs: int, progress) ->
     from . import pipeline
 
     name = setup.scenario.name
-    cell = pipeline.prepare(overridden(setup, variant.overrides), variant.planner)
+    cell = overridden(setup, variant.overrides)
+    t0 = time.perf_counter()
+    chosen = pipeline.choose(variant.planner, cell.scenario)  # loaded once, for both uses
+    load_s = time.perf_counter() - t0  # part of plan_s: loading the planner, then planning
+    cell = pipeline.prepare(cell, chosen)
     folder = RunFolder(out / "cells" / f"{name}--{_slug(variant.label)}")
     folder.path.mkdir(parents=True, exist_ok=True)
     pipeline.world(cell, folder)
     stage = None if progress is None else f"{name} {variant.label}"
     t0 = time.perf_counter()
     try:
-        plan = pipeline.plan(cell, folder, _named(progress, stage, "plan"), variant.planner)
+        plan = pipeline.plan(cell, folder, _named(progress, stage, "plan"), chosen)
     except PlanningError as err:
         return Cell(name, variant.label, f"planning failed: {err}")
-    plan_s = time.perf_counter() - t0
+    plan_s = load_s + time.perf_counter() - t0
     return _cell(name, variant.label, plan_s, _fly_runs(cell, plan, folder, runs))
 
 

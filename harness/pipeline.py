@@ -28,6 +28,7 @@ from .run_folder import RunFolder
 __all__ = [
     "Progress",
     "VideoOptions",
+    "choose",
     "fly",
     "outputs",
     "plan",
@@ -67,17 +68,31 @@ def stage_progress(progress: Progress | None, name: str) -> Callable[[float], No
     return lambda fraction: progress(name, fraction)
 
 
-def prepare(source: Any, planner: str | None = None, *, airframe: bool = True) -> Setup:
+def choose(planner: Any, scenario: Any) -> Any:
+    """The ``planner.plugins.Planner`` of ``planner``: one already loaded as it is, else the one
+    of that name (None: the built-in of the scenario's ``[planner] method``). A ``file.py``
+    plug-in is executed by each load, so a caller that needs it twice loads it once, here."""
+    from planner.plugins import Planner, load_planner
+
+    return (
+        planner
+        if isinstance(planner, Planner)
+        else load_planner(planner or scenario.planner.method)
+    )
+
+
+def prepare(source: Any, planner: Any = None, *, airframe: bool = True) -> Setup:
     """The checked setup of ``source`` (a file, a dict, a ``Scenario`` or a ``Setup``), its
-    scenario as ``planner`` runs it (a built-in's ``[planner] method`` set)."""
+    scenario as ``planner`` (a name or a loaded ``Planner``; None: as it is) runs it (a
+    built-in's ``[planner] method`` set)."""
     from .setup import load_setup
 
     setup = source if isinstance(source, Setup) else load_setup(source, airframe=airframe)
     if planner is None:
         return setup
-    from planner.plugins import load_planner, with_planner
+    from planner.plugins import with_planner
 
-    return setup.with_scenario(with_planner(setup.scenario, load_planner(planner)))
+    return setup.with_scenario(with_planner(setup.scenario, choose(planner, setup.scenario)))
 
 
 def world(setup: Setup, folder: RunFolder) -> None:
@@ -89,15 +104,16 @@ def plan(
     setup: Setup,
     folder: RunFolder | None = None,
     progress: Progress | None = None,
-    planner: str | None = None,
+    planner: Any = None,
 ):
-    """Plan with ``planner`` (a name for ``planner.plugins.load_planner``; None: the built-in
-    of the scenario's ``[planner] method``); ``plan.npz``, its digest naming the scenario."""
+    """Plan with ``planner`` (a loaded ``Planner``, or a name for
+    ``planner.plugins.load_planner``; None: the built-in of the scenario's ``[planner]
+    method``); ``plan.npz``, its digest naming the scenario."""
     from contract.digest import plan_digest
-    from planner.plugins import load_planner, plan_with
+    from planner.plugins import plan_with
 
     s = setup.scenario
-    chosen = load_planner(planner or s.planner.method)
+    chosen = choose(planner, s)
     result = plan_with(chosen, s, world=setup.world, progress=stage_progress(progress, "plan"))
     result = dataclasses.replace(result, digest=plan_digest(s))  # the scenario it is for
     if folder is not None:

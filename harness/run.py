@@ -70,7 +70,11 @@ def run(
     Raises ``ScenarioError`` (bad input), ``RunDirError`` (would overwrite), ``PlanningError``.
     A failed bound is not an exception: see ``RunResult.passed``.
     """
-    setup = pipeline.prepare(scenario, planner)
+    setup = pipeline.prepare(scenario)
+    t0 = time.perf_counter()
+    chosen = None if planner is None else pipeline.choose(planner, setup.scenario)  # loaded once
+    load_s = time.perf_counter() - t0  # part of the plan stage's time
+    setup = pipeline.prepare(setup, chosen)
     folder = (
         RunFolder.fresh(setup.scenario.name, runs_root)
         if out is None
@@ -82,8 +86,8 @@ def run(
     timings["world"] = time.perf_counter() - t0  # the terrain and scenario.json
     with _flight_warmup() as warm:  # the flight's JIT on the idle core (harness.jit_warm)
         t0 = time.perf_counter()
-        plan = pipeline.plan(setup, folder, progress, planner)
-        timings["plan"] = time.perf_counter() - t0
+        plan = pipeline.plan(setup, folder, progress, chosen)
+        timings["plan"] = load_s + time.perf_counter() - t0
         warm.wait()
         timings["jit_wait"] = warm.waited_s
     t0 = time.perf_counter()
