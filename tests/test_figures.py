@@ -9,9 +9,9 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 from test_render_synthetic import (
-    SLOTS,
     TRACK_ERR,
     formation_magnitude,
+    make_checked_setup,
     make_flight,
     make_plan,
     make_scenario,
@@ -36,27 +36,6 @@ BOUNDS = (
 )
 
 
-def synthetic_setup(n_uav: int = 5):
-    """The synthetic mission (``test_render_synthetic``) as a checked ``Setup``: its box, starts,
-    target, zones and slots, over the same two peaks."""
-    sc = make_scenario(n_uav)
-    zones = [{"kind": z.kind, "center": list(z.center), "radius": z.radius}
-             | ({"z": list(z.z)} if z.z else {}) for z in sc.zones]  # fmt: skip
-    peaks = [{"x": 2400.0, "y": 900.0, "height": 500.0, "sigma": 350.0},
-             {"x": 700.0, "y": 2300.0, "height": 350.0, "sigma": 300.0}]  # fmt: skip
-    data = {
-        "name": sc.name,
-        "world": {"x": list(sc.world.x), "y": list(sc.world.y), "z": list(sc.world.z)},
-        "terrain": {"kind": "peaks", "resolution": 50.0, "peaks": peaks},
-        "zones": zones,
-        "formation": {"shape": "custom", "slots": SLOTS[: n_uav - 1].tolist()},
-        "uav": [{"name": u.name, "start": list(u.start)} for u in sc.uav],
-        "target": {"position": list(sc.target.position)},
-        "bounds": {"tracking_error_max": 1.0, "formation_error_max": 2.0},
-    }
-    return load_setup(data, airframe=False)
-
-
 def rigid_case():
     """test_rigid's two-UAV run (the wingman 12 m behind after 250 s, a weather cell beside
     its path): the setup, the plan, the flight and the scores."""
@@ -78,7 +57,7 @@ def scores():
 
 @pytest.fixture(scope="module")
 def run():
-    setup = synthetic_setup()
+    setup = make_checked_setup()
     plan = make_plan(make_scenario())
     return setup, plan, make_flight(plan)
 
@@ -174,7 +153,7 @@ def test_draw_figures_of_a_plan_alone(run, tmp_path):
 
 
 def test_a_lone_leader_draws_every_figure(tmp_path):
-    setup = synthetic_setup(n_uav=1)
+    setup = make_checked_setup(n_uav=1)
     plan = make_plan(make_scenario(n_uav=1))
     paths = draw_figures(setup, plan, make_flight(plan), None, tmp_path)
     assert len(paths) == 5 and all(p.stat().st_size > 10_000 for p in paths)

@@ -13,18 +13,17 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from flat_ground import build_model, fly, remember
 
 from contract.errors import ScenarioError
 from contract.flight import Disturbances, FlightParams
 from contract.scenario import UAV, Scenario, Target
 from contract.world import WorldBox
-from flight import loop
 from flight.control import make_law
 from flight.crashes import CrashMonitor
 from flight.loop import Flight
 from flight.reference import SimplePlan, hermite, straight_plan
 from flight.state_views import StateViews
-from mjcf import scene
 from mjcf.flat import flat_surface, flat_world
 from mjcf.quadrotor import airframe
 from mjcf.scene import uav_index
@@ -43,28 +42,7 @@ def scenario(starts=((20.0, 20.0, 10.0),), *, flight=None, disturbances=None, se
         disturbances=disturbances or Disturbances(),
         seed=seed,
     )
-    _GROUND[id(s)] = (s, flat_world(s, flat_surface(s.world, 10.0)))
-    return s
-
-
-_GROUND: dict = {}  # id(scenario) -> (scenario, its flat world), made by scenario()
-
-
-def ground(s):
-    """The flat world ``scenario()`` made for s (else the box flat at 0, every 10 m)."""
-    if id(s) in _GROUND:
-        return _GROUND[id(s)][1]
-    return flat_world(s, flat_surface(s.world, 10.0))
-
-
-def fly(s, plan, **kw):
-    """``flight.loop.fly`` over s's flat world."""
-    return loop.fly(s, plan, world=ground(s), **kw)
-
-
-def build_model(s, **kw):
-    """``mjcf.scene.build_model`` over s's flat world."""
-    return scene.build_model(s, ground(s), **kw)
+    return remember(s, flat_world(s, flat_surface(s.world, 10.0)))
 
 
 def hold_plan(s, seconds):

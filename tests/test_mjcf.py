@@ -10,6 +10,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from flat_ground import build_model, build_spec, remember
 
 from contract.errors import ScenarioError
 from contract.scenario import UAV, Scenario, Target
@@ -33,28 +34,7 @@ def scenario(starts=((10.0, 10.0, 20.0), (30.0, 10.0, 20.0)), *, zones=(), surfa
         **kw,
     )
     world = flat_world(s, surface if surface is not None else flat_surface(s.world, 5.0))
-    _GROUND[id(s)] = (s, world)
-    return s
-
-
-_GROUND: dict = {}  # id(scenario) -> (scenario, its flat world), made by scenario()
-
-
-def ground(s):
-    """The flat world ``scenario()`` made for s (else the box flat at 0, every 10 m)."""
-    if id(s) in _GROUND:
-        return _GROUND[id(s)][1]
-    return flat_world(s, flat_surface(s.world, 10.0))
-
-
-def build_model(s, **kw):
-    """``mjcf.scene.build_model`` over s's flat world."""
-    return scene.build_model(s, ground(s), **kw)
-
-
-def build_spec(s, **kw):
-    """``mjcf.scene.build_spec`` over s's flat world."""
-    return scene.build_spec(s, ground(s), **kw)
+    return remember(s, world)
 
 
 def peaks_surface(box, resolution=5.0):

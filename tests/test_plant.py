@@ -12,15 +12,14 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from flat_ground import build_model, fly, remember
 
 from contract.errors import ScenarioError
 from contract.flight import Disturbances, FlightParams
 from contract.scenario import UAV, Scenario, Target
 from contract.world import WorldBox
-from flight import loop
 from flight.plant import REALISTIC_SENSING, sensing_of
 from flight.reference import SimplePlan
-from mjcf import scene
 from mjcf.checks import check_model
 from mjcf.flat import flat_surface, flat_world
 from mjcf.quadrotor import airframe
@@ -72,28 +71,7 @@ def scenario(*, quadrotor="os4", plant="realistic", dist=None, base_dir=".", **f
         seed=5,
         base_dir=str(base_dir),
     )
-    _GROUND[id(s)] = (s, flat_world(s, flat_surface(s.world, 10.0)))
-    return s
-
-
-_GROUND: dict = {}  # id(scenario) -> (scenario, its flat world), made by scenario()
-
-
-def ground(s):
-    """The flat world ``scenario()`` made for s (else the box flat at 0, every 10 m)."""
-    if id(s) in _GROUND:
-        return _GROUND[id(s)][1]
-    return flat_world(s, flat_surface(s.world, 10.0))
-
-
-def fly(s, plan, **kw):
-    """``flight.loop.fly`` over s's flat world."""
-    return loop.fly(s, plan, world=ground(s), **kw)
-
-
-def build_model(s, **kw):
-    """``mjcf.scene.build_model`` over s's flat world."""
-    return scene.build_model(s, ground(s), **kw)
+    return remember(s, flat_world(s, flat_surface(s.world, 10.0)))
 
 
 def hold_plan(s, seconds):
