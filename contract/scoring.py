@@ -33,10 +33,14 @@ class Bounds:
     # slot or the wingman is within excuse_obstacle of an obstacle (the paper's repulsion range),
     # within excuse_uav of another UAV, or the slot leaves the box.
 
-    # m, a step is excused while the slot or the wingman is this close to an obstacle
-    excuse_obstacle: float = field(default=80.0, metadata={"ge": 0.0})
+    # m, a step is excused while the slot or the wingman is this close to an obstacle;
+    # None: 4x [limits] separation (80 m at the paper's 20 m, its repulsion range)
+    excuse_obstacle: float | None = field(default=None, metadata={"ge": 0.0})
     # m, ... or the wingman this close to another UAV; None: twice [limits] separation
     excuse_uav: float | None = field(default=None, metadata={"ge": 0.0})
+    # s, a stall: this long without progress (the leader no closer to the target, no wingman
+    # closer to its slot) while the leader is not at the target
+    stall_time: float = field(default=60.0, metadata={"gt": 0.0})
     # m, the leader has arrived when its last planned position is this close to the target
     arrival_within: float = field(default=1.0, metadata={"gt": 0.0})
 

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from contract.atomic import save_text
-from scoring.limits import default_bounds
+from scoring.limits import default_bounds, excuse_radii
 from scoring.results import Scores, as_scores
 from scoring.verdicts import format_value
 
@@ -212,7 +212,7 @@ def _paper_section(scenario, m: Scores) -> list[str]:
 def _formation_section(scenario, m: Scores) -> list[str]:
     """How the formation error was judged: the rule, each wingman's exclusions, the totals."""
     b = scenario.bounds
-    uav_radius = 2 * scenario.limits.separation if b.excuse_uav is None else b.excuse_uav
+    obstacle_radius, uav_radius = excuse_radii(scenario)
     return [
         "## How the formation error was judged",
         "",
@@ -221,7 +221,7 @@ def _formation_section(scenario, m: Scores) -> list[str]:
         "the scenario's `[formation]` (never the planner's own steering point). A wingman has "
         f"formed at the first time it stays within {b.formed_within:g} m of its slot for "
         f"{b.formed_hold:g} s; it is scored from the end of that hold, except on steps that "
-        f"geometry excuses (Chen et al. 2014, Remark 1): the slot or the wingman within {b.excuse_obstacle:g} m "
+        f"geometry excuses (Chen et al. 2014, Remark 1): the slot or the wingman within {obstacle_radius:g} m "
         f"of the terrain's clearance floor or of a no-fly zone, within {uav_radius:g} m of another UAV, or the slot "
         "outside the box.",
         "",

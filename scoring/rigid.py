@@ -34,6 +34,8 @@ import numpy as np
 from contract.errors import ScenarioError
 from contract.slots import slot_offsets
 
+from .limits import excuse_radii
+
 FRAME_SPEED = 1.0  # m/s: at or above this, the slot frame follows the leader's velocity
 TIME_EPS = 1e-9  # s, float slack when comparing sample times with the hold
 REASONS = ("terrain", "zone", "uav", "box")
@@ -145,9 +147,7 @@ class Judgement:
 
 def excuses(scenario, world, p: np.ndarray, slots: np.ndarray) -> dict[str, np.ndarray]:
     """reason -> (W, N) bool for wingmen p (U, N, 3) (row 0 the leader) and their slots."""
-    b = scenario.bounds
-    radius = b.excuse_obstacle
-    uav_radius = 2.0 * scenario.limits.separation if b.excuse_uav is None else b.excuse_uav
+    radius, uav_radius = excuse_radii(scenario)
     wing = p[1:]
     floor = world.clearance
 
@@ -236,7 +236,7 @@ def check_excuse_radii(scenario) -> None:
     if len(scenario.uav) < 2:
         return
     b = scenario.bounds
-    radius = 2.0 * scenario.limits.separation if b.excuse_uav is None else b.excuse_uav
+    radius = excuse_radii(scenario)[1]
     design = np.vstack([np.zeros(3), offsets_of(scenario)])
     gaps = np.linalg.norm(design[:, None] - design[None], axis=-1)
     closest = float(gaps[~np.eye(len(design), dtype=bool)].min())

@@ -111,13 +111,15 @@ def judge(sc, grid, t, p, rot):
     slots = p[0][None] + np.einsum("nij,wj->wni", rot, slots_of(sc["formation"], w))
     dist = np.linalg.norm(p[1:] - slots, axis=-1)
     floor = sc["terrain"]["clearance"]
-    uav_r = b["excuse_uav"] if b["excuse_uav"] is not None else 2 * sc["limits"]["separation"]
+    sep = sc["limits"]["separation"]
+    uav_r = b["excuse_uav"] if b["excuse_uav"] is not None else 2 * sep
+    obstacle_r = b["excuse_obstacle"] if b["excuse_obstacle"] is not None else 4 * sep
 
     def near(q, i):
         qq = np.nan_to_num(q)
-        e = qq[..., 2] - bilinear(grid, qq[..., 0], qq[..., 1]) - floor < b["excuse_obstacle"]
+        e = qq[..., 2] - bilinear(grid, qq[..., 0], qq[..., 1]) - floor < obstacle_r
         for z in sc["zones"]:
-            e |= zone_distance(z, grid, qq) < b["excuse_obstacle"]
+            e |= zone_distance(z, grid, qq) < obstacle_r
         for j in range(len(p)):
             if j != i:
                 d = np.linalg.norm(p[j] - q, axis=-1)
