@@ -8,8 +8,9 @@ checks only; the one complete loader is ``harness.setup.load_setup``), the check
 Standard library and numpy only: every stage may import it, it imports no stage.
 
 Each key of a table is documented beside its field: the field's trailing comment, or else the
-comment lines right above it, written ``UNIT, meaning`` (``-``: no unit; ``fraction``, ``count``,
-``factor``, ``ratio``: a pure number). ``docs/scenario.md``, the reference of every key, is
-generated from them, the types, the defaults and the range metadata
+comment lines right above it. A numeric key's unit and physical range are its metadata's
+``contract.ranges.Range`` (checked as the key is read) and its comment is its meaning; any other
+key's comment is written ``UNIT, meaning`` (``-``: no unit). ``docs/scenario.md``, the
+reference of every key, is generated from them, the types and the defaults
 (``python scripts/scenario_reference.py``).
 """

@@ -18,35 +18,44 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .errors import ScenarioError
+from .ranges import WORK, Range
 
 __all__ = ["Caps", "Estimate", "check_costs", "check_frames", "estimate"]
 
 GIB = 1024**3
+
+# The ranges of the ceilings: a ceiling beyond any machine's or any swarm's is no ceiling.
+MEMORY = Range("GiB", "1e5 GiB (98 TiB): more than one machine holds", gt=0.0, le=1.0e5)
+UAVS = Range("count", "a million UAVs: more than any swarm flown", ge=1, le=10**6)
+CELLS = Range("count", "1e13 nodes are 1.6 PB at 160 B each", ge=4, le=10**13)
+FRAMES = Range("count", "1e9 frames are 190 days of video at 60 fps", ge=1, le=10**9)
+PIXELS = Range("count", "1e9 pixels are seven 16K frames", ge=256, le=10**9)
+RUNS = Range("count", "1e9 runs: a ceiling above is none", ge=1, le=10**9)
 
 
 @dataclass(frozen=True)
 class Caps:
     """``[caps]``: documented ceilings; raise one on purpose to run a bigger job."""
 
-    memory_gb: float = field(default=4.0, metadata={"gt": 0.0})  # GiB, the estimated peak memory
-    uavs: int = field(default=64, metadata={"ge": 1})  # count, UAVs in one scenario
-    # count, nodes of the height grid over the box (span / resolution + 1, squared), and the
+    memory_gb: float = field(default=4.0, metadata={"range": MEMORY})  # the estimated peak memory
+    uavs: int = field(default=64, metadata={"range": UAVS})  # UAVs in one scenario
+    # nodes of the height grid over the box (span / resolution + 1, squared), and the
     # samples a DEM file's header may declare (read before the file is loaded)
-    terrain_cells: int = field(default=16_000_000, metadata={"ge": 4})
-    # count, peaks x grid nodes (the cost of summing the Gaussian peaks)
-    terrain_work: float = field(default=2.0e9, metadata={"gt": 0.0})
-    # count, planner steps x UAVs: (t_max / dt + 1) x U
-    plan_steps: float = field(default=5.0e7, metadata={"gt": 0.0})
-    # count, steps of the Riccati recursion: horizon / dt
-    riccati_steps: float = field(default=1.0e6, metadata={"gt": 0.0})
-    # count, cells of the guide path's 3-D grid (grid_xy, grid_z)
-    guide_cells: float = field(default=2.0e7, metadata={"gt": 0.0})
-    # count, physics steps x UAVs: t_max / physics_dt x U
-    flight_steps: float = field(default=2.0e9, metadata={"gt": 0.0})
-    frames: int = field(default=100_000, metadata={"ge": 1})  # count, frames of a video (s x fps)
-    # count, pixels of one video frame (width x height)
-    frame_pixels: int = field(default=3840 * 2160, metadata={"ge": 256})
-    runs: int = field(default=100_000, metadata={"ge": 1})  # count, runs of one campaign
+    terrain_cells: int = field(default=16_000_000, metadata={"range": CELLS})
+    # peaks x grid nodes (the cost of summing the Gaussian peaks)
+    terrain_work: float = field(default=2.0e9, metadata={"range": WORK})
+    # planner steps x UAVs: (t_max / dt + 1) x U
+    plan_steps: float = field(default=5.0e7, metadata={"range": WORK})
+    # steps of the Riccati recursion: horizon / dt
+    riccati_steps: float = field(default=1.0e6, metadata={"range": WORK})
+    # cells of the guide path's 3-D grid (grid_xy, grid_z)
+    guide_cells: float = field(default=2.0e7, metadata={"range": WORK})
+    # physics steps x UAVs: t_max / physics_dt x U
+    flight_steps: float = field(default=2.0e9, metadata={"range": WORK})
+    frames: int = field(default=100_000, metadata={"range": FRAMES})  # frames of a video (s x fps)
+    # pixels of one video frame (width x height)
+    frame_pixels: int = field(default=3840 * 2160, metadata={"range": PIXELS})
+    runs: int = field(default=100_000, metadata={"range": RUNS})  # runs of one campaign
 
 
 # Bytes each stage keeps per item (upper bounds, rounded up):
@@ -85,20 +94,26 @@ class Estimate:
         )
 
 
+def _whole(x: float, rounding: Any) -> float:
+    """``rounding(x)``, or x itself where it is infinite (a 1e-300 m cell over a 1e4 m box): the
+    estimate is then above every cap, never an OverflowError."""
+    return float(rounding(x)) if math.isfinite(x) else x
+
+
 def estimate(s: Any) -> Estimate:
     """The cost of scenario ``s`` (a ``contract.scenario.Scenario``) from its keys."""
     w, t, p, f = s.world, s.terrain, s.planner, s.flight
     span = [w.x[1] - w.x[0], w.y[1] - w.y[0], w.z[1] - w.z[0]]
-    nx = math.ceil(span[0] / t.resolution) + 1.0
-    ny = math.ceil(span[1] / t.resolution) + 1.0
+    nx = _whole(span[0] / t.resolution, math.ceil) + 1.0
+    ny = _whole(span[1] / t.resolution, math.ceil) + 1.0
     cells = nx * ny
     n_peaks = 0 if t.kind != "peaks" else (len(t.peaks) if t.peaks is not None else t.count)
     u = len(s.uav)
     steps = (p.t_max / p.dt + 1.0) * u
     guide = (
-        max(math.floor(span[0] / p.grid_xy), 1)
-        * max(math.floor(span[1] / p.grid_xy), 1)
-        * max(math.floor(span[2] / p.grid_z), 1)
+        max(_whole(span[0] / p.grid_xy, math.floor), 1)
+        * max(_whole(span[1] / p.grid_xy, math.floor), 1)
+        * max(_whole(span[2] / p.grid_z, math.floor), 1)
     )
     physics = p.t_max / f.physics_dt * u
     samples = (p.t_max / f.log_dt + 1.0) * u

@@ -2,8 +2,12 @@
 
 The dataclass is the schema: its field names are the allowed keys (an unknown key is an error),
 its annotations the types, its defaults the defaults and its field metadata the range checks:
-``gt``, ``ge``, ``lt``, ``le`` (each element of a tuple is checked) and ``ordered`` (a pair
-[lo, hi] with lo < hi). Errors are ``ScenarioError`` naming the key path, e.g. ``[planner] dt``.
+``range``, the key's physical ``contract.ranges.Range`` (each element of a list is checked; a
+fixed-length list may give one per element), and ``ordered`` (a pair [lo, hi] with lo < hi).
+Errors are ``ScenarioError`` naming the key path, e.g. ``[planner] dt``.
+
+An integer too long for Python to read (a JSON file's 5000 digits) arrives as a ``LongInteger``
+(``json_int``, the JSON reader's hook) and is refused here, naming its key.
 """
 
 from __future__ import annotations
@@ -12,12 +16,36 @@ import dataclasses
 import math
 import types
 import typing
+from dataclasses import dataclass
 from typing import Any, Literal, Union, get_args, get_origin
 
 from .errors import ScenarioError
+from .ranges import Range, value_text
+
+# digits: a JSON integer longer than this is read as a LongInteger (every range's bounds are
+# far shorter, and Python refuses to read one of more than 4300 digits)
+LONG_DIGITS = 30
+
+
+@dataclass(frozen=True)
+class LongInteger:
+    """An integer of the file too long to be read as a number: refused by every key."""
+
+    digits: int
+
+    def __repr__(self) -> str:
+        return f"an integer of {self.digits} digits"
+
+
+def json_int(text: str) -> int | LongInteger:
+    """``json.loads``' ``parse_int``: the integer, or a LongInteger when it is too long."""
+    digits = len(text.lstrip("-"))
+    return LongInteger(digits) if digits > LONG_DIGITS else int(text)
 
 
 def _fmt(value: Any) -> str:
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**18:
+        return value_text(value)  # never str() an integer that may be too long to print
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
 
@@ -44,15 +72,11 @@ def _type_name(tp: Any) -> str:
     return str(tp)
 
 
-def _check_range(value: float, meta: typing.Mapping[str, Any], key: str) -> None:
-    for name, op, word in (
-        ("gt", lambda a, b: a > b, "greater than"),
-        ("ge", lambda a, b: a >= b, "at least"),
-        ("lt", lambda a, b: a < b, "less than"),
-        ("le", lambda a, b: a <= b, "at most"),
-    ):
-        if name in meta and not op(value, meta[name]):
-            raise ScenarioError(f"must be {word} {meta[name]} (got {_fmt(value)})", key=key)
+def _check_range(value: Any, meta: typing.Mapping[str, Any], key: str) -> None:
+    """The value within its key's physical range (a LongInteger never is)."""
+    bounds = meta.get("range")
+    if isinstance(bounds, Range) and (isinstance(value, LongInteger) or not bounds.holds(value)):
+        raise ScenarioError(bounds.refusal(value, key.rpartition(" ")[2]), key=key)
 
 
 def convert(tp: Any, value: Any, key: str, meta: typing.Mapping[str, Any] | None = None) -> Any:
@@ -66,14 +90,18 @@ def convert(tp: Any, value: Any, key: str, meta: typing.Mapping[str, Any] | None
         if len(args) != 1:  # pragma: no cover - schema error, not user error
             raise TypeError(f"unsupported union {tp}")
         return convert(args[0], value, key, meta)
+    if tp in (float, int) and isinstance(value, LongInteger):
+        _check_range(value, meta, key)
+        raise ScenarioError(f"{value!r} is too long to be read as a number", key=key)
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ScenarioError(f"must be a number (got {_fmt(value)})", key=key)
-        value = float(value)
-        if not math.isfinite(value):
+        if isinstance(value, float) and not math.isfinite(value):
             raise ScenarioError(f"must be finite (got {value})", key=key)
-        _check_range(value, meta, key)
-        return value
+        _check_range(value, meta, key)  # before float(): an integer may be beyond any float
+        if isinstance(value, int) and abs(value) > 10**308:
+            raise ScenarioError(f"{_fmt(value)} is beyond any number (1e308)", key=key)
+        return float(value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ScenarioError(f"must be an integer (got {_fmt(value)})", key=key)
@@ -111,7 +139,7 @@ def _tuple(tp: Any, value: Any, key: str, meta: typing.Mapping[str, Any]) -> tup
         if len(value) != len(args):
             raise ScenarioError(f"must be a list of {len(args)} values (got {len(value)})", key=key)
         out = tuple(
-            convert(a, v, f"{key}[{i}]", meta)
+            convert(a, v, f"{key}[{i}]", _element(meta, i))
             for i, (a, v) in enumerate(zip(args, value, strict=False))
         )
     if meta.get("ordered") and len(out) == 2 and not out[0] < out[1]:
@@ -119,6 +147,13 @@ def _tuple(tp: Any, value: Any, key: str, meta: typing.Mapping[str, Any]) -> tup
             f"must be ordered [low, high] with low < high (got {list(out)})", key=key
         )
     return out
+
+
+def _element(meta: typing.Mapping[str, Any], i: int) -> typing.Mapping[str, Any]:
+    """The metadata of element ``i`` of a fixed-length list: its own Range where one per element
+    is given."""
+    bounds = meta.get("range")
+    return {**meta, "range": bounds[i]} if isinstance(bounds, tuple) else meta
 
 
 def from_table(cls: type, table: Any, key: str) -> Any:

@@ -10,6 +10,43 @@ from dataclasses import dataclass, field, fields
 from typing import Literal
 
 from .errors import ScenarioError
+from .ranges import (
+    DISTANCE,
+    ERROR,
+    GUST,
+    LATENCY,
+    NOISE_ATTITUDE,
+    NOISE_POSITION,
+    NOISE_RATE,
+    NOISE_VELOCITY,
+    WIND,
+    WIND_SPEED,
+    Range,
+)
+
+# The ranges of the keys of these tables that are theirs alone (contract.ranges has the shared
+# ones): the rates of a quadrotor's flight; the airframe's own limits are its pre-flight check.
+PHYSICS_DT = Range(
+    "s",
+    "the rotors' lag (tens of ms) and a 100 Hz attitude loop need steps of at most 10 ms",
+    gt=0.0,
+    le=0.01,
+)
+CONTROL_DT = Range("s", "no quadrotor's attitude loop holds at under 10 Hz", gt=0.0, le=0.1)
+LOG_DT = Range(
+    "s", "the scores read the samples: one every 10 s misses whole turns", gt=0.0, le=10.0
+)
+MOTOR_TAU = Range("s", "a rotor answers within tens of ms; 1 s is no rotor's", gt=0.0, le=1.0)
+GUST_LENGTH = Range(
+    "m",
+    "turbulence's scales are hundreds of metres (533 m aloft, MIL-F-8785C), never 10 km",
+    gt=0.0,
+    le=1.0e4,
+)
+DIRECTION = Range("deg", "a direction: at most a turn either way", ge=-360.0, le=360.0)
+TIMEOUT = Range(
+    "s", "the longest mission (1e6 s) flown ten times slower than real time", gt=0.0, le=1.0e7
+)
 
 
 @dataclass(frozen=True)
@@ -19,11 +56,11 @@ class FlightParams:
     # -, a built-in airframe ("os4", "os4_x"), or the path of an MJCF quadrotor (relative to the
     # scenario's folder)
     quadrotor: str = "os4"
-    physics_dt: float = field(default=0.002, metadata={"gt": 0.0})  # s, MuJoCo timestep
-    # s, controller period (100 Hz); a whole multiple of physics_dt
-    control_dt: float = field(default=0.01, metadata={"gt": 0.0})
-    # s, period of the flight.npz samples; a whole multiple of control_dt
-    log_dt: float = field(default=0.1, metadata={"gt": 0.0})
+    physics_dt: float = field(default=0.002, metadata={"range": PHYSICS_DT})  # MuJoCo timestep
+    # controller period (100 Hz); a whole multiple of physics_dt
+    control_dt: float = field(default=0.01, metadata={"range": CONTROL_DT})
+    # period of the flight.npz samples; a whole multiple of control_dt
+    log_dt: float = field(default=0.1, metadata={"range": LOG_DT})
     # the outer loop (flight.control): "default" adds feed-forward, drag compensation and tilt
     # bounds to the paper's cascaded PD (Eqs. 29-32); "paper": the equations as printed
     controller: Literal["default", "paper"] = "default"
@@ -32,11 +69,11 @@ class FlightParams:
     # "realistic": rotor lag, per-axis and rotor drag, sensing noise and latency (flight.plant);
     # "ideal": the exact model, instant rotors, 0.05 N s/m drag, the true state
     plant: Literal["realistic", "ideal"] = "realistic"
-    # s, first-order lag of each rotor's thrust behind its command (realistic plant; a user's
+    # first-order lag of each rotor's thrust behind its command (realistic plant; a user's
     # model that declares its own actuator dynamics keeps them). OS4-class brushless motor and
     # ESC with a 0.2-0.3 m propeller: RotorS (Furrer et al. 2016) models 12.5 ms up / 25 ms down,
     # bench steps of hobby motors fit up to 50 ms; we take 30 ms.
-    motor_time_constant: float = field(default=0.03, metadata={"gt": 0.0})
+    motor_time_constant: float = field(default=0.03, metadata={"range": MOTOR_TAU})
 
 
 @dataclass(frozen=True)
@@ -48,34 +85,38 @@ class Disturbances:
     of Eq. 27 acting on the air-relative velocity), with w = steady wind + Dryden gusts.
     """
 
-    wind: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m/s, steady wind, world ENU
-    # m/s, rms of each gust axis (Dryden)
-    gust_sigma: float = field(default=0.0, metadata={"ge": 0.0})
-    gust_length: float = field(default=200.0, metadata={"gt": 0.0})  # m, the gusts' length scale
-    # fraction, error e of the true mass: true = nominal * (1 + e); the controller keeps nominal
-    mass_error: float = field(default=0.0, metadata={"gt": -1.0})
-    # fraction, error of the true inertia, as mass_error
-    inertia_error: float = field(default=0.0, metadata={"gt": -1.0})
-    # fraction, error of the true rotors' gain (thrust b and drag torque d), as mass_error
-    thrust_error: float = field(default=0.0, metadata={"gt": -1.0})
+    wind: tuple[float, float, float] = field(
+        default=(0.0, 0.0, 0.0), metadata={"range": WIND}
+    )  # steady wind, world ENU
+    # rms of each gust axis (Dryden)
+    gust_sigma: float = field(default=0.0, metadata={"range": GUST})
+    gust_length: float = field(
+        default=200.0, metadata={"range": GUST_LENGTH}
+    )  # the gusts' length scale
+    # error e of the true mass: true = nominal * (1 + e); the controller keeps nominal
+    mass_error: float = field(default=0.0, metadata={"range": ERROR})
+    # error of the true inertia, as mass_error
+    inertia_error: float = field(default=0.0, metadata={"range": ERROR})
+    # error of the true rotors' gain (thrust b and drag torque d), as mass_error
+    thrust_error: float = field(default=0.0, metadata={"range": ERROR})
     # Sensing: white noise (std, per axis, each control tick) on the state the controller reads,
     # and the age of the position and velocity it reads. None: the plant's default
     # (flight.plant.sensing_of: RTK-GNSS and a tactical-grade IMU on the realistic plant, exact
     # on the ideal one).
 
-    # m, std of the position noise (per axis, each control tick); None: the plant's level
-    noise_position: float | None = field(default=None, metadata={"ge": 0.0})
-    # m/s, std of the velocity noise; None: the plant's level
-    noise_velocity: float | None = field(default=None, metadata={"ge": 0.0})
-    # rad, std of the attitude (Euler angles) noise; None: the plant's level
-    noise_attitude: float | None = field(default=None, metadata={"ge": 0.0})
-    # rad/s, std of the body rates' noise; None: the plant's level
-    noise_rate: float | None = field(default=None, metadata={"ge": 0.0})
-    # s, age of the position and velocity read (rounded to whole control periods); None: the
+    # std of the position noise (per axis, each control tick); None: the plant's level
+    noise_position: float | None = field(default=None, metadata={"range": NOISE_POSITION})
+    # std of the velocity noise; None: the plant's level
+    noise_velocity: float | None = field(default=None, metadata={"range": NOISE_VELOCITY})
+    # std of the attitude (Euler angles) noise; None: the plant's level
+    noise_attitude: float | None = field(default=None, metadata={"range": NOISE_ATTITUDE})
+    # std of the body rates' noise; None: the plant's level
+    noise_rate: float | None = field(default=None, metadata={"range": NOISE_RATE})
+    # age of the position and velocity read (rounded to whole control periods); None: the
     # plant's level
-    latency: float | None = field(default=None, metadata={"ge": 0.0})
-    # m, std per axis of a random offset of each start (drawn from the seed)
-    start_jitter: float = field(default=0.0, metadata={"ge": 0.0})
+    latency: float | None = field(default=None, metadata={"range": LATENCY})
+    # std per axis of a random offset of each start (drawn from the seed)
+    start_jitter: float = field(default=0.0, metadata={"range": DISTANCE})
 
 
 # The ranges of [campaign], by the Disturbances field each one draws (see CampaignParams).
@@ -95,37 +136,45 @@ class CampaignParams:
     one more range does not change the values drawn for the others.
     """
 
-    # m/s, [low, high] of the steady wind's horizontal speed
-    wind_speed: _Range = field(default=None, metadata={"ge": 0.0, "range": True})
-    # deg, [low, high] of the direction the wind blows towards, counter-clockwise from east (ENU);
+    # [low, high] of the steady wind's horizontal speed
+    wind_speed: _Range = field(default=None, metadata={"range": WIND_SPEED, "low_high": True})
+    # [low, high] of the direction the wind blows towards, counter-clockwise from east (ENU);
     # read with wind_speed only
-    wind_direction: tuple[float, float] = field(default=(0.0, 360.0), metadata={"range": True})
-    # m/s, [low, high] of [disturbances] gust_sigma
-    gust_sigma: _Range = field(default=None, metadata={"ge": 0.0, "range": True})
-    # fraction, [low, high] of [disturbances] mass_error
-    mass_error: _Range = field(default=None, metadata={"gt": -1.0, "range": True})
-    # fraction, [low, high] of [disturbances] inertia_error
-    inertia_error: _Range = field(default=None, metadata={"gt": -1.0, "range": True})
-    # fraction, [low, high] of [disturbances] thrust_error
-    thrust_error: _Range = field(default=None, metadata={"gt": -1.0, "range": True})
-    # m, [low, high] of [disturbances] noise_position
-    noise_position: _Range = field(default=None, metadata={"ge": 0.0, "range": True})
-    # m/s, [low, high] of [disturbances] noise_velocity
-    noise_velocity: _Range = field(default=None, metadata={"ge": 0.0, "range": True})
-    # rad, [low, high] of [disturbances] noise_attitude
-    noise_attitude: _Range = field(default=None, metadata={"ge": 0.0, "range": True})
-    # rad/s, [low, high] of [disturbances] noise_rate
-    noise_rate: _Range = field(default=None, metadata={"ge": 0.0, "range": True})
-    # s, [low, high] of [disturbances] latency
-    latency: _Range = field(default=None, metadata={"ge": 0.0, "range": True})
-    # m, [low, high] of [disturbances] start_jitter
-    start_jitter: _Range = field(default=None, metadata={"ge": 0.0, "range": True})
-    timeout: float = field(default=1800.0, metadata={"gt": 0.0})  # s, wall time allowed per run
+    wind_direction: tuple[float, float] = field(
+        default=(0.0, 360.0), metadata={"range": DIRECTION, "low_high": True}
+    )
+    # [low, high] of [disturbances] gust_sigma
+    gust_sigma: _Range = field(default=None, metadata={"range": GUST, "low_high": True})
+    # [low, high] of [disturbances] mass_error
+    mass_error: _Range = field(default=None, metadata={"range": ERROR, "low_high": True})
+    # [low, high] of [disturbances] inertia_error
+    inertia_error: _Range = field(default=None, metadata={"range": ERROR, "low_high": True})
+    # [low, high] of [disturbances] thrust_error
+    thrust_error: _Range = field(default=None, metadata={"range": ERROR, "low_high": True})
+    # [low, high] of [disturbances] noise_position
+    noise_position: _Range = field(
+        default=None, metadata={"range": NOISE_POSITION, "low_high": True}
+    )
+    # [low, high] of [disturbances] noise_velocity
+    noise_velocity: _Range = field(
+        default=None, metadata={"range": NOISE_VELOCITY, "low_high": True}
+    )
+    # [low, high] of [disturbances] noise_attitude
+    noise_attitude: _Range = field(
+        default=None, metadata={"range": NOISE_ATTITUDE, "low_high": True}
+    )
+    # [low, high] of [disturbances] noise_rate
+    noise_rate: _Range = field(default=None, metadata={"range": NOISE_RATE, "low_high": True})
+    # [low, high] of [disturbances] latency
+    latency: _Range = field(default=None, metadata={"range": LATENCY, "low_high": True})
+    # [low, high] of [disturbances] start_jitter
+    start_jitter: _Range = field(default=None, metadata={"range": DISTANCE, "low_high": True})
+    timeout: float = field(default=1800.0, metadata={"range": TIMEOUT})  # wall time allowed per run
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.metadata.get("range") and value is not None and not value[0] <= value[1]:
+            if f.metadata.get("low_high") and value is not None and not value[0] <= value[1]:
                 raise ScenarioError(
                     f"must be a range [low, high] with low <= high (got {list(value)})",
                     key=f"[campaign] {f.name}",
@@ -133,7 +182,7 @@ class CampaignParams:
 
     def ranges(self) -> dict[str, tuple[float, float]]:
         """The ranges given, by name (``wind_direction`` only with ``wind_speed``)."""
-        out = {f.name: getattr(self, f.name) for f in fields(self) if f.metadata.get("range")}
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.metadata.get("low_high")}
         if self.wind_speed is None:
             del out["wind_direction"]
         return {name: value for name, value in out.items() if value is not None}

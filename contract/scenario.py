@@ -5,9 +5,9 @@
 field names of ``Scenario`` are the TOML keys, so ``scenario_to_dict`` writes a file that
 ``read_scenario`` reads back to the same scenario.
 
-This is the schema and the checks that need nothing but the keys (types, ranges, cross-key
-rules, the flight's rate ratios, safe UAV names, every length of the geometry at most
-``MAX_LENGTH``, a target apart from the leader's start). The file itself must be a regular file
+This is the schema and the checks that need nothing but the keys (types, each numeric key's
+physical range of ``contract.ranges``, cross-key rules, the flight's rate ratios, safe UAV
+names, a target apart from the leader's start). The file itself must be a regular file
 of at most ``MAX_SCENARIO_BYTES`` (a FIFO or a device is refused, never read); a UTF-8
 byte-order mark is ignored. The checks that need the terrain built (a start under the
 clearance floor, a target inside a zone) and the quadrotor model's come after it, in the one
@@ -24,6 +24,7 @@ import json
 import os
 import re
 import stat
+import sys
 import tomllib
 import typing
 import zlib
@@ -34,14 +35,21 @@ from typing import Any
 import numpy as np
 
 from .caps import Caps
-from .convert import convert, from_table, to_plain
+from .convert import LONG_DIGITS, convert, from_table, json_int, to_plain
 from .errors import ScenarioError
 from .flight import CampaignParams, Disturbances, FlightParams
 from .planning import FormationSpec, Limits, PlannerParams
+from .ranges import COORD, HEIGHT, Range
 from .scoring import Bounds
 from .world import TerrainSpec, WorldBox, Zone
 
 __all__ = ["UAV", "Scenario", "Target", "parse_scenario", "read_scenario", "scenario_to_dict"]
+
+
+# m, a point of the frame: east and north coordinates, a height up
+POINT = (COORD, COORD, HEIGHT)
+# -, a seed every JSON reader holds exactly (2^53): scenario.json and a campaign's table keep it
+SEED = Range("-", "an integer every JSON reader holds exactly", ge=0, le=2**53)
 
 
 @dataclass(frozen=True)
@@ -50,18 +58,18 @@ class UAV:
 
     # -, a letter, then up to 31 letters, digits, "_" or "-"; unique among the UAVs
     name: str
-    # m, [east, north, up] in the box, at least [terrain] clearance above the terrain and
-    # outside every zone
-    start: tuple[float, float, float]
+    # [east, north, up] in the box, at least [terrain] clearance above the terrain and outside
+    # every zone
+    start: tuple[float, float, float] = field(metadata={"range": POINT})
 
 
 @dataclass(frozen=True)
 class Target:
     """``[target]``: the mission target of the group (the leader's goal)."""
 
-    # m, [east, north, up] in the box, at least [planner] d_safe (scaled) above terrain +
+    # [east, north, up] in the box, at least [planner] d_safe (scaled) above terrain +
     # clearance and from every zone, farther than [planner] arrive_tol from the leader's start
-    position: tuple[float, float, float]
+    position: tuple[float, float, float] = field(metadata={"range": POINT})
 
 
 @dataclass(frozen=True)
@@ -73,9 +81,9 @@ class Scenario:
     world: WorldBox
     uav: tuple[UAV, ...]
     target: Target
-    # -, every random draw derives from it (seeded peaks, gusts, noise, start jitter; run
-    # i of a campaign uses seed + i)
-    seed: int = field(default=0, metadata={"ge": 0})
+    # every random draw derives from it (seeded peaks, gusts, noise, start jitter; run i of a
+    # campaign uses seed + i)
+    seed: int = field(default=0, metadata={"range": SEED})
     terrain: TerrainSpec = field(default_factory=TerrainSpec)
     zones: tuple[Zone, ...] = ()
     formation: FormationSpec = field(default_factory=FormationSpec)
@@ -164,19 +172,37 @@ def read_scenario(path: str | Path) -> Scenario:
     except UnicodeDecodeError:
         raise ScenarioError("not a text file (not UTF-8)", file=file) from None
     text = text.removeprefix(_BOM)  # editors on Windows save one; it is not part of the TOML
-    kind = "JSON" if path.suffix == ".json" else "TOML"
-    try:
-        data = json.loads(text) if kind == "JSON" else tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as err:
-        raise ScenarioError(f"not valid {kind}: {_one_line(str(err))}", file=file) from None
-    except RecursionError:
-        raise ScenarioError(f"not valid {kind}: nested too deeply", file=file) from None
+    data = _parse_text(text, "JSON" if path.suffix == ".json" else "TOML", file)
     try:
         return parse_scenario(
             data, base_dir=str(path.resolve().parent), source=file, default_name=path.stem
         )
     except ScenarioError as err:
         raise err.with_file(file) from None
+
+
+def _parse_text(text: str, kind: str, file: str) -> Any:
+    """The file's text parsed as JSON or TOML; a JSON integer too long to read is kept as a
+    ``LongInteger`` (refused by its key), a TOML one is refused with its line."""
+    try:
+        return json.loads(text, parse_int=json_int) if kind == "JSON" else tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as err:
+        raise ScenarioError(f"not valid {kind}: {_one_line(str(err))}", file=file) from None
+    except RecursionError:
+        raise ScenarioError(f"not valid {kind}: nested too deeply", file=file) from None
+    except ValueError:  # tomllib's int() of more digits than Python reads (4300 by default)
+        raise ScenarioError(_long_integer(text), file=file) from None
+
+
+def _long_integer(text: str) -> str:
+    """Where a TOML file holds an integer longer than Python reads (its key is not known:
+    tomllib reads no file that holds one)."""
+    found = re.search(rf"[0-9][0-9_]{{{sys.get_int_max_str_digits() or LONG_DIGITS},}}", text)
+    if found is None:  # pragma: no cover - tomllib raised ValueError for another reason
+        return "not valid TOML: a value cannot be read"
+    line = text.count("\n", 0, found.start()) + 1
+    digits = sum(c.isdigit() for c in found.group())
+    return f"line {line}: an integer of {digits} digits is outside the physical range of every key"
 
 
 def parse_scenario(
@@ -216,9 +242,7 @@ def parse_scenario(
                 from_table(item, v, f"[[{name}]] #{i + 1}") for i, v in enumerate(value)
             )
         elif name in ("name", "seed"):
-            # numpy's SeedSequence needs >= 0 (the range of the field's metadata)
-            meta = {"ge": 0} if name == "seed" else None
-            kwargs[name] = convert(int if name == "seed" else str, value, name, meta)
+            kwargs[name] = convert(int if name == "seed" else str, value, name, f.metadata)
         else:
             kwargs[name] = from_table(_HINTS[name], value, f"[{name}]")
     scenario = Scenario(**kwargs, base_dir=base_dir, source=source)
@@ -298,38 +322,7 @@ def _check_keys(s: Scenario) -> None:
             key="[terrain] resolution",
         )
     _check_rates(s)
-    _check_lengths(s)
     _check_mission(s)
-
-
-MAX_LENGTH = 1.0e7  # m: every coordinate and length of the geometry is at most this in size
-_GEOMETRY = ("world", "terrain", "zones", "uav", "target", "formation")
-
-
-def _check_lengths(s: Scenario) -> None:
-    """Coordinates and lengths of a size the numerics can square (1e300 m overflows)."""
-
-    def walk(value: Any, key: str) -> None:
-        if isinstance(value, float):
-            if abs(value) > MAX_LENGTH:
-                raise ScenarioError(
-                    f"{value:g} m is beyond the {MAX_LENGTH:g} m any coordinate or length may be",
-                    key=key,
-                )
-        elif dataclasses.is_dataclass(value):
-            for f in dataclasses.fields(value):
-                walk(getattr(value, f.name), f"{key} {f.name}")
-        elif isinstance(value, tuple):
-            for j, v in enumerate(value):
-                walk(v, f"{key}[{j}]")
-
-    for name in _GEOMETRY:
-        value = getattr(s, name)
-        if name in ("uav", "zones"):
-            for i, item in enumerate(value):
-                walk(item, f"[[{name}]] #{i + 1}")
-        else:
-            walk(value, f"[{name}]")
 
 
 def whole_ratio(big: float, small: float, key: str, what: str) -> int:

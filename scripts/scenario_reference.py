@@ -11,11 +11,13 @@ Nothing here is a list of keys kept by hand; each part of the reference comes fr
   is a dataclass is a nested table ``[a.b]``, a tuple of dataclasses an array ``[[a.b]]``;
 - type and default: the annotations and the defaults (None: the key is absent unless given;
   ``metadata={"doc_default": ...}`` words a default the parser fills in by hand);
-- range: the metadata the parser checks (``gt``, ``ge``, ``lt``, ``le``, ``ordered``,
-  ``range``); the choices of a ``Literal`` are its type;
-- unit and meaning: the field's comment in contract/*.py: its trailing comment, else the comment
-  lines right above it, else its class docstring's bullet ``- ``key``: ...``; written
-  ``UNIT, meaning`` (``-``: no unit). A bool, a string, a choice and a table have no unit;
+- range: the metadata the parser checks: ``range``, the key's ``contract.ranges.Range`` (one
+  per element of a list where the elements differ), ``ordered`` and ``low_high``; the choices
+  of a ``Literal`` are its type. The reasons of the ranges make the last section;
+- unit: a numeric key's ``Range``; any other key's comment starts ``UNIT, `` (``-``: no unit;
+  a bool, a string, a choice and a table have none);
+- meaning: the field's comment in contract/*.py: its trailing comment, else the comment lines
+  right above it, else its class docstring's bullet ``- ``key``: ...``;
 - each section's text: the class docstring (less the bullets used as meanings).
 """
 
@@ -27,6 +29,7 @@ import dataclasses
 import functools
 import inspect
 import io
+import itertools
 import json
 import re
 import sys
@@ -39,6 +42,7 @@ from typing import Any, Literal, Union, get_args, get_origin
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from contract.ranges import Range  # noqa: E402
 from contract.scenario import _TABLES, Scenario  # noqa: E402  (the keys the parser accepts)
 
 DOC = ROOT / "docs" / "scenario.md"
@@ -46,7 +50,6 @@ COMMAND = "python scripts/scenario_reference.py"
 _ATOM = r"(?:m|s|deg|rad|px|GiB|N|kg|Hz)(?:\^-?\d+)?"
 # a comment's unit: "-" (none), a word for a pure number, or SI-style: m/s^2, 1/m^2, s^4/m^2
 UNIT = re.compile(rf"-|fraction|count|factor|ratio|(?:1|{_ATOM})(?:/{_ATOM})*")
-_BOUNDS = (("gt", ">"), ("ge", "≥"), ("lt", "<"), ("le", "≤"))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,6 +64,7 @@ class Key:
     range: str
     meaning: str
     table: str | None = None  # the section of a nested table's key, e.g. "[world.origin]"
+    reasons: tuple[str, ...] = ()  # the reasons of its Range(s)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -137,16 +141,20 @@ def toml_value(v: Any) -> str:
     raise TypeError(f"no TOML value for {v!r}")
 
 
-def range_text(meta: typing.Mapping[str, Any], tp: Any) -> str:
-    parts = []
-    if meta.get("ordered"):
-        parts.append("low < high")
-    if meta.get("range"):
-        parts.append("low ≤ high")
-    bounds = ", ".join(f"{sym} {meta[k]:g}" for k, sym in _BOUNDS if k in meta)
-    if bounds:
-        parts.append(("each " if get_origin(_strip_none(tp)) is tuple else "") + bounds)
-    return "; ".join(parts) or "-"
+def range_text(meta: typing.Mapping[str, Any], tp: Any, name: str) -> str:
+    """``0 < dt ≤ 10``, ``-120 ≤ wind[i] ≤ 120``, ``-1e7 ≤ start[0], start[1] ≤ 1e7 and ...``,
+    then the rules of a pair."""
+    bounds, parts = meta.get("range"), []
+    if isinstance(bounds, tuple):  # one Range per element: equal neighbours share a text
+        groups = itertools.groupby(enumerate(bounds), key=lambda item: item[1])
+        texts = (r.text(", ".join(f"{name}[{i}]" for i, _ in g)) for r, g in groups)
+        parts.append(" and ".join(texts))
+    elif bounds is not None:
+        parts.append(bounds.text(f"{name}[i]" if get_origin(_strip_none(tp)) is tuple else name))
+    parts += ["low < high"] * bool(meta.get("ordered")) + ["low ≤ high"] * bool(
+        meta.get("low_high")
+    )
+    return "; ".join(parts).replace("<=", "≤") or "-"
 
 
 @functools.cache
@@ -231,6 +239,15 @@ def _title(path: tuple[str, ...], array: bool) -> str:
 
 def _key(f: dataclasses.Field, tp: Any, doc: str, sub: str | None) -> Key:
     unit, meaning = unit_and_meaning(doc, tp)
+    bounds = f.metadata.get("range")
+    ranges: tuple[Range, ...] = bounds if isinstance(bounds, tuple) else (bounds,) * bool(bounds)
+    if ranges:
+        if unit:  # the Range holds the unit: a second one in the comment could disagree
+            raise ValueError(f"{f.name}: its unit is its Range's; write its comment as a meaning")
+        units = {r.unit for r in ranges}
+        if len(units) != 1:
+            raise ValueError(f"{f.name}: its elements' Ranges disagree on the unit: {units}")
+        unit = units.pop()
     default: str | None = None
     note = "required"
     if f.default is not dataclasses.MISSING:
@@ -243,8 +260,9 @@ def _key(f: dataclasses.Field, tp: Any, doc: str, sub: str | None) -> Key:
         note = "its keys' defaults"
     note = f.metadata.get("doc_default", note)
     kind = f"table, see `{sub}`" if sub else type_name(tp)
-    meta_range = range_text(f.metadata, tp)
-    return Key(f.name, kind, unit, default, note, meta_range, meaning, sub)
+    meta_range = range_text(f.metadata, tp, f.name)
+    reasons = tuple(dict.fromkeys(r.why for r in ranges))
+    return Key(f.name, kind, unit, default, note, meta_range, meaning, sub, reasons)
 
 
 def _sections(
@@ -301,9 +319,12 @@ How to read the tables:
   share of 1), `count`, `factor` or `ratio`; `-` none (a switch, a name, a choice, a table).
 - **default**: the value when the key is left out. *required*: it must be given. *absent*: the
   key has no value unless given (the code's `None`; the meaning says what its absence means).
-- **range**: checked when the file is loaded, with the cross-key rules the meanings state;
-  *each* applies to every element of a list. An unknown key, a wrong type or a value out of range
-  refuses the file with one line naming the key.
+- **range**: the key's physical range, checked when the file is loaded, with the cross-key
+  rules the meanings state; `x[i]` stands for every element of a list, `low < high` is the
+  order of a pair. The reason of each range is in the last section. An unknown key, a wrong
+  type or a value out of range refuses the file with one line naming the key, for example
+  `[flight] control_dt: 100 s is outside the physical range 0 < control_dt <= 0.1 s (no
+  quadrotor's attitude loop holds at under 10 Hz)`.
 """
 
 
@@ -331,7 +352,27 @@ def render(sections: list[Section] | None = None) -> str:
             cells += [k.range, k.meaning]
             rows.append("| " + " | ".join(_cell(c) for c in cells) + " |")
         parts.append("\n".join(rows) + "\n")
+    parts.append(_reasons(sections or reference()))
     return "\n".join(parts)
+
+
+def _reasons(sections: list[Section]) -> str:
+    """The last section: each reason of a range once, with the keys it bounds."""
+    keys: dict[str, list[str]] = {}
+    for s in sections:
+        for k in s.keys:
+            for why in k.reasons:
+                keys.setdefault(why, []).append(f"{s.title} {k.name}" if s.path else k.name)
+    rows = ["| why | keys |", "| --- | --- |"]
+    rows += [
+        f"| {_cell(why)} | {', '.join(f'`{n}`' for n in names)} |" for why, names in keys.items()
+    ]
+    return (
+        "## Why these ranges\n\n"
+        "Each range is an absolute bound: a value no atmosphere, airframe or Earth-bound frame "
+        "has, never what one airframe can fly (that is the quadrotor's own check, "
+        "[flight.md](flight.md)). A refusal gives the reason.\n\n" + "\n".join(rows) + "\n"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -109,7 +109,7 @@ OTHER = st.one_of(
     st.lists(st.floats(-1e4, 1e4), max_size=4),
     st.dictionaries(st.text(max_size=3), st.integers(), max_size=2),
 )
-LINE = re.compile(r"uavform: error: (?P<file>[^:]+\.json): (?P<key>[^:]+): (?P<problem>.+)")
+LINE = re.compile(r"uavform: error: (?P<file>[^:]+\.(json|toml)): (?P<key>[^:]+): (?P<problem>.+)")
 KEY = re.compile(r"(name|seed|\[\[?[a-z_]+\]\]?( #\d+)?( [a-z_]+(\[\d\])?)?)")
 
 
@@ -161,26 +161,44 @@ class PlannerReached(BaseException):
     does not turn it into a refusal)."""
 
 
-def check_refusal_or_acceptance(data, tmp_path: Path, capsys) -> bool:
-    """Run ``uavform plan`` on ``data``; True if accepted. Asserts what a refusal must be."""
-    path = tmp_path / "s.json"
-    path.write_text(json.dumps(data))
-    out = tmp_path / "out"
+def plan_in_process(path: Path, out: Path, capsys) -> re.Match | None:
+    """``uavform plan PATH --out OUT`` in-process: None if accepted (the planner was reached),
+    else the refusal's line (file, key, problem), asserted to be one line, exit 2, nothing
+    written to ``out``."""
+    before = _state(out)
     try:
         code = main(["-q", "plan", str(path), "--out", str(out)])
     except PlannerReached:
         capsys.readouterr()
-        return True
+        return None
     err = capsys.readouterr().err
     assert code == 2, err
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
     m = LINE.fullmatch(lines[0])
     assert m, lines[0]
-    assert KEY.match(m["key"]), lines[0]
     assert "internal error" not in lines[0] and "Traceback" not in err
-    assert not out.exists()  # nothing written
-    return False
+    assert _state(out) == before  # nothing written: not created, or its files unchanged
+    return m
+
+
+def _state(out: Path) -> dict | bool:
+    """What ``out`` holds: its files' bytes by name, or whether it exists at all."""
+    if not out.is_dir():
+        return out.exists()
+    return {
+        str(p.relative_to(out)): p.read_bytes() if p.is_file() else None for p in out.rglob("*")
+    }
+
+
+def check_refusal_or_acceptance(data, tmp_path: Path, capsys) -> bool:
+    """Run ``uavform plan`` on ``data``; True if accepted. Asserts what a refusal must be."""
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(data))
+    m = plan_in_process(path, tmp_path / "out", capsys)
+    if m is not None:
+        assert KEY.match(m["key"]), m[0]
+    return m is None
 
 
 @settings(

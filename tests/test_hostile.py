@@ -83,6 +83,7 @@ def _truncated(d):
 
 
 REAL = "heights must be real numbers (float or integer)"
+FRAME = "a local frame reaches at most 1e7 m, a quarter of the Earth's circumference"
 UAV_NAME = "is not a UAV name: a letter, then up to 31 letters, digits, '_' or '-'"
 # (id, scenario text, set-up of the case folder, the exact message after "uavform: error: ")
 SCENARIO_CASES = [
@@ -252,15 +253,15 @@ SCENARIO_CASES = [
         "slots-1e300",
         BASE + '[formation]\nshape = "custom"\nslots = [[-1e300, 0.0, 0.0]]\n',
         None,
-        "{d}/s.toml: [formation] slots[0][0]: -1e+300 m is beyond the 1e+07 m any coordinate or "
-        "length may be",
+        "{d}/s.toml: [formation] slots[0][0]: -1e+300 m is outside the physical range -1e7 <= "
+        f"slots[0][0] <= 1e7 m ({FRAME})",
     ),
     (
         "zone-1e300",
         BASE + '[[zones]]\nkind = "radar"\ncenter = [1e300, 1e300]\nradius = 1e300\n',
         None,
-        "{d}/s.toml: [[zones]] #1 center[0]: 1e+300 m is beyond the 1e+07 m any coordinate or "
-        "length may be",
+        "{d}/s.toml: [[zones]] #1 center[0]: 1e+300 m is outside the physical range -1e7 <= "
+        f"center[0] <= 1e7 m ({FRAME})",
     ),
     (
         "needle-peak",
@@ -297,25 +298,26 @@ SCENARIO_CASES = [
         "{d}/s.toml: [planner] dt: t_max / dt x 2 UAVs (planner steps, at most) is 8e+12, above "
         "the cap of 5e+07 (raise [caps] plan_steps to run it on purpose)",
     ),
-    (
+    (  # the longest t_max of its range, planned finely: the caps' business, not the range's
         "long-horizon",
-        BASE + "[planner]\nt_max = 1e9\n",
+        BASE + "[planner]\nt_max = 1e6\ndt = 0.01\n",
         None,
-        "{d}/s.toml: [planner] t_max: t_max / dt x 2 UAVs (planner steps, at most) is 2e+10, above "
+        "{d}/s.toml: [planner] t_max: t_max / dt x 2 UAVs (planner steps, at most) is 2e+08, above "
         "the cap of 5e+07 (raise [caps] plan_steps to run it on purpose)",
     ),
     (
         "long-riccati-horizon",
-        BASE + "[planner]\nhorizon = 1e9\n",
+        BASE + "[planner]\nhorizon = 1e6\n",
         None,
-        "{d}/s.toml: [planner] horizon: horizon / dt (steps of the Riccati recursion) is 1e+10, "
+        "{d}/s.toml: [planner] horizon: horizon / dt (steps of the Riccati recursion) is 1e+07, "
         "above the cap of 1e+06 (raise [caps] riccati_steps to run it on purpose)",
     ),
     (
         "negative-seed",
         BASE.replace('name = "t"', 'name = "t"\nseed = -1'),
         None,
-        "{d}/s.toml: seed: must be at least 0 (got -1)",
+        "{d}/s.toml: seed: -1 is outside the physical range 0 <= seed <= 9007199254740992 (an "
+        "integer every JSON reader holds exactly)",
     ),
     (
         "nested-toml",

@@ -161,7 +161,12 @@ def test_the_reference_holds_the_known_keys():
     ):
         assert found[(title, name)].unit == unit, (title, name)
     assert found[("[planner]", "box_margin")].default == "1.25"
-    assert found[("[flight]", "physics_dt")].range == "> 0"
+    assert found[("[flight]", "physics_dt")].range == "0 < physics_dt ≤ 0.01"
+    assert found[("[[uav]]", "start")].range == (
+        "-1e7 ≤ start[0], start[1] ≤ 1e7 and -11000 ≤ start[2] ≤ 12000"
+    )
+    assert found[("[disturbances]", "wind")].range == "-120 ≤ wind[i] ≤ 120"
+    assert found[("[world]", "x")].range == "-1e7 ≤ x[i] ≤ 1e7; low < high"
     assert {s.title for s in SECTIONS} >= {
         "[world]",
         "[world.origin]",
@@ -181,7 +186,8 @@ def test_the_reference_holds_the_known_keys():
         "[caps]",
     }
     text = REF.render()
-    assert "| `physics_dt` | `float` | s | `0.002` | > 0 |" in text
+    assert "| `physics_dt` | `float` | s | `0.002` | 0 < physics_dt ≤ 0.01 |" in text
+    assert "| no quadrotor's attitude loop holds at under 10 Hz | `[flight] control_dt` |" in text
     assert "base_dir" not in text and "`source`" not in text  # internal fields, not keys
 
 
@@ -216,24 +222,68 @@ def test_documented_defaults_load_and_read_back(section):
         assert to_plain(getattr(obj, name)) == value, f"{section.title} {name}"
 
 
-_OUTSIDE = {">": 0.0, "≥": -1.0, "<": 0.0, "≤": 1.0}  # the bound plus this is refused
+# a documented bound: "LOW OP NAMES OP HIGH", NAMES a key, "key[i]" (every element) or
+# "key[0], key[1]" (those elements)
+BOUND = re.compile(r"(?P<lo>\S+) (?P<lo_op><|≤) (?P<names>.+?) (?P<hi_op><|≤) (?P<hi>\S+)")
+
+
+def _bounds(text: str) -> list[tuple[float, str, str, float, set]]:
+    """The documented bounds: (low, op, op, high, the element indices: "i" for all, or none)."""
+    out = []
+    for part in text.split("; "):
+        for group in part.split(" and "):
+            m = BOUND.fullmatch(group)
+            if m:
+                idx = set(re.findall(r"\[(\d+|i)\]", m["names"]))
+                out.append((_num(m["lo"]), m["lo_op"], m["hi_op"], _num(m["hi"]), idx))
+    return out
+
+
+def _num(text: str) -> float:
+    """A documented bound, an integer kept exact (2^53 + 1 is no float)."""
+    return int(text) if re.fullmatch(r"-?\d+", text) else float(text)
+
+
+def _shape(k) -> tuple[int, str]:
+    """(number of elements, how they nest: "scalar", "fixed", "list" or "list of lists")."""
+    if not k.type.startswith("["):
+        return 1, "scalar"
+    inner = re.fullmatch(r"\[\[(.*)\], \.\.\.\]", k.type)
+    if inner:
+        return len(inner.group(1).split(", ")), "list of lists"
+    parts = k.type[1:-1].split(", ")
+    return (1, "list") if parts[-1] == "..." else (len(parts), "fixed")
+
+
+def _value(k, pick) -> object:
+    """The key's value, element i of n being ``pick(i)``, shaped as its type."""
+    n, how = _shape(k)
+    elements = [round(pick(i)) if "int" in k.type else pick(i) for i in range(n)]
+    return {"scalar": elements[0], "fixed": elements, "list": elements}.get(how, [elements])
 
 
 def _outside(k, text: str) -> list:
-    """Values of ``k`` that break one rule of its documented range ``text``."""
-    m = re.fullmatch(r"\[(.*)\]", k.type.strip("`"))
-    shape = [t.strip() for t in m.group(1).split(",")] if m else None
-    out = []
-    for part in text.split("; "):
-        if part in ("low < high", "low ≤ high"):
-            out.append([2.0, 1.0])
-            continue
-        for bound in part.removeprefix("each ").split(", "):
-            op, number = bound.split(" ")
-            v = float(number) + _OUTSIDE[op]
-            scalar = int(v) if "int" in k.type else v
-            n = len(shape) if shape and shape[-1] != "..." else 1
-            out.append([scalar] * n if shape else scalar)
+    """Values of ``k`` that break one rule of its documented range ``text``, each element but
+    the broken ones inside its own bounds (increasing, so that a pair stays ordered)."""
+    bounds = _bounds(text)
+    assert bounds or not re.search(r"\b(int|float)\b", k.type), f"{k.name}: no bounds in {text!r}"
+    n, _ = _shape(k)
+
+    def inside(i: int) -> float:
+        lo, _, _, hi, _ = next(b for b in bounds if not b[4] or {"i", str(i)} & b[4])
+        return lo + (hi - lo) * (i + 1) / (n + 1)
+
+    out = [[2.0, 1.0]] * ("low < high" in text or "low ≤ high" in text)
+
+    def step(bound: float) -> float:  # beyond a closed bound (by 1, exactly, for an integer)
+        return 1 if "int" in k.type else 1e-6 * max(1.0, abs(bound))
+
+    for lo, lo_op, hi_op, hi, idx in bounds:
+        broken = {i for i in range(n) if not idx or {"i", str(i)} & idx}
+        below = lo - (step(lo) if lo_op == "≤" else 0)
+        above = hi + (step(hi) if hi_op == "≤" else 0)
+        for bad in (below, above):
+            out.append(_value(k, lambda i, bad=bad, b=broken: bad if i in b else inside(i)))
     return out
 
 
