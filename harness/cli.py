@@ -20,14 +20,23 @@ from .cli_guard import (
     check_campaign_folder,
     check_out_file,
     check_video,
+    count,
     error_line,
     interrupt_exit,
+    positive_float,
     signals_as_interrupts,
+    video_size,
 )
+from .headlines import headlines
 from .progress import StageProgress
 from .run_folder import RunFolder
 
 EXIT_OK, EXIT_BOUND_FAILED, EXIT_ERROR = 0, 1, 2
+# the command line's numbers: ranges no sensible job leaves ([caps] bounds the work within them)
+VIDEO_SECONDS_MAX = 86400.0  # s, a day of video
+VIDEO_FPS_MAX = 240  # frames per second: above every display's rate
+RUNS_MAX = 10**9  # runs of a campaign or a compare cell ([caps] runs is the working bound)
+WORKERS_MAX = 1024  # processes of a local campaign
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -86,10 +95,13 @@ def _stage_parsers(sub) -> None:
 def _campaign_parser(sub) -> None:
     c = sub.add_parser("campaign", help="many perturbed runs: runs.csv, summary.json, figures")
     c.add_argument("scenario", type=Path)
-    c.add_argument("--runs", type=int, required=True)
+    c.add_argument("--runs", type=count(1, RUNS_MAX), required=True)
     c.add_argument("--backend", choices=("local", "ray"), default="local")
     c.add_argument(
-        "--workers", type=int, default=None, help="local: processes (default: the cores)"
+        "--workers",
+        type=count(1, WORKERS_MAX),
+        default=None,
+        help="local: processes (default: the cores)",
     )
     c.add_argument(
         "--address", default=None, help="ray: cluster address (default: start a local one)"
@@ -110,28 +122,24 @@ def _planner_arg(p: argparse.ArgumentParser) -> None:
 
 
 def _video_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--video-seconds", type=float, default=60.0, help="video length (default 60 s)")
-    p.add_argument("--video-fps", type=int, default=None, help="frames per second")
-    p.add_argument("--video-size", default=None, metavar="WxH", help="pixels, e.g. 1280x720")
+    p.add_argument(
+        "--video-seconds",
+        type=positive_float(VIDEO_SECONDS_MAX, " s"),
+        default=60.0,
+        help="video length (default 60 s)",
+    )
+    p.add_argument(
+        "--video-fps", type=count(1, VIDEO_FPS_MAX), default=None, help="frames per second"
+    )
+    p.add_argument(
+        "--video-size", type=video_size, default=None, metavar="WxH", help="pixels, e.g. 1280x720"
+    )
 
 
 def _video_options(args):
     from .pipeline import VideoOptions
 
-    width = height = None
-    if args.video_size:
-        try:
-            width, height = (int(v) for v in args.video_size.lower().split("x"))
-        except ValueError:
-            raise _InputError(
-                f"--video-size: expected WxH such as 1280x720, got {args.video_size!r}"
-            ) from None
-        if width < 16 or height < 16 or width % 2 or height % 2:
-            raise _InputError(
-                f"--video-size: width and height must be even and at least 16, got {args.video_size}"
-            )
-    if args.video_seconds <= 0 or (args.video_fps is not None and args.video_fps < 1):
-        raise _InputError("--video-seconds and --video-fps must be positive")
+    width, height = args.video_size or (None, None)  # each number checked by argparse
     return VideoOptions(seconds=args.video_seconds, fps=args.video_fps, width=width, height=height)
 
 
@@ -158,15 +166,17 @@ def _cmd_plan(args, bars) -> int:
     from . import pipeline
 
     setup = pipeline.prepare(args.scenario)
-    chosen = pipeline.choose(args.planner, setup.scenario)
+    with pipeline.stage("setup"):
+        chosen = pipeline.choose(args.planner, setup.scenario)
     setup = pipeline.prepare(setup, chosen)
     folder = (
         RunFolder.fresh(setup.scenario.name)
         if args.out is None
         else RunFolder.claim(args.out, (*RunFolder.WORLD_FILES, *RunFolder.PLAN_FILES), whole=False)
     )
-    pipeline.world(setup, folder)
-    result = pipeline.plan(setup, folder, bars, chosen)
+    with pipeline.marking(folder, ("world", "plan")):
+        pipeline.world(setup, folder)
+        result = pipeline.plan(setup, folder, bars, chosen)
     bars.close()
     print(
         f"plan: {len(result.names)} UAVs, {result.t[-1]:.1f} s mission, leader reached: {result.reached}"
@@ -183,44 +193,52 @@ def _cmd_fly(args, bars) -> int:
     from .run_files import check_plan_fits
 
     setup = pipeline.prepare(args.scenario)
-    plan = load_plan(args.plan, setup.scenario)
-    check_plan_matches(getattr(plan, "digest", None), setup.scenario, args.plan)
-    check_plan_fits(plan, setup.scenario, args.plan)
+    with pipeline.stage("setup"):  # the plan file checked before anything is written
+        plan = load_plan(args.plan, setup.scenario)
+        check_plan_matches(getattr(plan, "digest", None), setup.scenario, args.plan)
+        check_plan_fits(plan, setup.scenario, args.plan)
     out = args.out or args.plan.parent
     # A CSV plan is written beside the flight as plan.npz, so the folder is a whole run.
     same = args.plan.suffix == ".npz" and out.resolve() == args.plan.parent.resolve()
     extra = () if same else (*RunFolder.WORLD_FILES, *RunFolder.PLAN_FILES)
     RunFolder(out).check_holds(setup.scenario)
     folder = RunFolder.claim(out, (*RunFolder.FLIGHT_FILES, *extra), whole=False)
-    if not same:
-        pipeline.world(setup, folder)
-        folder.write_plan(plan)
-    elif not folder.has(folder.SCENARIO):
-        pipeline.world(setup, folder)
-    flight = pipeline.fly(setup, plan, folder, bars)
-    metrics = pipeline.score(setup, plan, flight, folder)
+    world = not same or not folder.has(folder.SCENARIO)
+    stages = (*(("world",) if world else ()), *(() if same else ("plan",)), "fly", "score")
+    with pipeline.marking(folder, stages):
+        if world:
+            pipeline.world(setup, folder)
+        if not same:
+            folder.write_plan(plan)
+        flight = pipeline.fly(setup, plan, folder, bars)
+        metrics = pipeline.score(setup, plan, flight, folder)
     bars.close()
     return _print_bounds(folder.path, metrics)
 
 
 def _cmd_render(args, bars) -> int:
     from . import pipeline
+    from .interrupted import read_marker
 
     options = _video_options(args)
     files = RunFolder(args.dir).read(airframe=True)
-    check_video(options, files.scenario, args)
-    pipeline.outputs(
-        files.setup,
-        files.plan,
-        files.flight,
-        files.metrics,
-        RunFolder(files.folder),
-        video=not args.no_video,
-        video_options=options,
-        progress=bars,
-    )
+    folder = RunFolder(files.folder)
+    marker = read_marker(folder)  # an interrupted run: render what it lacks
+    kept = marker is not None and folder.VIDEO not in marker["missing"] and folder.has(folder.VIDEO)
+    video = not args.no_video and not kept
+    if video:
+        check_video(options, files.scenario, args)
+    with pipeline.marking(folder, pipeline.output_stages(video)):
+        pipeline.outputs(
+            files.setup, files.plan, files.flight, files.metrics, folder,
+            video=video, video_options=options, progress=bars,
+        )  # fmt: skip
     bars.close()
-    print(f"wrote figures and report in {files.folder}")
+    left = read_marker(folder) if marker is not None else None
+    done = "" if marker is None else "; the interrupted run is finished"
+    if left is not None:
+        done = f"; still missing: {', '.join(left['missing'])} ({folder.INTERRUPTED})"
+    print(f"wrote figures and report in {files.folder}{done}")
     return EXIT_OK
 
 
@@ -230,9 +248,7 @@ def _cmd_campaign(args, bars) -> int:
 
     setup = prepare(args.scenario)
     scenario = setup.scenario
-    if args.runs < 1:
-        raise _InputError("--runs: must be at least 1")
-    if args.runs > scenario.caps.runs:
+    if args.runs > scenario.caps.runs:  # --runs is a whole number from 1 (argparse)
         from contract.errors import ScenarioError
 
         raise ScenarioError(
@@ -284,8 +300,10 @@ def _cmd_bench(args, bars) -> int:
 
 def _print_bounds(out: Path, metrics: dict) -> int:
     """Print the bounds table and where the run is; the exit code its bounds give."""
-    print(f"{'bound':<30} {'value':>12} {'limit':>10}  result")
     scores = as_scores(metrics)
+    for line in headlines(scores):
+        print(line)
+    print(f"{'bound':<30} {'value':>12} {'limit':>10}  result")
     for row in scores.bounds:
         value, limit = row.shown()
         print(f"{row.name:<30} {value:>12} {limit:>10}  {row.verdict}")

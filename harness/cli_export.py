@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
+
+from .cli_guard import positive_float
 
 EXAMPLE = """examples:
   uavform export runs/small --format csv             # runs/small/export/plan/*.csv, flight/*.csv
@@ -13,6 +16,10 @@ EXAMPLE = """examples:
 csv: t,x,y,z,vx,vy,vz,ax,ay,az,yaw in ENU metres (plan/ is a plan `uavform fly --plan` reads).
 qgc, wpl: waypoints within --tolerance of the plan, a speed change per leg, a start hold, on
 WGS84 through the scenario's [world] origin (or a raster terrain's south-west corner)."""
+
+TOLERANCE_MAX = 1.0e7  # m: a local frame reaches at most this far (contract.ranges.MAX_LENGTH)
+# m: the origin's altitude, from the deepest ocean floor to the edge of space (100 km)
+ALT_LOW, ALT_HIGH = -11000.0, 100000.0
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -32,7 +39,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
         help="WGS84 degrees (and m) of the ENU origin, for a scenario that has none",
     )
     p.add_argument(
-        "--tolerance", type=float, default=1.0, help="m, waypoints within this of the plan"
+        "--tolerance",
+        type=positive_float(TOLERANCE_MAX, " m"),
+        default=1.0,
+        help="m, waypoints within this of the plan",
     )
     p.add_argument(
         "--altitude",
@@ -56,6 +66,11 @@ def parse_origin(text: str):
     if not ok:
         raise ScenarioError(
             f"expected LAT,LON[,ALT] in degrees (and m), got {text!r}", key="--origin"
+        )
+    if len(values) == 3 and not (math.isfinite(values[2]) and ALT_LOW <= values[2] <= ALT_HIGH):
+        raise ScenarioError(
+            f"the altitude must be finite and from {ALT_LOW:g} to {ALT_HIGH:g} m, got {text!r}",
+            key="--origin",
         )
     return GeoOrigin(lat=values[0], lon=values[1], alt=values[2] if len(values) == 3 else 0.0)
 

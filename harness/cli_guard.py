@@ -4,7 +4,11 @@
   ``ScenarioError``'s ``FILE: KEY: problem``; an ``OSError``'s file and reason; MuJoCo's and
   anyone's multi-line text folded onto one line); the traceback only with ``--debug``.
 - ``signals_as_interrupts()``: SIGTERM and SIGHUP raise ``Terminated`` (a ``KeyboardInterrupt``)
-  like Ctrl-C, so every ``finally`` runs and no partial file is left; exit 128 + the signal.
+  like Ctrl-C, so every ``finally`` runs and no partial file is left; exit 128 + the signal, and
+  ``interrupt_exit``'s one line naming the signal, the stage and what the run folder lacks.
+- ``finite_float``, ``positive_float``, ``count``, ``video_size``: argparse ``type=`` functions,
+  so that every number on the command line is finite and within its stated range, or refused
+  by argparse in one line, exit 2, before anything runs.
 - ``check_out_file``, ``check_campaign_folder``, ``check_video``: an output path or option refused
   before the work that would fail on it.
 """
@@ -14,13 +18,14 @@ from __future__ import annotations
 import argparse
 import contextlib
 import errno
+import math
 import os
 import re
 import signal
 import sys
 import tempfile
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -32,12 +37,19 @@ __all__ = [
     "check_campaign_folder",
     "check_out_file",
     "check_video",
+    "count",
     "error_line",
+    "finite_float",
+    "interrupt_exit",
+    "positive_float",
     "signals_as_interrupts",
+    "video_size",
 ]
 
 SIGNALS = tuple(
-    s for s in (getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s is not None
+    s
+    for s in (signal.SIGINT, getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None))
+    if s is not None
 )
 
 
@@ -54,7 +66,7 @@ def _final_name(path: Any) -> str:
 
 
 class Terminated(KeyboardInterrupt):
-    """SIGTERM or SIGHUP, delivered as an interrupt."""
+    """SIGINT, SIGTERM or SIGHUP, delivered as an interrupt."""
 
     def __init__(self, signum: int):
         super().__init__(signum)
@@ -63,8 +75,10 @@ class Terminated(KeyboardInterrupt):
 
 @contextlib.contextmanager
 def signals_as_interrupts() -> Iterator[None]:
-    """Within the block, SIGTERM and SIGHUP raise ``Terminated`` (once; a second is ignored
-    while the cleanup runs). Outside the main thread, nothing changes."""
+    """Within the block, SIGINT, SIGTERM and SIGHUP raise ``Terminated`` (once: any second one
+    is ignored while the cleanup and the run folder's marker are written). A signal ignored
+    when the block starts (SIGINT of a background job) stays ignored. Outside the main thread,
+    nothing changes."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -74,7 +88,8 @@ def signals_as_interrupts() -> Iterator[None]:
             signal.signal(s, signal.SIG_IGN)
         raise Terminated(signum)
 
-    old = {s: signal.signal(s, handler) for s in SIGNALS}
+    caught = [s for s in SIGNALS if signal.getsignal(s) is not signal.SIG_IGN]
+    old = {s: signal.signal(s, handler) for s in caught}
     try:
         yield
     finally:
@@ -83,11 +98,86 @@ def signals_as_interrupts() -> Iterator[None]:
 
 
 def interrupt_exit(err: KeyboardInterrupt) -> tuple[int, str]:
-    """The exit code and the line for an interrupt: 130 (SIGINT), 143 (SIGTERM), 129 (SIGHUP)."""
+    """The exit code, 130 (SIGINT), 143 (SIGTERM) or 129 (SIGHUP), and the one line: the
+    signal, the stage it stopped (``err.stage``, ``harness.pipeline.stage``) and, for a run
+    folder (``err.folder``, ``harness.pipeline.marking``), what it lacks and how to finish it."""
     signum = getattr(err, "signum", signal.SIGINT)
-    name = signal.Signals(signum).name
-    what = "interrupted" if signum == signal.SIGINT else f"stopped by {name}"
-    return 128 + signum, f"uavform: {what} (finished files are kept; no partial file was left)"
+    head = f"uavform: interrupted ({signal.Signals(signum).name})"
+    stage = getattr(err, "stage", None)
+    if stage is not None:
+        head += f" during {stage}"
+    folder = getattr(err, "folder", None)
+    if folder is None:
+        told = "nothing was written" if stage == "setup" else "finished files are kept"
+        return 128 + signum, f"{head}; {told}, no partial file was left"
+    from .run_folder import RunFolder
+
+    missing = ", ".join(getattr(err, "missing", ()))
+    tail = f"{folder} keeps the finished files; missing: {missing} ({RunFolder.INTERRUPTED})"
+    if not missing:  # stopped after its last file, or a render again: the earlier files stand
+        tail = f"{folder}: no file is missing ({RunFolder.INTERRUPTED})"
+    elif getattr(err, "renderable", False):
+        tail += f"; uavform render {folder} finishes it"
+    return 128 + signum, f"{head}; {tail}"
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
+
+
+def finite_float(lo: float, hi: float, unit: str = "", *, above: bool = False) -> Callable:
+    """An argparse ``type=``: a finite number from ``lo`` (above it, with ``above``) to ``hi``."""
+
+    def parse(text: str) -> float:
+        value = _number(text)
+        if value > hi or value < lo or (above and value == lo):
+            low = f"above {lo:g}" if above else f"at least {lo:g}"
+            raise argparse.ArgumentTypeError(f"must be {low} and at most {hi:g}{unit}, got {text}")
+        return value
+
+    return parse
+
+
+def positive_float(hi: float, unit: str = "") -> Callable:
+    """An argparse ``type=``: a finite number above 0, at most ``hi``."""
+    return finite_float(0.0, hi, unit, above=True)
+
+
+def count(lo: int, hi: int) -> Callable:
+    """An argparse ``type=``: a whole number from ``lo`` to ``hi``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"must be from {lo} to {hi}, got {value}")
+        return value
+
+    return parse
+
+
+SIDE_MAX = 16384  # px, the largest side of a video frame (OpenGL's usual framebuffer limit)
+
+
+def video_size(text: str) -> tuple[int, int]:
+    """An argparse ``type=``: ``WxH``, each even, from 16 to ``SIDE_MAX`` pixels."""
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WxH such as 1280x720, got {text!r}") from None
+    if not (16 <= width <= SIDE_MAX and 16 <= height <= SIDE_MAX) or width % 2 or height % 2:
+        raise argparse.ArgumentTypeError(
+            f"width and height must be even and from 16 to {SIDE_MAX}, got {text}"
+        )
+    return width, height
 
 
 def error_line(err: BaseException, known: tuple[type[BaseException], ...]) -> str:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .cli_guard import count, finite_float, positive_float
+
 EXAMPLE = """examples:
   uavform view runs/small                  # play from the start, 10x real time
   uavform view runs/small --at 120 --speed 2
@@ -13,6 +15,10 @@ EXAMPLE = """examples:
 keys: space play/pause, up/down speed x2 or /2, right/left 10 s forward/back,
       page up/down follow the next/previous UAV (then the free camera).
 Needs a display (a desktop, or Xvfb with DISPLAY set and MUJOCO_GL=glfw)."""
+
+AT_MAX = 1.0e6  # s: no mission is longer (contract.ranges: a duration is at most 1e6 s)
+SPEED_MAX = 1.0e6  # mission seconds a second: the longest mission in one second
+FRAMES_MAX = 10**9  # frames of one replay
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -24,9 +30,22 @@ def add_parser(sub) -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("dir", type=Path, metavar="RUN", help="a finished run folder")
-    p.add_argument("--at", type=float, default=0.0, metavar="T", help="s, open at this time")
-    p.add_argument("--speed", type=float, default=10.0, help="mission s per second (default 10)")
-    p.add_argument("--frames", type=int, default=None, help="stop after this many frames")
+    p.add_argument(
+        "--at",
+        type=finite_float(0.0, AT_MAX, " s"),
+        default=0.0,
+        metavar="T",
+        help="s, open at this time",
+    )
+    p.add_argument(
+        "--speed",
+        type=positive_float(SPEED_MAX),
+        default=10.0,
+        help="mission s per second (default 10)",
+    )
+    p.add_argument(
+        "--frames", type=count(1, FRAMES_MAX), default=None, help="stop after this many frames"
+    )
     p.add_argument("--screenshot", type=Path, default=None, help="save the last frame (PNG)")
     return p
 
@@ -38,10 +57,7 @@ def run(args, bars) -> int:
 
     from .run_folder import RunFolder
 
-    if args.frames is not None and args.frames < 1:
-        raise ScenarioError(f"must be at least 1 (got {args.frames})", key="--frames")
-    if not args.speed > 0:
-        raise ScenarioError(f"must be positive (got {args.speed:g})", key="--speed")
+    # --at, --speed and --frames are finite and in range already (argparse: cli_guard's types)
     if args.screenshot is not None and args.screenshot.suffix.lower() != ".png":
         raise ScenarioError(f"{str(args.screenshot)!r}: must be a .png file", key="--screenshot")
     run_files = RunFolder(args.dir).read(metrics=False, airframe=True)

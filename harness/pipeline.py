@@ -9,14 +9,27 @@ each cell or run. A stage takes the checked ``contract.setup.Setup`` and what th
 it made, writes its files into the ``RunFolder`` when it is given one, and reports its progress
 through ``progress(stage, fraction)`` (its 0 % said when it starts, so that its clock counts
 what comes before its first fraction: numba's compile, the scene's build).
+
+Each stage runs inside ``stage(name)``, its name one of ``STAGES``: an interrupt (Ctrl-C, or
+SIGTERM / SIGHUP as ``harness.cli_guard`` delivers them) leaving it carries the name as
+``err.stage``. A command writing into a run folder runs its stages inside ``marking(folder,
+stages)``, which leaves ``interrupted.json`` there when one is interrupted and settles it when
+they finish (``harness.interrupted``).
+
+Test hook: with ``UAVFORM_TEST_SIGNAL_AT=STAGE`` (or ``STAGE:SIGNAME``, e.g. ``video:SIGHUP``;
+SIGTERM by default) in the environment, the process sends itself that signal as the stage
+``STAGE`` starts, so that the tests stop a real run at a fixed point. Nothing else reads it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
+import os
+import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,14 +39,18 @@ from contract.setup import Setup
 from .run_folder import RunFolder
 
 __all__ = [
+    "STAGES",
     "Progress",
     "VideoOptions",
     "choose",
     "fly",
+    "marking",
+    "output_stages",
     "outputs",
     "plan",
     "prepare",
     "score",
+    "stage",
     "stage_progress",
     "world",
 ]
@@ -41,6 +58,11 @@ __all__ = [
 log = logging.getLogger("uavform")
 
 Progress = Callable[[str, float], None]
+
+# the stages, in order: "setup" (harness.setup's checks, the planner's load) writes nothing;
+# RunFolder.STAGE_FILES names what each of the others writes
+STAGES = ("setup", "world", "plan", "fly", "score", "figures", "views", "video", "report")
+TEST_SIGNAL = "UAVFORM_TEST_SIGNAL_AT"  # the test hook (see the module's text)
 
 
 @dataclass(frozen=True)
@@ -68,6 +90,51 @@ def stage_progress(progress: Progress | None, name: str) -> Callable[[float], No
     return lambda fraction: progress(name, fraction)
 
 
+@contextlib.contextmanager
+def stage(name: str) -> Iterator[None]:
+    """The block as the stage ``name``: an interrupt leaving it carries ``err.stage`` (the
+    innermost stage's name: an outer one leaves it)."""
+    try:
+        _test_signal(name)
+        yield
+    except KeyboardInterrupt as err:
+        if getattr(err, "stage", None) is None:
+            err.stage = name
+        raise
+
+
+def _test_signal(name: str) -> None:
+    where, _, sig = os.environ.get(TEST_SIGNAL, "").partition(":")
+    if where == name:
+        os.kill(os.getpid(), signal.Signals[sig or "SIGTERM"])
+
+
+@contextlib.contextmanager
+def marking(folder: RunFolder, stages: Sequence[str]) -> Iterator[None]:
+    """Run a command's ``stages`` (names of ``STAGES``) into ``folder``: an interrupt leaves
+    ``interrupted.json`` (``harness.interrupted.mark``) and carries ``err.stage``,
+    ``err.folder``, ``err.missing`` and ``err.renderable`` (whether ``uavform render``
+    finishes it) for the command's line; finishing settles an earlier marker."""
+    from . import interrupted
+
+    try:
+        yield
+    except KeyboardInterrupt as err:
+        try:
+            marker = interrupted.mark(folder, err, stages)
+        except OSError:  # the folder cannot take it (full, removed): the interrupt stands
+            raise err from None
+        err.stage, err.missing = marker["stage"], marker["missing"]
+        err.folder, err.renderable = folder.path, interrupted.renderable(folder, marker)
+        raise
+    interrupted.settle(folder, stages)
+
+
+def output_stages(video: bool) -> tuple[str, ...]:
+    """The stages of ``outputs``: figures, views, the video when asked for, the report."""
+    return ("figures", "views", *(("video",) if video else ()), "report")
+
+
 def choose(planner: Any, scenario: Any) -> Any:
     """The ``planner.plugins.Planner`` of ``planner``: one already loaded as it is, else the one
     of that name (None: the built-in of the scenario's ``[planner] method``). A ``file.py``
@@ -87,17 +154,19 @@ def prepare(source: Any, planner: Any = None, *, airframe: bool = True) -> Setup
     built-in's ``[planner] method`` set)."""
     from .setup import load_setup
 
-    setup = source if isinstance(source, Setup) else load_setup(source, airframe=airframe)
-    if planner is None:
-        return setup
-    from planner.plugins import with_planner
+    with stage("setup"):
+        setup = source if isinstance(source, Setup) else load_setup(source, airframe=airframe)
+        if planner is None:
+            return setup
+        from planner.plugins import with_planner
 
-    return setup.with_scenario(with_planner(setup.scenario, choose(planner, setup.scenario)))
+        return setup.with_scenario(with_planner(setup.scenario, choose(planner, setup.scenario)))
 
 
 def world(setup: Setup, folder: RunFolder) -> None:
     """``scenario.json`` and ``terrain.npz``."""
-    folder.write_world(setup)
+    with stage("world"):
+        folder.write_world(setup)
 
 
 def plan(
@@ -113,11 +182,12 @@ def plan(
     from planner.plugins import plan_with
 
     s = setup.scenario
-    chosen = choose(planner, s)
-    result = plan_with(chosen, s, world=setup.world, progress=stage_progress(progress, "plan"))
-    result = dataclasses.replace(result, digest=plan_digest(s))  # the scenario it is for
-    if folder is not None:
-        folder.write_plan(result)
+    with stage("plan"):
+        chosen = choose(planner, s)
+        result = plan_with(chosen, s, world=setup.world, progress=stage_progress(progress, "plan"))
+        result = dataclasses.replace(result, digest=plan_digest(s))  # the scenario it is for
+        if folder is not None:
+            folder.write_plan(result)
     return result
 
 
@@ -125,11 +195,12 @@ def fly(setup: Setup, plan: Any, folder: RunFolder | None = None, progress: Prog
     """The flight of ``plan`` in MuJoCo (``flight.loop.fly``); ``flight.npz``."""
     from flight.loop import fly as fly_plan
 
-    flight = fly_plan(
-        setup.scenario, plan, world=setup.world, progress=stage_progress(progress, "fly")
-    )
-    if folder is not None:
-        folder.write_flight(flight)
+    with stage("fly"):
+        flight = fly_plan(
+            setup.scenario, plan, world=setup.world, progress=stage_progress(progress, "fly")
+        )
+        if folder is not None:
+            folder.write_flight(flight)
     return flight
 
 
@@ -138,9 +209,10 @@ def score(setup: Setup, plan: Any, flight: Any, folder: RunFolder | None = None)
     arrays alone, and the planner that made the plan; ``metrics.json``."""
     from scoring import compute_metrics
 
-    metrics = compute_metrics(setup.scenario, setup.world, plan, flight).to_json()
-    if folder is not None:
-        folder.write_metrics(metrics)
+    with stage("score"):
+        metrics = compute_metrics(setup.scenario, setup.world, plan, flight).to_json()
+        if folder is not None:
+            folder.write_metrics(metrics)
     return metrics
 
 
@@ -155,22 +227,29 @@ def outputs(
     video_options: VideoOptions | None = None,
     progress: Progress | None = None,
 ) -> dict[str, float]:
-    """Figures, renders, video and the report; the wall time of each part."""
+    """Figures, renders, the video (when ``video``) and the report; the wall time of each
+    part. The report links ``flight.mp4`` when it was rendered, or, not asked for, is there
+    already (the same flight's, from an earlier render)."""
     from .figures import draw_figures
     from .report import write_report
 
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    figures = list(draw_figures(setup, plan, flight, metrics, folder / folder.FIGURES))
+    with stage("figures"):
+        figures = list(draw_figures(setup, plan, flight, metrics, folder / folder.FIGURES))
     timings["figures"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    figures += _views(setup, plan, flight, folder)
+    with stage("views"):
+        figures += _views(setup, plan, flight, folder)
     timings["views"] = time.perf_counter() - t0
+    linked = folder.has(folder.VIDEO)
     if video:
         t0 = time.perf_counter()
-        video = _video(setup, plan, flight, folder, video_options, progress)
+        with stage("video"):
+            linked = _video(setup, plan, flight, folder, video_options, progress)
         timings["video"] = time.perf_counter() - t0
-    write_report(setup.scenario, metrics, folder.path, figures=figures, video=video)
+    with stage("report"):
+        write_report(setup.scenario, metrics, folder.path, figures=figures, video=linked)
     return timings
 
 

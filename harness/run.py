@@ -67,39 +67,44 @@ def run(
     out: a folder that does not exist or is empty; None picks ``runs_root/<name>-<UTC time>``.
     planner: a built-in, an entry point of ``uavform.planners`` or ``module:function``
     (``planner.plugins``); None: the scenario's ``[planner] method``.
-    Raises ``ScenarioError`` (bad input), ``RunDirError`` (would overwrite), ``PlanningError``.
+    Raises ``ScenarioError`` (bad input), ``RunDirError`` (would overwrite), ``PlanningError``;
+    every check runs before ``out`` is claimed. An interrupt (``KeyboardInterrupt``) leaves
+    ``interrupted.json`` in the folder (``harness.pipeline.marking``) and is raised on.
     A failed bound is not an exception: see ``RunResult.passed``.
     """
     setup = pipeline.prepare(scenario)
-    t0 = time.perf_counter()
-    chosen = None if planner is None else pipeline.choose(planner, setup.scenario)  # loaded once
-    load_s = time.perf_counter() - t0  # part of the plan stage's time
-    setup = pipeline.prepare(setup, chosen)
+    with pipeline.stage("setup"):
+        t0 = time.perf_counter()
+        chosen = None if planner is None else pipeline.choose(planner, setup.scenario)  # once
+        load_s = time.perf_counter() - t0  # part of the plan stage's time
+        setup = pipeline.prepare(setup, chosen)
     folder = (
         RunFolder.fresh(setup.scenario.name, runs_root)
         if out is None
         else RunFolder.claim(out, RunFolder.RUN_FILES, whole=True)
     )
+    stages = ("world", "plan", "fly", "score", *pipeline.output_stages(video))
     timings: dict[str, float] = {}
-    t0 = time.perf_counter()
-    pipeline.world(setup, folder)
-    timings["world"] = time.perf_counter() - t0  # the terrain and scenario.json
-    with _flight_warmup() as warm:  # the flight's JIT on the idle core (harness.jit_warm)
+    with pipeline.marking(folder, stages):  # an interrupt leaves interrupted.json
         t0 = time.perf_counter()
-        plan = pipeline.plan(setup, folder, progress, chosen)
-        timings["plan"] = load_s + time.perf_counter() - t0
-        warm.wait()
-        timings["jit_wait"] = warm.waited_s
-    t0 = time.perf_counter()
-    flight = pipeline.fly(setup, plan, folder, progress)
-    metrics = pipeline.score(setup, plan, flight, folder)
-    timings["fly"] = time.perf_counter() - t0
-    timings.update(
-        pipeline.outputs(
-            setup, plan, flight, metrics, folder,
-            video=video, video_options=video_options, progress=progress,
-        )
-    )  # fmt: skip
+        pipeline.world(setup, folder)
+        timings["world"] = time.perf_counter() - t0  # the terrain and scenario.json
+        with _flight_warmup() as warm:  # the flight's JIT on the idle core (harness.jit_warm)
+            t0 = time.perf_counter()
+            plan = pipeline.plan(setup, folder, progress, chosen)
+            timings["plan"] = load_s + time.perf_counter() - t0
+            warm.wait()
+            timings["jit_wait"] = warm.waited_s
+        t0 = time.perf_counter()
+        flight = pipeline.fly(setup, plan, folder, progress)
+        metrics = pipeline.score(setup, plan, flight, folder)
+        timings["fly"] = time.perf_counter() - t0
+        timings.update(
+            pipeline.outputs(
+                setup, plan, flight, metrics, folder,
+                video=video, video_options=video_options, progress=progress,
+            )
+        )  # fmt: skip
     return RunResult(
         out=folder.path, scenario=setup.scenario, plan=plan, flight=flight, metrics=metrics,
         timings=timings, setup=setup,

@@ -8,6 +8,7 @@ A run folder holds one scenario's files::
     flight.npz      the flight flown from that plan (flight.record.Flight)
     metrics.json    the scores (scoring), recomputed from the files above alone
     report.md       the report, figures/ its figures, flight.mp4 its video
+    interrupted.json  only while a command writing here was interrupted (below)
 
 Each name is written once, here (``RunFolder.PLAN`` ...). ``RunFolder.fresh(name)`` claims a new
 ``runs/<name>-<UTC time>`` (``-2``, ``-3`` ... if taken; ``<name>`` made safe by
@@ -18,6 +19,12 @@ new folder by the ``mkdir`` that creates it (of two runs started together, one g
 ``FileExistsError``), an existing empty one by creating the marker folder ``CLAIM`` inside it,
 never by checking first and creating after. Every file is written atomically
 (``contract.atomic``): an interrupted run leaves only finished files under final names.
+
+A command stopped by a signal (``harness.pipeline.marking``) leaves ``interrupted.json``: the
+signal, the stage it stopped in, the UTC time and the outputs it did not finish
+(``mark_interrupted``; an earlier ``report.md`` gets a closing section saying so). A later
+command that writes what was missing here prunes the list and, once nothing is missing, removes
+the file (``settle_interrupted``): ``uavform render`` finishes a run stopped in its outputs.
 
 ``read()`` is the one checked read of a finished run (render, export, view, recompute): the
 files present, of the right kind, and belonging together (``harness.run_files``).
@@ -31,7 +38,7 @@ import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from contract.atomic import save_json, save_npz
 from contract.errors import ScenarioError
@@ -81,10 +88,22 @@ class RunFolder:
     FIGURES = "figures"
     EXPORT = "export"
     CLAIM = ".uavform-claim"  # the marker that claims an existing empty --out for one run
+    INTERRUPTED = "interrupted.json"  # a command writing here was stopped by a signal
     WORLD_FILES = (SCENARIO, TERRAIN)
     PLAN_FILES = (PLAN,)
     FLIGHT_FILES = (FLIGHT, METRICS)
     RUN_FILES = (*WORLD_FILES, *PLAN_FILES, *FLIGHT_FILES)
+    # what each stage of harness.pipeline (STAGES) writes here
+    STAGE_FILES: ClassVar[dict[str, tuple[str, ...]]] = {
+        "world": WORLD_FILES,
+        "plan": PLAN_FILES,
+        "fly": (FLIGHT,),
+        "score": (METRICS,),
+        "figures": (FIGURES,),
+        "views": (FIGURES,),
+        "video": (VIDEO,),
+        "report": (REPORT,),
+    }
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
@@ -188,13 +207,36 @@ class RunFolder:
         missing = [f for f in need if not self.has(f)]
         if missing:
             raise ScenarioError(
-                f"not a finished run (missing {', '.join(missing)})", file=str(self.path)
+                f"not a finished run (missing {', '.join(missing)}{self._stopped()})",
+                file=str(self.path),
             )
         setup = load_setup(self / self.SCENARIO, airframe=airframe)
         plan = load_run_plan(self / self.PLAN, setup.scenario)
         flight = load_flight(self / self.FLIGHT, setup.scenario, plan)
         scores = load_metrics(self / self.METRICS) if metrics else None
         return RunFiles(folder=self.path, setup=setup, plan=plan, flight=flight, metrics=scores)
+
+    def interruption(self) -> dict[str, Any] | None:
+        """``interrupted.json`` (``harness.interrupted``), None when there is none (or none
+        that can be read)."""
+        import json
+
+        try:
+            marker = json.loads((self / self.INTERRUPTED).read_text())
+        except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+            return None
+        ok = isinstance(marker, dict) and isinstance(marker.get("missing"), list)
+        return marker if ok else None
+
+    def _stopped(self) -> str:
+        """What a marker says, for ``read``'s refusal: "; stopped by SIGTERM during fly
+        (interrupted.json)"; "" without one."""
+        marker = self.interruption()
+        if marker is None:
+            return ""
+        return (
+            f"; stopped by {marker.get('signal')} during {marker.get('stage')} ({self.INTERRUPTED})"
+        )
 
 
 def _claim_empty(out: Path, marker: str) -> None:

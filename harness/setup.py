@@ -14,11 +14,17 @@ like the TOML file, or a ``Scenario`` already parsed, and returns ``contract.set
 6. the quadrotor model compiled and its airframe checked (``mjcf.checks``; MuJoCo is imported
    here only, so ``load_scenario``, which stops after 5, never imports it).
 
-Each refusal is one ``ScenarioError`` line, ``FILE: KEY: problem``.
+Each refusal is one ``ScenarioError`` line, ``FILE: KEY: problem``. The checks run with numpy's
+overflow, division by zero and invalid operations raised, and every ``RuntimeWarning`` as an
+error (``_numeric``): a value a check cannot compute with is refused in that line, naming the
+check's key, and never reaches the console as a warning. Nothing is written by any of them.
 """
 
 from __future__ import annotations
 
+import contextlib
+import warnings
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -75,18 +81,38 @@ def scenario_from_dict(
 def _checked(s: Scenario, airframe: bool) -> Setup:
     from scoring.rigid import check_excuse_radii
 
-    check_costs(s)
+    with _numeric("[caps]"):
+        check_costs(s)
     check_files(s)
-    check_formation(s)
-    check_excuse_radii(s)
-    world = _world(s)
-    check_points(s, world)
+    with _numeric("[formation]"):
+        check_formation(s)
+    with _numeric("[bounds]"):
+        check_excuse_radii(s)
+    with _numeric("[terrain]"):
+        world = _world(s)
+    with _numeric("[[uav]] start"):
+        check_points(s, world)
     frame = None
     if airframe:
         from mjcf.checks import check_model  # MuJoCo: imported for the airframe only
 
-        frame = check_model(s)
+        with _numeric("[flight] quadrotor"):
+            frame = check_model(s)
     return Setup(scenario=s, world=world, airframe=frame)
+
+
+@contextlib.contextmanager
+def _numeric(key: str) -> Iterator[None]:
+    """numpy's floating-point trouble (underflow aside: a Gaussian's tail is 0, rightly) and
+    any ``RuntimeWarning`` inside the block as a ``ScenarioError`` naming ``key``."""
+    with warnings.catch_warnings(), np.errstate(over="raise", divide="raise", invalid="raise"):
+        warnings.simplefilter("error", RuntimeWarning)
+        try:
+            yield
+        except (FloatingPointError, RuntimeWarning) as err:
+            raise ScenarioError(
+                f"a value the checks cannot compute with ({err})", key=key
+            ) from None
 
 
 def _world(s: Scenario) -> Any:
@@ -99,5 +125,5 @@ def _world(s: Scenario) -> Any:
             return build_scenario_world(s)
     except ScenarioError:
         raise  # already one line naming its key (a raster's own refusal)
-    except ValueError as err:  # e.g. a surface that is not finite
+    except (ValueError, FloatingPointError) as err:  # e.g. a surface that is not finite
         raise ScenarioError(f"the terrain cannot be built: {err}", key="[terrain]") from None

@@ -11,7 +11,10 @@ file and the problem (``ScenarioError(key="[flight] quadrotor")``):
   gravity, density, viscosity and wind are kept by the scene; the timestep would be silently
   replaced, so the two must agree);
 - actuator dynamics that do not start from the hover state: a filter's time constant must be
-  positive.
+  positive;
+- a model MuJoCo warns about while reading or compiling it (a NaN in the XML ...): its warnings
+  are collected (``mujoco_warnings``), never printed, and put into the refusal's line (beside
+  the compiler's error when there is one).
 
 Fast (one small compile): called by ``harness.setup.load_setup``, the one loader, which keeps
 the ``Airframe`` it returns as ``Setup.airframe``.
@@ -26,7 +29,15 @@ import numpy as np
 
 from contract.errors import ScenarioError
 
-from .quadrotor import BUILTINS, KEY, Airframe, airframe_of_model, load_spec, quadrotor_path
+from .quadrotor import (
+    BUILTINS,
+    KEY,
+    Airframe,
+    airframe_of_model,
+    load_spec,
+    mujoco_warnings,
+    quadrotor_path,
+)
 
 __all__ = ["HOVER_MARGIN", "check_model"]
 
@@ -38,11 +49,22 @@ def check_model(scenario) -> Airframe:
     written."""
     name = scenario.flight.quadrotor
     path = str(quadrotor_path(name, resolve=scenario.resolve))
-    spec = load_spec(name, resolve=scenario.resolve)
-    try:
-        model = spec.compile()
-    except Exception as err:
-        raise ScenarioError(f"{path}: does not compile: {err}", key=KEY) from None
+    with mujoco_warnings() as warned:
+        try:
+            spec = load_spec(name, resolve=scenario.resolve)
+            model = spec.compile()
+        except ScenarioError as err:
+            raise ScenarioError(err.problem + _warned(warned), key=KEY) from None
+        except Exception as err:
+            raise ScenarioError(
+                f"{path}: does not compile: {err}{_warned(warned)}", key=KEY
+            ) from None
+    if warned:
+        raise ScenarioError(
+            f"{path}: MuJoCo warned reading it: {_joined(warned)} (a model it warns about is "
+            "not flown)",
+            key=KEY,
+        )
     try:
         frame = airframe_of_model(model, name)
     except ScenarioError as err:
@@ -52,6 +74,15 @@ def check_model(scenario) -> Airframe:
         _check_option(spec, model, scenario.flight.physics_dt, path)
     _check_dynamics(model, path)
     return frame
+
+
+def _joined(warnings: list[str]) -> str:
+    return "; ".join(dict.fromkeys(" ".join(w.split()) for w in warnings))
+
+
+def _warned(warnings: list[str]) -> str:
+    """MuJoCo's warnings as the tail of a refusal's line ("" when there were none)."""
+    return f" (MuJoCo warned: {_joined(warnings)})" if warnings else ""
 
 
 def _check_hover(frame, path: str) -> None:

@@ -17,6 +17,8 @@ torques) is refused with ``ScenarioError(key="[flight] quadrotor")``.
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -32,6 +34,7 @@ __all__ = [
     "actuator_name",
     "airframe",
     "load_spec",
+    "mujoco_warnings",
     "quadrotor_path",
 ]
 
@@ -95,6 +98,21 @@ class Airframe:
     def speed_of_thrust(self, thrust: np.ndarray) -> np.ndarray:
         """(..., 4) rad/s from (..., 4) rotor thrust in N (negative reads as 0)."""
         return np.sqrt(np.maximum(np.asarray(thrust), 0.0) / self.thrust_coefficient)
+
+
+@contextlib.contextmanager
+def mujoco_warnings() -> Iterator[list[str]]:
+    """MuJoCo's warnings (``mju_warning``: "XML contains a 'NaN'" ...) raised inside the block,
+    collected into the list it yields instead of printed by MuJoCo's C code; the handler before
+    it is restored after. The collector is a list's ``append``, a C builtin: a Python callback
+    that raised (an interrupt included) would end the process inside MuJoCo."""
+    got: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(got.append)
+    try:
+        yield got
+    finally:
+        mujoco.set_mju_user_warning(previous)
 
 
 def quadrotor_path(name: str, *, resolve=None) -> Path:

@@ -56,6 +56,22 @@ from .surface_descent import (
 __all__ = ["TerrainSearch"]
 
 _CHUNK = 8192  # points per chunk: (9, chunk) float64 temporaries stay in cache
+# m: the largest coordinate or height the table takes: the squares of its distances (up to
+# about (2 x 1e100)^2) stay far inside float64's 1.8e308
+EXTENT_MAX = 1e100
+
+
+def _check_extent(lo: np.ndarray, hi: np.ndarray, step: float) -> None:
+    """A table that can be built: its corners finite and small enough for squared distances
+    (``EXTENT_MAX``), its step positive; else ``ValueError`` (never numpy's overflow
+    warnings half way through the build)."""
+    corners = np.concatenate([lo, hi])
+    if not (np.all(np.abs(corners) < EXTENT_MAX) and np.isfinite(step) and step > 0.0):
+        raise ValueError(
+            f"the surface cannot be searched: its table spans {lo.tolist()} to {hi.tolist()} m "
+            f"with a step of {step:g} m; coordinates and heights must be finite and under "
+            f"{EXTENT_MAX:g} m in size"
+        )
 
 
 def _argmin_plus(f: np.ndarray, d2: np.ndarray) -> np.ndarray:
@@ -87,6 +103,7 @@ class TerrainSearch:
         self.step = float(step)
         lo = np.array([grid.x0, grid.y0, zmin - self.step])
         hi = np.array([grid.x1, grid.y1, zmax + reach])
+        _check_extent(lo, hi, self.step)
         n = np.maximum(np.ceil((hi - lo) / self.step - 1e-9).astype(int) + 1, 2)
         self.lo, self.n = lo, n
         self.d = (hi - lo) / (n - 1)  # (3,) m, table spacing along x, y, z

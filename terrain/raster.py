@@ -14,8 +14,8 @@ datum the raster's CRS names (``None`` when it names none: heights as stored).
 
 Refused, with one line naming the file and the key (``ScenarioError``): a file rasterio cannot
 open, a raster without a CRS, a window outside the raster or of more than ``CELLS_MAX`` cells,
-more than ``nodata_max`` of the window nodata (all of it included), a box reaching outside the
-window. Nodata cells (the raster's nodata value, NaN) are filled with the value of their nearest
+more than ``nodata_max`` of the window nodata (all of it included), a height outside the Earth's
+relief (``terrain.relief``, after the fill), a box reaching outside the window. Nodata cells (the raster's nodata value, NaN) are filled with the value of their nearest
 valid cell (Euclidean distance in pixels, ``scipy.ndimage.distance_transform_edt``).
 """
 
@@ -30,6 +30,7 @@ from contract.world import GeoOrigin, TerrainSpec, WorldBox
 
 from .geo import WGS84, to_geodetic, transformer
 from .heightfield import grid_axes
+from .relief import check_relief
 
 __all__ = ["CELLS_MAX", "fill_nodata", "is_raster", "raster_heights", "raster_origin"]
 
@@ -162,7 +163,7 @@ def read_window(path: Path, spec: TerrainSpec):
     z = np.asarray(band.filled(np.nan) if band.dtype.kind == "f" else band.data, dtype=float)
     valid = ~np.ma.getmaskarray(band) & np.isfinite(z)
     what = f"{str(path)!r}" + ("" if spec.window is None else f" (window {list(spec.window)})")
-    return fill_nodata(z, valid, spec.nodata_max, what), transform, crs
+    return check_relief(fill_nodata(z, valid, spec.nodata_max, what), what), transform, crs
 
 
 def raster_heights(

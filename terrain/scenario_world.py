@@ -16,6 +16,7 @@ import numpy as np
 from contract.errors import ScenarioError
 
 from .raster import is_raster, raster_heights, raster_origin
+from .relief import check_relief
 from .world import World, build_world
 
 __all__ = ["build_scenario_world", "geo_origin", "load_dem"]
@@ -45,8 +46,8 @@ def geo_origin(scenario: Any):
 
 
 def load_dem(scenario: Any) -> np.ndarray:
-    """The DEM of kind = "file", checked. A ``.npy``: a finite 2-D array of at least 2 x 2
-    heights spanning the box. Any other file: a raster (``terrain.raster``), read in the frame
+    """The DEM of kind = "file", checked. A ``.npy``: a 2-D array of at least 2 x 2 heights
+    spanning the box, each finite and within the Earth's relief (``terrain.relief``). Any other file: a raster (``terrain.raster``), read in the frame
     of ``geo_origin(scenario)`` and sampled on the scenario's grid."""
     path = scenario.resolve(scenario.terrain.path or "")
     key = "[terrain] path"
@@ -67,6 +68,6 @@ def load_dem(scenario: Any) -> np.ndarray:
         raise ScenarioError(
             f"{str(path)!r} must hold a 2-D array of at least 2 x 2 heights", key=key
         )
-    if not np.issubdtype(heights.dtype, np.number) or not np.all(np.isfinite(heights)):
-        raise ScenarioError(f"{str(path)!r} must hold finite numbers", key=key)
-    return heights.astype(float)
+    if not np.issubdtype(heights.dtype, np.number) or np.iscomplexobj(heights):
+        raise ScenarioError(f"{str(path)!r} must hold real numbers", key=key)
+    return check_relief(heights, repr(str(path)), key)

@@ -189,7 +189,8 @@ def test_interrupted_run_leaves_no_half_written_file(tmp_path, monkeypatch):
     out = tmp_path / "cut"
     assert main(["-q", "run", str(SMALL), "--out", str(out), "--no-video"]) == 130
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["plan.npz", "scenario.json", "terrain.npz"]  # finished files only
+    # finished files only, and the marker that says the run was interrupted
+    assert names == ["interrupted.json", "plan.npz", "scenario.json", "terrain.npz"]
     np.load(out / "plan.npz")["p"]  # complete and readable
 
 

@@ -85,6 +85,19 @@ def test_raster_too_many_nodata(tmp_path, capsys):
     )
 
 
+def test_raster_beyond_the_earths_relief(tmp_path, capsys):
+    z = np.full((40, 40), 300.0)
+    z[7, 3] = 3e38  # float32's largest is 3.4e38: finite, and no height on the Earth
+    t = tif(tmp_path, "spike.tif", z)
+    s = scenario_over(tmp_path, t)
+    assert fails(capsys, ["plan", str(s), "--out", str(tmp_path / "out")]) == (
+        f"uavform: error: {s}: [terrain] path: {str(t)!r} holds a height of 3e+38 m at row 7, "
+        "column 3 (1 of 1600 cells): heights must be finite and within the Earth's relief, "
+        "-11000 to 9000 m"
+    )
+    assert not (tmp_path / "out").exists()
+
+
 def test_enormous_raster_header(tmp_path, capsys):
     from rasterio.transform import from_origin
 
@@ -282,7 +295,15 @@ def test_export_without_an_origin_and_bad_options(broken, capsys, tmp_path):
     assert fails(
         capsys,
         ["export", str(run), "--format", "csv", "--tolerance", "0", "--out", str(tmp_path / "c")],
-    ) == ("uavform: error: --tolerance: must be positive (got 0)")
+    ) == (
+        "uavform: error: argument --tolerance: must be above 0 and at most 1e+07 m, got 0 "
+        "(see uavform export --help)"
+    )
+    assert fails(capsys, ["export", str(run), "--format", "wpl", "--origin", "47,8,nan"]) == (
+        "uavform: error: --origin: the altitude must be finite and from -11000 to 100000 m, "
+        "got '47,8,nan'"
+    )
+    assert not (tmp_path / "c").exists()
 
 
 def test_view_bad_options_and_no_display(broken, capsys, monkeypatch):

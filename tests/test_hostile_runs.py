@@ -156,10 +156,10 @@ def test_hostile_run_folders(tmp_path, capsys):
         "it on purpose)"
     )
     assert _refused(
-        ["run", str(d / "s.toml"), "--video-fps", "1000000", "--out", str(d / "v")], capsys
+        ["run", str(d / "s.toml"), "--video-seconds", "5000", "--out", str(d / "v")], capsys
     ) == (
-        f"{d}/s.toml: --video-fps: --video-seconds x --video-fps (frames) is 6e+07, above the cap "
-        "of 1e+05 (raise [caps] frames to run it on purpose)"
+        f"{d}/s.toml: --video-fps: --video-seconds x --video-fps (frames) is 1.2e+05, above the "
+        "cap of 1e+05 (raise [caps] frames to run it on purpose)"
     )
     # Output folders: a file, a path under a file, an earlier run.
     assert _refused(["plan", str(d / "s.toml"), "--out", str(d / "s.toml")], capsys) == (
@@ -191,7 +191,8 @@ def test_usage_errors_are_one_line(capsys):
     assert main(["campaign", "x.toml", "--runs", "many"]) == 2
     err = capsys.readouterr().err
     assert err == (
-        "uavform: error: argument --runs: invalid int value: 'many' (see uavform campaign --help)\n"
+        "uavform: error: argument --runs: expected a whole number, got 'many' (see uavform "
+        "campaign --help)\n"
     )
 
 

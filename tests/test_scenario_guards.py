@@ -155,11 +155,14 @@ def test_a_signal_stops_a_run_like_ctrl_c(tmp_path, sig, code, name):
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == code
-    assert err.decode() == (
-        f"uavform: stopped by {name} (finished files are kept; no partial file was left)\n"
-    )
+    text = err.decode()
+    assert text.count("\n") == 1
+    assert text.startswith(f"uavform: interrupted ({name}) during plan; {out}")
     left = sorted(p.name for p in out.iterdir())
-    assert left in (["scenario.json", "terrain.npz"], ["plan.npz", "scenario.json", "terrain.npz"])
+    assert left in (
+        ["interrupted.json", "scenario.json", "terrain.npz"],
+        ["interrupted.json", "plan.npz", "scenario.json", "terrain.npz"],
+    )
     assert not any(".part" in p for p in left)
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
 
