@@ -6,7 +6,7 @@ starts each UAV at its plan's first position at rest, and steps the physics at `
 
 Loop, per control tick, in compiled code (``flight.loop_kernel.run``, numba; Python entered
 once per chunk of ticks and at crash events, ``flight.compiled``): the reference (the cubic
-Hermite of the plan, ``flight.hermite_kernel``) and its feed-forward, the controller reading
+Hermite of the plan, ``contract.hermite``) and its feed-forward, the controller reading
 qpos and qvel (the rotation matrices from the free joints' quaternions: MjData.xmat is one
 physics step old), ``MjData.ctrl`` and ``qfrc_applied`` (wind and rotor drag) written, then
 ``n_sub`` physics steps, each after the check of its inputs (``flight.mj_inputs``). Contacts
@@ -51,7 +51,7 @@ from .reference import check_plan, heading, hermite
 from .state_views import StateViews, com_offset
 from .tick_stats import TickStats
 
-__all__ = ["Flight", "fly", "prepare", "whole_multiple"]
+__all__ = ["Flight", "fly", "prepare", "torque_coefficient", "whole_multiple"]
 
 _CHUNK = 1000  # control ticks per compiled call (at least)
 _MAX_PROGRESS = 200  # progress calls at most
@@ -244,7 +244,16 @@ def _flight(comp, frame, names, counts, log_dt: float) -> Flight:
         clipped_ticks=stats.clipped_ticks,
         tilt_max=stats.tilt_max,
         thrust_margin_min=stats.thrust_margin_min,
+        rotor_torque_coefficient=np.tile(torque_coefficient(frame), (len(names), 1)),
     )
+
+
+def torque_coefficient(frame) -> np.ndarray:
+    """(4,) N m s^2, each rotor's drag torque per squared speed d = b |tau_z per ctrl| /
+    (thrust per ctrl): the rotor's yaw torque d w^2 and thrust b w^2 share one ctrl (NaN where
+    the model gives no thrust coefficient b)."""
+    per_ctrl = np.abs(np.asarray(frame.allocation, float)[3])
+    return frame.thrust_coefficient * per_ctrl / np.asarray(frame.thrust_per_ctrl, float)
 
 
 def _ticks_flown(crash_time: np.ndarray, t0: float, dt: float, n_ticks: int) -> np.ndarray:

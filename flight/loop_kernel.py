@@ -17,7 +17,8 @@ import math
 
 from numba import njit
 
-from .hermite_kernel import basis, knot, point
+from contract.hermite import basis, knot, point
+
 from .kmath import sqrt
 from .mj_inputs import MAXVAL
 from .seam import int32_at, mj_step
@@ -109,13 +110,13 @@ def finite(arrays):
 # into it: this digest of them (sha256 of SOURCES, in that order, its first 16 hex digits) changes
 # this file whenever they change (``scripts/kernel_digest.sh`` writes it; a test checks it)
 SOURCES = (
-    "flight/hermite_kernel.py",
+    "contract/hermite.py",
     "flight/kmath.py",
     "flight/mj_inputs.py",
     "flight/seam.py",
     "flight/tick_kernel.py",
 )
-SOURCES_DIGEST = "f3d2c524ee2f0e96"
+SOURCES_DIGEST = "814d44a6b70cabcc"
 
 
 @njit(cache=True, error_model="numpy", nogil=True)

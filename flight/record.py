@@ -34,6 +34,9 @@ class Flight:
     clipped_ticks: np.ndarray | None = None  # (U,) ticks where a rotor ctrl was clipped
     tilt_max: np.ndarray | None = None  # (U,) rad, largest tilt at any control tick
     thrust_margin_min: np.ndarray | None = None  # (U,) 1, least (available - commanded) / weight
+    # (U, 4) N m s^2, each rotor's drag torque per squared speed, d = b |tau_z per ctrl| /
+    # (thrust per ctrl) of the airframe (NaN where the model gives no b; None in older files)
+    rotor_torque_coefficient: np.ndarray | None = None
 
     def save(self, path: str | Path) -> None:
         """Write ``flight.npz`` (atomically) with exactly the fields' names as keys."""

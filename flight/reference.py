@@ -41,12 +41,12 @@ def hermite(
     t_plan: np.ndarray, p: np.ndarray, v: np.ndarray, t: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Position, velocity, acceleration of the cubic Hermite through (p, v) at times t
-    (``flight.hermite_kernel``, the flight's own).
+    (``contract.hermite``, the curve the flight follows and the scores judge).
 
     t_plan: (N,) s increasing; p, v: (U, N, 3) m, m/s; t: (K,) s.
     Returns three (K, U, 3) arrays (time first: one slice per controller tick).
     """
-    from .hermite_kernel import hermite_many
+    from contract.hermite import hermite_many
 
     t_plan = np.ascontiguousarray(t_plan, float)
     p, v = np.ascontiguousarray(p, float), np.ascontiguousarray(v, float)

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Rewrite the SOURCES_DIGEST of each cached kernel module after an edit of the files its kernels
 # compile in: numba keys the cache of a kernel on its own file alone (planner.kernel.steps,
-# flight.loop_kernel.run, flight.hermite_kernel.hermite_many). The digest is the sha256 of the
+# flight.loop_kernel.run, contract.hermite.hermite_many). The digest is the sha256 of the
 # files of the module's SOURCES, concatenated in that order, its first 16 hex digits
 # (tests/test_layout_kernels.py checks it).
 set -euo pipefail

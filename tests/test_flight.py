@@ -279,6 +279,7 @@ def test_save_load_round_trip(tmp_path):
             "clipped_ticks",
             "tilt_max",
             "thrust_margin_min",
+            "rotor_torque_coefficient",
         }
     back = Flight.load(tmp_path / "flight.npz")
     assert back.names == flight.names and back.crash_reason == flight.crash_reason

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from flight import hermite_kernel as hk
+from contract import hermite as hk
 from flight import loop_kernel as lk
 from flight import tick_kernel as tk
 from flight.compiled import Chunk, Log, Mj, PlanKnots, State

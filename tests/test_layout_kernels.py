@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-KERNEL_STAGES = ("planner", "flight")
+KERNEL_STAGES = ("contract", "planner", "flight")
 
 
 def _kernel_modules() -> list[str]:
