@@ -33,6 +33,7 @@ from contract.scenario import scenario_to_dict
 from contract.setup import Setup
 from scoring.results import as_scores
 
+from .headlines import headline_notes
 from .run_folder import RunFolder
 
 TABLE_FILES = ("compare.csv", "compare.md", "compare.png")  # in the compare's folder
@@ -47,6 +48,7 @@ METRIC_COLUMNS = (
     "min_clearance",
     "min_separation",
     "mission_time",
+    "crashes",
 )
 
 
@@ -126,6 +128,8 @@ class Cell:
     plan_s: float = math.nan  # s of wall time to plan
     values: dict[str, Any] = field(default_factory=dict)  # column -> value or (q10, q50, q90)
     passed: bool = False
+    # what the numbers cannot say: who never formed (how close it came), who crashed, a stall
+    notes: str = ""
 
 
 def compare(
@@ -206,12 +210,23 @@ def _cell(name: str, label: str, plan_s: float, metrics: list[dict]) -> Cell:
                 else tuple(float(x) for x in np.nanquantile(arr, [0.1, 0.5, 0.9]))
             )
     passed = all(as_scores(m).passed for m in metrics)
-    return Cell(name, label, "ok" if passed else "bound failed", plan_s, values, passed)
+    notes = "; ".join(dict.fromkeys(n for m in metrics for n in headline_notes(as_scores(m))))
+    return Cell(name, label, "ok" if passed else "bound failed", plan_s, values, passed, notes)
 
 
-def _fmt(v: Any) -> str:
+def _missing(cell: Cell, key: str) -> str:
+    """What a value the cell lacks means: a wingman never formed (formation columns), the
+    planning failed, or the number does not apply."""
+    if not cell.values:
+        return "not run"
+    if key.startswith("formation_") and "never formed" in cell.notes:
+        return "never formed"
+    return "n/a"
+
+
+def _fmt(v: Any, missing: str = "n/a") -> str:
     if v is None:
-        return ""
+        return missing
     if isinstance(v, bool):
         return "yes" if v else "no"
     if isinstance(v, tuple):
@@ -224,19 +239,20 @@ def _fmt(v: Any) -> str:
 def write_table(cells: list[Cell], out: Path) -> None:
     """``compare.csv``, ``compare.md`` and ``compare.png`` in ``out``."""
     columns = [c for c in METRIC_COLUMNS if any(c in cell.values for cell in cells)]
-    head = ["scenario", "variant", "status", "plan_s", *columns]
+    head = ["scenario", "variant", "status", "plan_s", *columns, "notes"]
     buf = io.StringIO()
     writer = csv.writer(buf)
     writer.writerow(head)
     for c in cells:
         writer.writerow([c.scenario, c.variant, c.status, f"{c.plan_s:.2f}"] + [
             _csv(c.values.get(k)) for k in columns
-        ])  # fmt: skip
+        ] + [c.notes])  # fmt: skip
     save_text(out / TABLE_FILES[0], buf.getvalue())
     lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     for c in cells:
         row = [c.scenario, c.variant, c.status, f"{c.plan_s:.1f}"]
-        lines.append("| " + " | ".join(row + [_fmt(c.values.get(k)) for k in columns]) + " |")
+        cells_md = [_fmt(c.values.get(k), _missing(c, k)) for k in columns]
+        lines.append("| " + " | ".join(row + cells_md + [c.notes or "-"]) + " |")
     save_text(out / TABLE_FILES[1], "\n".join(lines) + "\n")
     draw_compare(cells, out / TABLE_FILES[2])
 

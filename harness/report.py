@@ -11,9 +11,16 @@ from scoring.limits import default_bounds, excuse_radii
 from scoring.results import Scores, as_scores
 from scoring.verdicts import format_value
 
+from .headlines import closest_text, headlines
+from .report_effort import effort_section
 from .run_folder import RunFolder
 
 Row = tuple[str, str, str]  # (result, the paper's claim, measured here)
+
+
+def _share(x: float | None, fmt: str) -> str:
+    """An excused share as people read it; None: the wingman never formed (no scored time)."""
+    return "none (never formed)" if x is None else format(x, fmt)
 
 
 def _formation_pair(m: Scores) -> str:
@@ -53,7 +60,7 @@ def _obstacle_rows(m: Scores) -> list[Row]:
         (
             "formation error to the rigid Eq. 8 slot, outside the geometric exclusions",
             "below 8 m (Fig. 18)",
-            f"{_formation_pair(m)}; largest excused share {m.planned.formation_excused_share:.0%}",
+            f"{_formation_pair(m)}; largest excused share {_share(m.planned.formation_excused_share, '.0%')}",
         ),
         (
             "path-following error",
@@ -94,11 +101,26 @@ def _limit_rows(scenario, m: Scores) -> list[Row]:
     return rows
 
 
+def _failure_rows(m: Scores) -> list[Row]:
+    """Crashes and a stall, which the paper's results take for granted, first."""
+    rows: list[Row] = []
+    crashed = [f"{u.name} at {u.crash_time:.1f} s ({u.crash_reason})" for u in m.per_uav
+               if u.crash_time is not None]  # fmt: skip
+    if crashed:
+        rows.append(("every UAV flies the mission", "yes (every simulation)",
+                     "**NO**: crashed " + ", ".join(crashed)))  # fmt: skip
+    if m.stalled_at is not None:
+        st = m.stalled_at
+        rows.append(("the formation keeps moving to the target", "yes (Figs. 12, 16)",
+                     f"**NO**: stalled at {st.time:.1f} s for {st.duration:.1f} s"))  # fmt: skip
+    return rows
+
+
 def _paper_rows(scenario, m: Scores) -> list[Row]:
     """(result, the paper's claim, measured here) for each result the paper reports."""
     obstacles = bool(scenario.zones) or scenario.terrain.kind != "flat"
     head = _obstacle_rows(m) if obstacles else _open_rows(m)
-    return head + _limit_rows(scenario, m)
+    return _failure_rows(m) + head + _limit_rows(scenario, m)
 
 
 def _spans(spans: list[list[float]]) -> str:
@@ -116,14 +138,16 @@ def _excluded(m: Scores) -> list[str]:
             continue
         formed = uav.planned.formation_time
         formed_txt = (
-            f"formed at {formed:.1f} s" if formed is not None else "**never formed**: not scored"
+            f"formed at {formed:.1f} s"
+            if formed is not None
+            else f"**never formed** ({closest_text(uav.planned)}): not scored"
         )
         ex = uav.planned.formation_excused
         reasons = [f"{reason}: {_spans(spans)}" for reason, spans in ex.items() if spans]
         excused = "; ".join(reasons) if reasons else "nothing excused"
         lines.append(
-            f"- **{uav.name}**: {formed_txt}; excused {uav.planned.formation_excused_share:.1%} "
-            f"of the mission ({excused})."
+            f"- **{uav.name}**: {formed_txt}; excused {_share(uav.planned.formation_excused_share, '.1%')} "
+            f"of its scored time ({excused})."
         )
     return lines
 
@@ -132,10 +156,14 @@ def _uav_row(uav) -> str:
     """A row of the per-UAV table ("-" where a number is a wingman's only)."""
     crash = "none" if uav.crash_time is None else f"{uav.crash_reason} at {uav.crash_time:.1f} s"
     p, f = uav.planned, uav.flown  # None for the leader
+    formed = "-" if p is None else p.formation_time
+    if p is not None and formed is None:
+        formed = f"never ({closest_text(p)})"
     cells = [
         "-" if p is None else p.formation_error_max,
+        "-" if p is None else p.formation_error_p95,
         "-" if f is None else f.formation_error_max,
-        "-" if p is None else p.formation_time,
+        formed,
         "-" if p is None else p.formation_excused_share,
     ]
     return (
@@ -182,9 +210,11 @@ def _header(scenario, m: Scores) -> list[str]:
 
 def _bounds_section(scenario, m: Scores) -> list[str]:
     """The bounds table, and which bounds took the paper's claims by default."""
+    lead = [f"- **{line}**" for line in headlines(m)]
     lines = [
         "## Bounds",
         "",
+        *([*lead, ""] if lead else []),
         "| bound | value | limit | result |",
         "| --- | ---: | ---: | --- |",
     ]
@@ -227,14 +257,24 @@ def _formation_section(scenario, m: Scores) -> list[str]:
         "",
         *(_excluded(m) or ["- (no wingmen)"]),
         "",
-        f"Planned: max {format_value(m.planned.formation_error_max)} m, p95 {format_value(m.planned.formation_error_p95)} m, "
-        f"rms {format_value(m.planned.formation_error_rms)} m. Flown (the flown wingman against the flown "
-        f"leader and the planned frame): max {format_value(m.flown.formation_error_max)} m, p95 "
-        f"{format_value(m.flown.formation_error_p95)} m. Shape error (translation- and "
+        f"Planned: max {_worst(m.planned, 'max')}, p95 {_worst(m.planned, 'p95')}, "
+        f"rms {_worst(m.planned, 'rms')} (each the worst wingman's own; all wingmen pooled: p95 "
+        f"{format_value(m.planned.formation_error_p95_pooled)} m, rms "
+        f"{format_value(m.planned.formation_error_rms_pooled)} m). Flown (the flown wingman against "
+        f"the flown leader and the planned frame; a crashed UAV's wreck counts): max "
+        f"{_worst(m.flown, 'max')}, p95 {_worst(m.flown, 'p95')} (pooled "
+        f"{format_value(m.flown.formation_error_p95_pooled)} m). Shape error (translation- and "
         f"rotation-invariant, no exclusions, once all formed): {format_value(m.planned.formation_shape_error_max)} m "
         f"planned, {format_value(m.flown.formation_shape_error_max)} m flown.",
         "",
     ]
+
+
+def _worst(side, stat: str) -> str:
+    """ "2.1 m (wingman2)": a side's worst-wingman statistic and whose it is."""
+    value = getattr(side, f"formation_error_{stat}")
+    who = getattr(side, f"formation_error_{stat}_wingman")
+    return f"{format_value(value)} m" + (f" ({who})" if who else "")
 
 
 def _uav_section(m: Scores) -> list[str]:
@@ -242,8 +282,8 @@ def _uav_section(m: Scores) -> list[str]:
     return [
         "## Per UAV",
         "",
-        "| UAV | tracking max (m) | tracking rms (m) | formation max (m) | flown formation max (m) | formed at (s) | excused | path (m) | crash |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+        "| UAV | tracking max (m) | tracking rms (m) | formation max (m) | formation p95 (m) | flown formation max (m) | formed at (s) | excused share of scored time | path (m) | crash |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
         *(_uav_row(uav) for uav in m.per_uav),
     ]
 
@@ -280,6 +320,7 @@ def write_report(
         *_paper_section(scenario, m),
         *_formation_section(scenario, m),
         *_uav_section(m),
+        *effort_section(m),
         *_media_section(out, figures, video),
     ]
     path = out / RunFolder.REPORT

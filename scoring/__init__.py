@@ -4,8 +4,9 @@ A stage between ``flight`` and ``harness``: it reads numpy arrays (a plan, a fli
 ``contract`` scenario and the ``terrain`` world, and never imports mujoco, matplotlib, the
 flight or the planner. ``compute_metrics(scenario, world, plan, flight)`` returns ``Scores``
 (``results``), whose ``to_json()`` is ``metrics.json``; ``rigid`` rebuilds the formation,
-``formation`` scores it, ``flyability`` scores the airframe, ``bounds`` and ``limits`` judge the
-numbers, and ``verdicts`` holds a row of the bounds table and how it reads.
+``formation`` scores it, ``stall`` finds where the plan stops making progress, ``flyability``
+scores the airframe, ``bounds`` and ``limits`` judge the numbers, and ``verdicts`` holds a row
+of the bounds table and how it reads.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from .formation import intervals
 from .limits import default_bounds, limit_of
 from .metrics import compute_metrics, leader_lateral_deviation, separations
 from .results import (
+    Closest,
     FormationScore,
     Kinematics,
     Safety,
@@ -26,14 +28,17 @@ from .results import (
     as_scores,
 )
 from .rigid import check_excuse_radii
+from .stall import Stall, find_stall
 from .verdicts import Verdict, beyond, format_value
 
 __all__ = [
+    "Closest",
     "Flyability",
     "FormationScore",
     "Kinematics",
     "Safety",
     "Scores",
+    "Stall",
     "Tracking",
     "UavScore",
     "Verdict",
@@ -43,6 +48,7 @@ __all__ = [
     "check_excuse_radii",
     "compute_metrics",
     "default_bounds",
+    "find_stall",
     "flyability",
     "flyability_bounds",
     "format_value",

@@ -1,10 +1,16 @@
 """The bounds table of a run: which measured numbers are judged, against what, and why they fail.
 
 Each row is a ``Verdict`` (name, value, limit, passed, kind, and ``why`` where a failure has a
-reason beyond the number: a wingman that never formed). ``kind``: ``bound`` (given in
-``[bounds]``), ``default bound`` (the paper's claim or the scorer's default), ``limit`` (a
-``[limits]`` / ``[terrain]`` value the plan must respect), ``flight`` (crashes), ``arrival``.
+reason beyond the number). ``kind``: ``bound`` (given in ``[bounds]``), ``default bound`` (the
+paper's claim or the scorer's default), ``limit`` (a ``[limits]`` / ``[terrain]`` value the
+plan must respect), ``flight`` (crashes), ``arrival``, ``progress`` (``stalled``: its value the
+stall's start, None when the plan never stalls, its limit ``[bounds] stall_time``).
 Every value is one of the run's ``Scores``, measured from the saved arrays.
+
+The formation rows of a side (its ``formation_error_max``, and the optional p95, RMS and shape
+rows) fail, whatever their values, when a wingman of that side never formed ("wingman2 never
+formed (closest 3.2 m at 140 s)"), and on the flown side when any UAV crashed ("wingman2
+crashed at 486 s (flip)"): a crash breaks the flown formation (``scoring.rigid``).
 """
 
 from __future__ import annotations
@@ -21,65 +27,124 @@ def _kind(given) -> str:
     return "bound" if given is not None else "default bound"
 
 
-def _formation_error(name: str, side: FormationScore, b, limit: float, kind: str) -> Verdict:
-    never = side.never_formed
-    why = (
-        f"{', '.join(never)} never formed: never within {b.formed_within:g} m of the rigid "
-        f"slot for {b.formed_hold:g} s"
-        if never
-        else None
-    )
-    row = at_most(name, side.formation_error_max, limit, kind, why=why)
+def _never_formed(s: Scores, flown: bool) -> list[str]:
+    """For each wingman of one side that never formed: "wingman2 never formed (closest 3.2 m at
+    140 s)"."""
+    out = []
+    for u in s.per_uav[1:]:
+        side = u.flown if flown else u.planned
+        if side is None or side.formation_time is not None:
+            continue
+        c = side.formation_closest
+        near = (
+            "every step excused"
+            if c is None
+            else f"closest {format_value(c.distance)} m at {format_value(c.time)} s"
+        )
+        out.append(f"{u.name} never formed ({near})")
+    return out
+
+
+def _formation_why(scenario, s: Scores, flown: bool) -> str | None:
+    """Why a side's formation rows fail whatever their values: wingmen that never formed (and
+    the forming test), and on the flown side every crash ("wingman2 crashed at 486 s (flip)")."""
+    b = scenario.bounds
+    never = _never_formed(s, flown)
+    parts = []
     if never:
-        return Verdict(row.name, row.value, row.limit, False, row.kind, row.why)
-    if side.formation_error_max is None:
+        test = f"never within {b.formed_within:g} m of the rigid slot for {b.formed_hold:g} s"
+        parts.append(f"{', '.join(never)}: {test}")
+    if flown:
+        parts += [
+            f"{u.name} crashed at {format_value(u.crash_time)} s"
+            + (f" ({u.crash_reason})" if u.crash_reason else "")
+            for u in s.per_uav
+            if u.crash_time is not None
+        ]
+    return "; ".join(parts) or None
+
+
+def _judged(row: Verdict, why: str | None) -> Verdict:
+    """``row``, failed with ``why`` where the side has a reason to fail (``_formation_why``),
+    after the value's own reason where it has one."""
+    if why is None:
+        return row
+    if row.value is not None and not row.passed and row.why:
+        why = f"{row.why}; {why}"
+    return Verdict(row.name, row.value, row.limit, False, row.kind, why)
+
+
+def _formation_error(name: str, side: FormationScore, limit: float, kind: str, why) -> Verdict:
+    row = at_most(name, side.formation_error_max, limit, kind)
+    if why is None and side.formation_error_max is None:
         why = "no scored step: every step after forming was excused"
         return Verdict(row.name, row.value, row.limit, row.passed, row.kind, why)
-    return row
+    return _judged(row, why)
 
 
-def _optional(scenario, s: Scores) -> list[Verdict]:
-    """The optional formation bounds, where ``[bounds]`` gives them."""
+def _optional(scenario, s: Scores, why: tuple[str | None, str | None]) -> list[Verdict]:
+    """The optional formation bounds, where ``[bounds]`` gives them; ``why`` (planned, flown)
+    each side's reason to fail (``_formation_why``)."""
     b = scenario.bounds
     rows = []
-    for name, value, below in (
-        ("formation_error_p95", s.planned.formation_error_p95, True),
-        ("formation_error_rms", s.planned.formation_error_rms, True),
-        ("flown_formation_error_p95", s.flown.formation_error_p95, True),
-        ("flown_formation_error_rms", s.flown.formation_error_rms, True),
-        ("formation_shape_error_max", s.planned.formation_shape_error_max, True),
-        ("flown_formation_shape_error_max", s.flown.formation_shape_error_max, True),
-        ("formation_time_in_bound", s.planned.formation_time_in_bound, False),
+    for name, value, below, side in (
+        ("formation_error_p95", s.planned.formation_error_p95, True, 0),
+        ("formation_error_rms", s.planned.formation_error_rms, True, 0),
+        ("flown_formation_error_p95", s.flown.formation_error_p95, True, 1),
+        ("flown_formation_error_rms", s.flown.formation_error_rms, True, 1),
+        ("formation_shape_error_max", s.planned.formation_shape_error_max, True, 0),
+        ("flown_formation_shape_error_max", s.flown.formation_shape_error_max, True, 1),
+        ("formation_time_in_bound", s.planned.formation_time_in_bound, False, 0),
     ):
         given = getattr(b, name)
         if given is not None:
-            rows.append((at_most if below else at_least)(name, value, given, "bound"))
+            row = (at_most if below else at_least)(name, value, given, "bound")
+            rows.append(_judged(row, why[side]))
     return rows
+
+
+def _excused_share(scenario, s: Scores) -> Verdict:
+    """The planned excused share; None (no wingman formed) fails and says who never formed."""
+    b = scenario.bounds
+    row = at_most("formation_excused_share", s.planned.formation_excused_share,
+                  limit_of(scenario, "formation_excused_share"), _kind(b.formation_excused_share))  # fmt: skip
+    never = _never_formed(s, flown=False)
+    if row.value is None and never:
+        return Verdict(row.name, None, row.limit, False, row.kind,
+                       f"no scored time: {', '.join(never)}")  # fmt: skip
+    return row
 
 
 def _formation_rows(scenario, s: Scores) -> list[Verdict]:
     b = scenario.bounds
     kind = _kind(b.formation_error_max)
     limit = limit_of(scenario, "formation_error_max")
+    why = (_formation_why(scenario, s, False), _formation_why(scenario, s, True))
     rows = [
-        _formation_error("formation_error_max", s.planned, b, limit, kind),
-        _formation_error("flown_formation_error_max", s.flown, b, limit, kind),
-        at_most(
-            "formation_excused_share",
-            s.planned.formation_excused_share,
-            limit_of(scenario, "formation_excused_share"),
-            _kind(b.formation_excused_share),
-        ),
+        _formation_error("formation_error_max", s.planned, limit, kind, why[0]),
+        _formation_error("flown_formation_error_max", s.flown, limit, kind, why[1]),
+        _excused_share(scenario, s),
     ]
     if b.formation_time is not None:
         limit_t, kind_t = b.formation_time, "bound"
     else:
         limit_t = limit_of(scenario, "formation_time_share") * s.mission_time
         kind_t = _kind(b.formation_time_share)
-    never = s.planned.never_formed
-    why = f"{', '.join(never)} never formed" if never else None
-    rows.append(at_most("formation_time", s.planned.formation_time, limit_t, kind_t, why=why))
-    return rows + _optional(scenario, s)
+    never = _never_formed(s, flown=False)
+    rows.append(at_most("formation_time", s.planned.formation_time, limit_t, kind_t,
+                        why=", ".join(never) or None))  # fmt: skip
+    return rows + _optional(scenario, s, why)
+
+
+def _stalled(scenario, s: Scores) -> Verdict:
+    """``stalled``: passes when the plan never stalls (``scoring.stall``)."""
+    st, limit = s.stalled_at, scenario.bounds.stall_time
+    if st is None:
+        return Verdict("stalled", None, limit, True, "progress")
+    at = ", ".join(f"{x:.0f}" for x in st.position)
+    why = (f"the plan stalls at {format_value(st.time)} s at ({at}) m for "
+           f"{format_value(st.duration)} s: no progress for {format_value(limit)} s")  # fmt: skip
+    return Verdict("stalled", st.time, limit, False, "progress", why)
 
 
 def _crashed(s: Scores) -> str | None:
@@ -141,5 +206,6 @@ def score_bounds(scenario, s: Scores) -> tuple[Verdict, ...]:
             "arrival",
             why="the leader's last planned position is not at the target",
         ),
+        _stalled(scenario, s),
     ]
     return tuple(rows) + tuple(flyability_bounds(scenario, s.flyability))

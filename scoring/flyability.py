@@ -10,11 +10,17 @@ states, per UAV and overall (max over UAVs; min for ``thrust_margin_min``), as `
 - ``tilt_max``: rad, the largest tilt at any control tick;
 - ``thrust_margin_min``: least (available - commanded total thrust) / weight (negative: the
   controller asked for more than the rotors give);
-- ``tracking_error_p95``: m, 95th percentile of |p - ref_p| over the logged samples;
+- ``tracking_error_p95``: m, 95th percentile of |p - ref_p| over the logged samples up to a
+  crash;
 - ``tracking_error_stable_max``: m, the largest |p - ref_p| in "stable flight" (the paper's):
   outside the first ``STABLE_AFTER`` s and outside ``STABLE_HOLD`` s after any moment the
   UAV's reference acceleration exceeds ``STABLE_ACCEL`` (its control-rate peak between samples,
-  ``ref_a_peak``). None where no sample is left.
+  ``ref_a_peak``), up to a crash. None where no sample is left.
+
+Flyability is how the airframe flew while it flew: every measure stops at a crash (the
+``crashes`` row fails the run). The tracking error of ``metrics.json``
+(``tracking_error_max``, ``_rms``) does not: ``tracking_errors(flight)`` counts a crashed UAV's
+logged wreck (``flight.p``, frozen where it came down) against ``ref_p`` from its crash on.
 
 ``flyability_bounds(scenario, overall)`` gives the ``Verdict`` rows:
 ``tracking_error_stable_max`` at most 1 m by default on scenarios with obstacles (zones or
@@ -71,9 +77,12 @@ class Flyability:
         return cls(**{f.name: data[f.name] for f in dataclasses.fields(cls)})
 
 
-def tracking_errors(flight) -> np.ndarray:
-    """(U, M) m, |p - ref_p|, NaN after a crash."""
+def tracking_errors(flight, up_to_crash: bool = False) -> np.ndarray:
+    """(U, M) m, |p - ref_p| at every logged sample (a crashed UAV: its wreck from its crash
+    on); ``up_to_crash``: NaN after a crash instead (flyability, module doc)."""
     err = np.linalg.norm(np.asarray(flight.p) - np.asarray(flight.ref_p), axis=-1)
+    if not up_to_crash:
+        return err
     crash = np.asarray(flight.crash_time, float)
     t = np.asarray(flight.t, float)
     after = t[None, :] > np.where(np.isnan(crash), np.inf, crash)[:, None]
@@ -119,7 +128,7 @@ def _per_uav(flight) -> dict[str, np.ndarray]:
         if ticks is None or clipped is None
         else arr("clipped_ticks") / np.maximum(arr("control_ticks"), 1.0)
     )
-    err = tracking_errors(flight)
+    err = tracking_errors(flight, up_to_crash=True)
     stable = np.where(stable_mask(flight), err, np.nan)
     with np.errstate(all="ignore"):
         p95 = np.array([np.nanpercentile(e, 95) if np.any(np.isfinite(e)) else np.nan for e in err])

@@ -43,6 +43,8 @@ def excuse_radii(scenario) -> tuple[float, float]:
     """(m, m): the obstacle and the UAV exclusion radii in force, ``[bounds] excuse_obstacle``
     and ``excuse_uav`` or their defaults (multiples of ``[limits] separation``)."""
     b, sep = scenario.bounds, scenario.limits.separation
-    obstacle = EXCUSE_OBSTACLE_PER_SEPARATION * sep if b.excuse_obstacle is None else b.excuse_obstacle
+    obstacle = (
+        EXCUSE_OBSTACLE_PER_SEPARATION * sep if b.excuse_obstacle is None else b.excuse_obstacle
+    )
     uav = EXCUSE_UAV_PER_SEPARATION * sep if b.excuse_uav is None else b.excuse_uav
     return float(obstacle), float(uav)

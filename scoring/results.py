@@ -13,11 +13,15 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .flyability import Flyability
+from .reference import Kinematics, PlanConsistency
+from .smoothness import Smoothness
+from .stall import Stall
 from .verdicts import Verdict
 
 __all__ = [
     "FLOWN",
     "PLANNED",
+    "Closest",
     "FormationScore",
     "Kinematics",
     "Safety",
@@ -57,7 +61,7 @@ def _read(cls, data: Mapping[str, Any], prefix: str = "", **convert) -> dict[str
 
 @dataclass(frozen=True)
 class Tracking:
-    """|flight.p - flight.ref_p| over the flight (a crashed UAV: up to its crash)."""
+    """|flight.p - flight.ref_p| over the flight (a crashed UAV: its wreck from its crash on)."""
 
     tracking_error_max: float | None  # m
     tracking_error_rms: float | None  # m
@@ -68,13 +72,20 @@ class Tracking:
 
 @dataclass(frozen=True)
 class FormationScore:
-    """The formation over all wingmen on one side (planned or flown)."""
+    """The formation over all wingmen on one side (planned or flown): max, p95 and RMS are the
+    worst wingman's own (``_wingman``: its name), the ``_pooled`` ones of all scored samples."""
 
     formation_error_max: float | None  # m, None: no scored sample
-    formation_error_p95: float | None  # m, all wingmen's scored samples pooled
-    formation_error_rms: float | None  # m
+    formation_error_max_wingman: str | None  # the wingman with that max
+    formation_error_p95: float | None  # m, the largest of the wingmen's own p95
+    formation_error_p95_wingman: str | None
+    formation_error_p95_pooled: float | None  # m, of all wingmen's scored samples pooled
+    formation_error_rms: float | None  # m, the largest of the wingmen's own RMS
+    formation_error_rms_wingman: str | None
+    formation_error_rms_pooled: float | None  # m, of all wingmen's scored samples pooled
     formation_time: float | None  # s, the largest t_f - t_0; None: a wingman never formed
-    formation_excused_share: float  # the largest share of a wingman's samples excused
+    # fraction, the largest of the wingmen's excused shares; None: no wingman formed
+    formation_excused_share: float | None
     formation_time_in_bound: float | None  # the least share after the hold within the bound
     never_formed: tuple[str, ...]  # the wingmen that never formed
     # m, the largest shape error once every wingman has formed (None: one never did)
@@ -101,19 +112,39 @@ def _intervals(value: Mapping[str, Any]) -> dict[str, Intervals]:
 
 
 @dataclass(frozen=True)
+class Closest:
+    """A wingman's closest approach to its rigid slot outside the excused samples."""
+
+    distance: float  # m
+    time: float  # s, the sample's time (the first at that distance)
+
+    def to_json(self) -> dict[str, float]:
+        return {"distance": self.distance, "time": self.time}
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any] | None) -> Closest | None:
+        return None if data is None else cls(data["distance"], data["time"])
+
+
+@dataclass(frozen=True)
 class WingmanFormation:
     """One wingman's formation on one side (planned or flown)."""
 
     formation_error_max: float | None  # m, over its scored samples
-    formation_error_p95: float | None
-    formation_error_rms: float | None
+    formation_error_p95: float | None  # m
+    formation_error_rms: float | None  # m
     formation_time: float | None  # s, t_f - t_0; None: never formed
-    formation_excused_share: float  # share of its samples excused
+    # fraction of its scored time (the end of its forming hold to the mission's end) excused;
+    # None: never formed
+    formation_excused_share: float | None
     formation_time_in_bound: float | None  # share of the samples after the hold within bound
+    formation_closest: Closest | None  # its least distance outside exclusions; None: all excused
     formation_excused: Mapping[str, Intervals]  # reason -> the excused intervals
 
     def to_json(self, prefix: str) -> dict[str, Any]:
         out = _keyed(self, prefix)
+        closest = self.formation_closest
+        out[prefix + "formation_closest"] = None if closest is None else closest.to_json()
         out[prefix + "formation_excused"] = {
             reason: [list(span) for span in spans]
             for reason, spans in self.formation_excused.items()
@@ -122,7 +153,10 @@ class WingmanFormation:
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any], prefix: str) -> WingmanFormation:
-        return cls(**_read(cls, data, prefix, formation_excused=_intervals))
+        return cls(
+            **_read(cls, data, prefix, formation_excused=_intervals,
+                    formation_closest=Closest.from_json)
+        )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -132,16 +166,6 @@ class Safety:
     min_separation: float | None  # m, the least distance of a pair once apart; None: one UAV
     min_clearance: float  # m, the least height above the terrain surface
     zone_penetration_max: float  # m, the deepest point inside a zone (0 when clean)
-
-
-@dataclass(frozen=True)
-class Kinematics:
-    """The plan's largest speeds and accelerations (m/s, m/s^2)."""
-
-    v_horizontal_max: float
-    v_vertical_max: float
-    a_horizontal_max: float
-    a_vertical_max: float
 
 
 @dataclass(frozen=True)
@@ -160,9 +184,13 @@ class UavScore:
     flyability: Flyability = field(metadata=_APART)
     planned: WingmanFormation | None = field(default=None, metadata=_APART)
     flown: WingmanFormation | None = field(default=None, metadata=_APART)
+    # the reference's and the flight's jerk, the rotors' energy (scoring.smoothness)
+    smoothness: Smoothness | None = field(default=None, metadata=_APART)
 
     def to_json(self) -> dict[str, Any]:
         out = {**self.tracking.to_json(), **_keyed(self), **self.flyability.to_json()}
+        if self.smoothness is not None:
+            out.update(self.smoothness.to_json())
         if self.planned is not None:
             out.update(self.planned.to_json(FORMATION_PLANNED))
         if self.flown is not None:
@@ -178,6 +206,7 @@ class UavScore:
             flyability=Flyability.from_json(data),
             planned=WingmanFormation.from_json(data, FORMATION_PLANNED) if formed else None,
             flown=WingmanFormation.from_json(data, FLOWN) if formed else None,
+            smoothness=Smoothness.from_json(data) if "reference_jerk_rms" in data else None,
             **_read(cls, data),
         )
 
@@ -202,6 +231,12 @@ class Scores:
     # the planned leader's arrival within [bounds] arrival_within
     leader_reached: bool = field(metadata=_APART)
     planner_says_reached: bool = field(metadata=_APART)  # the planner's own flag, a diagnostic
+    # the plan's first stall (scoring.stall), None: none
+    stalled_at: Stall | None = field(default=None, metadata=_APART)
+    # how far the plan's saved v and a are from its curve (scoring.reference)
+    plan_consistency: PlanConsistency | None = field(default=None, metadata=_APART)
+    # the formation's jerk and rotor energy (scoring.smoothness)
+    smoothness: Smoothness | None = field(default=None, metadata=_APART)
     bounds: tuple[Verdict, ...] = field(default=(), metadata=_APART)
     # which planner made the plan (its provenance)
     planner: Mapping[str, Any] | None = field(default=None, metadata=_APART)
@@ -243,11 +278,16 @@ class Scores:
         out.update(_keyed(self))  # the leader's arrival, the mission
         out["path_length"] = self.path_length
         out.update(_keyed(self.planned_kinematics, PLANNED))
+        if self.plan_consistency is not None:
+            out.update(self.plan_consistency.to_json())
         out["crashes"] = self.crashes
         out.update(self.flyability.to_json())
+        if self.smoothness is not None:
+            out.update(self.smoothness.to_json())
         out["per_uav"] = {u.name: u.to_json() for u in self.per_uav}
         out["leader_reached"] = self.leader_reached
         out["planner_says_reached"] = self.planner_says_reached
+        out["stalled_at"] = None if self.stalled_at is None else self.stalled_at.to_json()
         out["bounds"] = [v.to_json() for v in self.bounds]
         out["planner"] = self.planner
         return out
@@ -268,6 +308,9 @@ class Scores:
             crashes=data["crashes"],
             leader_reached=data["leader_reached"],
             planner_says_reached=data["planner_says_reached"],
+            stalled_at=Stall.from_json(data["stalled_at"]),
+            plan_consistency=PlanConsistency.from_json(data.get("plan_consistency_error")),
+            smoothness=Smoothness.from_json(data) if "reference_jerk_rms" in data else None,
             planner=data.get("planner"),
             **_read(cls, data),
         )

@@ -20,6 +20,11 @@ and the terrain grid (``terrain.npz``).
 - **Forming**: a wingman has formed at the first time t_f from which it stays within
   ``formed_within`` of its slot for ``formed_hold`` seconds; its formation error is scored from
   t_f + formed_hold on, outside excused steps. ``formation_time`` is t_f - t_0.
+- **A crash** (flown side) breaks the formation: from the first log sample at or after a
+  wingman's crash time (``broken``), its distance is that of its logged wreck (``flight.p``,
+  frozen where it came down) to its slot, never excused, and no forming run counts there; a
+  crashed leader breaks every wingman's formation from its crash on, and the slots then follow
+  its wreck. Other UAVs' exclusions (``uav``) see only live UAVs (``flown_positions``).
 - **Shape error** (translation- and rotation-invariant): at each step, the RMS distance between
   the UAVs and the designed formation (leader at the origin, the slots) after centroid
   alignment and the optimal proper rotation (Kabsch, no scaling).
@@ -129,6 +134,7 @@ class Judgement:
     excused: dict[str, np.ndarray]  # reason -> (W, N) bool
     formed_time: np.ndarray  # (W,) s, t_f (NaN: never formed)
     first_scored: np.ndarray  # (W,) index of the first scored sample (N: never)
+    broken: np.ndarray  # (W, N) bool, from a crash on (its own or the leader's): never excused
 
     @property
     def any_excused(self) -> np.ndarray:
@@ -177,17 +183,22 @@ def excuses(scenario, world, p: np.ndarray, slots: np.ndarray) -> dict[str, np.n
     }
 
 
-def judge(scenario, world, t, p, slots) -> Judgement:
-    """The formation on positions p (U, N, 3) at times t against the slots (W, N, 3)."""
+def judge(scenario, world, t, p, slots, live=None, broken=None) -> Judgement:
+    """The formation on positions p (U, N, 3) at times t against the slots (W, N, 3).
+
+    live: the positions the exclusions look at (default p; the flight's: NaN after a crash);
+    broken (W, N) bool: samples after a crash (module doc), never excused, never forming.
+    """
     p = np.asarray(p, float)
     dist = np.linalg.norm(p[1:] - slots, axis=-1)
+    broken = np.zeros(dist.shape, bool) if broken is None else np.asarray(broken, bool)
     b = scenario.bounds
     formed, first = forming(
-        t, np.where(np.isnan(dist), np.inf, dist), b.formed_within, b.formed_hold
+        t, np.where(np.isnan(dist) | broken, np.inf, dist), b.formed_within, b.formed_hold
     )
-    return Judgement(
-        np.asarray(t, float), slots, dist, excuses(scenario, world, p, slots), formed, first
-    )
+    seen = p if live is None else np.asarray(live, float)
+    excused = {r: m & ~broken for r, m in excuses(scenario, world, seen, slots).items()}
+    return Judgement(np.asarray(t, float), slots, dist, excused, formed, first, broken)
 
 
 def offsets_of(scenario) -> np.ndarray:
@@ -209,7 +220,7 @@ def judge_plan(scenario, world, plan) -> Judgement:
 
 
 def flown_positions(flight) -> np.ndarray:
-    """(U, M, 3) flown positions, NaN after a UAV's crash."""
+    """(U, M, 3) flown positions, NaN after a UAV's crash (separation, clearance, zones)."""
     p = np.array(flight.p, float)
     crash = np.asarray(flight.crash_time, float)
     after = np.asarray(flight.t)[None, :] > np.where(np.isnan(crash), np.inf, crash)[:, None]
@@ -217,17 +228,27 @@ def flown_positions(flight) -> np.ndarray:
     return p
 
 
+def crashed_from(flight) -> np.ndarray:
+    """(U, M) bool, each UAV's log samples at or after its crash time (none: no crash)."""
+    crash = np.asarray(flight.crash_time, float)
+    t = np.asarray(flight.t, float)
+    return t[None, :] >= np.where(np.isnan(crash), np.inf, crash)[:, None] - TIME_EPS
+
+
 def judge_flight(scenario, world, plan, flight) -> Judgement:
-    """The flown formation: slots from the flown leader's position and the rotation of the
-    planned leader's velocity frame at the flight's log times (so the sensing jitter of the
-    flown velocity does not swing slots far from the leader)."""
+    """The flown formation: slots from the flown leader's logged position and the rotation of
+    the planned leader's velocity frame at the flight's log times (so the sensing jitter of the
+    flown velocity does not swing slots far from the leader); a crash breaks it (module doc)."""
     ft = np.asarray(flight.t, float)
     v_plan = leader_velocity(plan)
     v = np.stack([np.interp(ft, np.asarray(plan.t, float), v_plan[:, a]) for a in range(3)], -1)
     start, target = scenario.uav[0].start, scenario.target.position
     rot = frame_rotations(frame_directions(v, start, target))
-    p = flown_positions(flight)
-    return judge(scenario, world, ft, p, rigid_slots(p[0], rot, offsets_of(scenario)))
+    p = np.asarray(flight.p, float)  # a crashed UAV's samples: its frozen wreck
+    crashed = crashed_from(flight)
+    broken = crashed[1:] | crashed[0][None]
+    slots = rigid_slots(p[0], rot, offsets_of(scenario))
+    return judge(scenario, world, ft, p, slots, live=flown_positions(flight), broken=broken)
 
 
 def check_excuse_radii(scenario) -> None:

@@ -63,9 +63,8 @@ class Verdict:
         """The value and limit as people read them (``format_value``); a formation value that
         is missing because a wingman never formed reads "never formed"."""
         never = self.value is None and "never formed" in (self.why or "")
-        return format_value(self.value, "never formed" if never else "none"), format_value(
-            self.limit
-        )
+        missing = "never formed" if never else ("no stall" if self.kind == "progress" else "none")
+        return format_value(self.value, missing), format_value(self.limit)
 
     @property
     def verdict(self) -> str:

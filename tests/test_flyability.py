@@ -11,7 +11,7 @@ from contract.scenario import UAV, Scenario, Target
 from contract.scoring import Bounds
 from contract.world import TerrainSpec, WorldBox, Zone
 from flight.record import Flight
-from scoring.flyability import flyability, flyability_bounds, stable_mask
+from scoring.flyability import flyability, flyability_bounds, stable_mask, tracking_errors
 
 
 def scenario(*, zones=(), bounds=None):
@@ -117,3 +117,18 @@ def test_a_file_without_the_accumulators_scores_none():
     assert overall.rotor_saturation_share is None
     assert overall.tracking_error_stable_max is None
     assert overall.tracking_error_p95 == pytest.approx(5.0)
+
+
+def test_flyability_stops_at_a_crash_and_the_tracking_error_does_not():
+    """a crashes at 20 s and its wreck sits 50 m from its reference: its p95 and stable max are
+    of the flight up to the crash, the tracking error counts the 50 m."""
+    f = known()
+    p = f.p.copy()
+    p[0, f.t > 20.0 + 1e-9] = [50.0, 0.0, 0.0]
+    crashed = dataclasses.replace(f, p=p, crash_time=np.array([20.0, np.nan]))
+    _, (a, _) = flyability(crashed)
+    up_to = tracking_errors(crashed, up_to_crash=True)[0]
+    assert np.isnan(up_to[f.t > 20.0 + 1e-9]).all()
+    assert a.tracking_error_p95 == pytest.approx(np.percentile(up_to[np.isfinite(up_to)], 95))
+    assert a.tracking_error_stable_max == pytest.approx(0.2)  # 0.4 m at 20.1 s: after the crash
+    assert tracking_errors(crashed)[0, -1] == pytest.approx(50.0)

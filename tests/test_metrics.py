@@ -131,14 +131,25 @@ def test_zone_penetration_and_crash(scenario):
     plan, flight = synthetic()
     flight.p[1, 50] = [500.0, 300.0, 200.0]  # the weather cell's axis: 50 m inside its wall
     flight.crash_time = np.array([np.nan, 60.0])
+    flight.crash_reason = ("", "terrain contact")
     m = score(scenario, plan, flight)
     assert m.flown_safety.zone_penetration_max == pytest.approx(50.0, abs=1e-6)
     assert m.crashes == 1
     assert m.uav("w1").crash_time == 60.0
     assert not m.bound("crashes").passed
-    # After a crash the tracking error is not scored.
+    # After a crash the tracking error counts the logged wreck; flyability stops at the crash.
+    flight.p[1, flight.t > 60.0] = [600.0, 50.0, 0.0]  # the wreck, on the ground
     err = tracking_errors(flight)
-    assert np.isnan(err[1, flight.t > 60.0]).all() and not np.isnan(err[0]).any()
+    after = flight.t > 60.0
+    np.testing.assert_allclose(
+        err[1, after], np.linalg.norm(flight.ref_p[1, after] - [600.0, 50.0, 0.0], axis=-1)
+    )
+    flying = tracking_errors(flight, up_to_crash=True)
+    assert np.isnan(flying[1, after]).all() and not np.isnan(flying[0]).any()
+    m = score(scenario, plan, flight)
+    assert m.tracking.tracking_error_max == pytest.approx(float(err[1, after].max()))
+    row = m.bound("flown_formation_error_max")
+    assert not row.passed and "w1 crashed at 60 s (terrain contact)" in row.why
 
 
 def test_intervals():

@@ -142,7 +142,9 @@ def test_a_slot_in_a_weather_cell_is_excused_and_one_300_m_away_is_not():
     # slot within 80 m of the wall (x within 110 m of the axis) or the wingman within 80 m of it
     assert a == pytest.approx(140.0) and b == pytest.approx(160.0)
     assert m["formation_error_max"] == pytest.approx(5.0, abs=1e-9)
-    assert m["formation_excused_share"] == pytest.approx(21 / 301)
+    # of its scored time: formed at 0 s, scored from the end of the 10 s hold (samples 10-300)
+    assert m["formation_excused_share"] == pytest.approx(21 / 291)
+    assert m["per_uav"]["w1"]["formation_excused_share"] == pytest.approx(21 / 291)
 
 
 def test_formed_within_changes_the_formation_time_not_the_excursion():

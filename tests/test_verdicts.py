@@ -62,6 +62,7 @@ def test_the_console_and_the_report_of_a_crash(tmp_path, capsys):
                  "--out", str(tmp_path / "fly")])  # fmt: skip
     out = capsys.readouterr().out
     assert code == 1
+    assert re.match(r"CRASH: wingman2 at 0\.9 s \(nan\)", out.splitlines()[0]), out  # first
     line = next(x for x in out.splitlines() if x.startswith("crashes"))
     assert re.search(r"FAIL: crashed: wingman2 at 0\.9\d* s \(nan\)", line), line
     assert "None" not in out and "0000000" not in out

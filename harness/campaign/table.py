@@ -32,6 +32,9 @@ METRICS = (
     "formation_error_max",
     "flown_formation_error_max",
     "formation_error_p95",
+    "formation_error_p95_wingman",
+    "formation_error_p95_pooled",
+    "flown_formation_error_p95",
     "formation_excused_share",
     "formation_time",
     "min_separation",
@@ -40,6 +43,9 @@ METRICS = (
     "leader_arrival_error",
     "mission_time",
     "crashes",
+    "reference_jerk_rms",
+    "flown_jerk_rms",
+    "rotor_energy",
 )
 QUANTILE_METRICS = (
     "tracking_error_max",
@@ -60,6 +66,8 @@ def classify(metrics: Scores | dict[str, Any]) -> tuple[str, dict[str, Any]]:
         values[f"path_length_{uav}"] = length
     failed = [row["name"] for row in metrics.get("bounds", ()) if not row["pass"]]
     values["failed_bounds"] = " ".join(failed)
+    stall = metrics.get("stalled_at")
+    values["stalled_at"] = None if stall is None else stall["time"]
     status = (
         "crashed" if (metrics.get("crashes") or 0) > 0 else ("bound_failed" if failed else "ok")
     )
@@ -88,6 +96,7 @@ def columns(scenario) -> list[str]:
         *perturbation_columns(),
         *METRICS,
         *paths,
+        "stalled_at",
         "status",
         "failed_bounds",
         "error",
@@ -161,7 +170,7 @@ def numeric(rows: dict[int, dict[str, str]]) -> dict[str, Any]:
     ordered = [rows[i] for i in sorted(rows)]
     out: dict[str, Any] = {"status": [r["status"] for r in ordered]}
     for name in ordered[0] if ordered else ():
-        if name in ("status", "failed_bounds", "error"):
+        if name in ("status", "failed_bounds", "error", "formation_error_p95_wingman"):
             continue
         out[name] = np.array([_float(r[name]) for r in ordered], dtype=float)
     return out

@@ -35,7 +35,7 @@ def draw_figures(
     scores = as_scores(scores) if scores else None
     form_bound = bound_limit(scores, "formation_error_max", field_of(bounds, "formation_error_max"))
     track_bound = bound_limit(scores, "tracking_error_max", field_of(bounds, "tracking_error_max"))
-    paths = [draw_formation_error(plan, form_bound, out / "formation_error.png", setup)]
+    paths = [draw_formation_error(plan, form_bound, out / "formation_error.png", setup, scores)]
     if flight is not None:
         paths.append(draw_tracking_error(flight, track_bound, names, out / "tracking_error.png"))
     paths.append(

@@ -32,8 +32,21 @@ EXCUSE_LABELS = {
 }
 
 
-def draw_formation_error(plan: Any, bound: float | None, path: Path, setup: Any = None) -> Path:
+def _score_marks(scores: Any) -> tuple[dict[str, float | None], Any]:
+    """Each wingman's own planned p95 by name, and the plan's stall, of ``scores`` (or none)."""
+    if scores is None:
+        return {}, None
+    p95 = {u.name: u.planned.formation_error_p95 for u in scores.per_uav if u.planned is not None}
+    return p95, scores.stalled_at
+
+
+def draw_formation_error(
+    plan: Any, bound: float | None, path: Path, setup: Any = None, scores: Any = None
+) -> Path:
+    """Each wingman's distance to its rigid slot; from ``scores`` (a ``Scores``) each wingman's
+    own p95 in its label and the plan's stall, if it stalled, marked."""
     s = formation_error_series(plan, setup)
+    p95, stall = _score_marks(scores)
     n = max(len(s.names), 1)
     fig = new_figure(10, 1.2 + 2.1 * n)
     what = (
@@ -64,7 +77,12 @@ def draw_formation_error(plan: Any, bound: float | None, path: Path, setup: Any 
                 alpha=0.3,
                 label=EXCUSE_LABELS[reason],
             )
-        ax.plot(s.t, e, color=uav_color(w + 1), lw=1.1, label=f"{name}: to rigid slot")
+        own = p95.get(name)
+        label = f"{name}: to rigid slot" + ("" if own is None else f" (its p95 {own:.3g} m)")
+        ax.plot(s.t, e, color=uav_color(w + 1), lw=1.1, label=label)
+        if stall is not None:
+            ax.axvspan(stall.time, stall.time + stall.duration, facecolor="none",
+                       edgecolor="tab:red", hatch="//", lw=0.0, label="stalled: no progress")  # fmt: skip
         if s.rigid and s.steering is not None:
             ax.plot(
                 s.t,
