@@ -3,7 +3,8 @@
 Each cell (scenario x variant) is planned, flown and scored as ``uavform run`` would (without
 figures and video), in ``OUT/cells/<scenario>--<variant>/`` (scenario.json, terrain.npz,
 plan.npz, flight.npz, metrics.json); the table is ``OUT/compare.csv`` and ``OUT/compare.md``,
-one row per cell, and ``OUT/compare.png`` draws its formation error and mission time.
+one row per cell, and ``OUT/compare.png`` draws its formation error and mission time (linear
+bars with their values, a hatched "never formed" placeholder).
 
 A variant is a planner (``--planner NAME``: a built-in, an entry point, ``module:function``)
 and a set of scenario overrides (``--set KEY=VALUE``, e.g.
@@ -265,30 +266,10 @@ def _csv(v: Any) -> str:
     return "" if v is None else str(v)
 
 
-def _median(v: Any) -> float:
-    if isinstance(v, tuple):
-        return v[1]
-    return math.nan if v is None or isinstance(v, bool) else float(v)
-
-
 def draw_compare(cells: list[Cell], path: Path) -> Path:
-    """Bars per cell: the formation error (log scale) and the mission time."""
-    from .figures.style import new_figure, save_figure
+    """Bars per cell on linear axes: the formation error and the mission time, a hatched
+    placeholder with its reason where a cell lacks one (``harness.figures.bars``)."""
+    from .figures.bars import compare_figure
+    from .figures.style import save_figure
 
-    labels = [f"{c.scenario}\n{c.variant}" for c in cells]
-    fig = new_figure(max(6.0, 1.1 * len(cells)), 5.0)
-    axes = fig.subplots(2, 1, sharex=True)
-    x = np.arange(len(cells))
-    for ax, key, unit in (
-        (axes[0], "formation_error_max", "formation error max (m)"),
-        (axes[1], "mission_time", "mission time (s)"),
-    ):
-        vals = np.array([_median(c.values.get(key)) for c in cells])
-        colors = ["tab:green" if c.passed else "tab:red" for c in cells]
-        ax.bar(x, np.where(np.isfinite(vals), vals, 0.0), color=colors)
-        ax.set_ylabel(unit)
-        if key == "formation_error_max" and np.nanmax(np.r_[vals, 0.0]) > 0:
-            ax.set_yscale("log")
-    axes[1].set_xticks(x, labels, rotation=30, ha="right", fontsize=7)
-    axes[0].set_title("green: every bound held; red: a bound failed or the planning failed")
-    return save_figure(fig, path)
+    return save_figure(compare_figure(cells), path)

@@ -130,12 +130,13 @@ def test_draw_figures_writes_whole_readable_pngs(run, scores, as_json, tmp_path)
     names = [p.name for p in paths]
     assert names == [
         "formation_error.png",
+        "formation_shape.png",
         "tracking_error.png",
         "flying_state.png",
         "paths_topdown.png",
         "paths_3d.png",
     ]
-    sizes = {"tracking_error.png": (7, 10), "flying_state.png": (7.5, 12), "paths_3d.png": (8, 10)}
+    sizes = {"tracking_error.png": (7, 11), "flying_state.png": (7.5, 13), "paths_3d.png": (8, 11)}
     for p in paths:
         img = mpimg.imread(p)
         assert p.stat().st_size > 10_000
@@ -149,13 +150,14 @@ def test_draw_figures_writes_whole_readable_pngs(run, scores, as_json, tmp_path)
 def test_draw_figures_of_a_plan_alone(run, tmp_path):
     setup, plan, _ = run
     paths = draw_figures(setup, plan, None, None, tmp_path)  # bound lines from [bounds]
-    assert "tracking_error.png" not in [p.name for p in paths] and len(paths) == 4
+    assert "tracking_error.png" not in [p.name for p in paths] and len(paths) == 5
 
 
 def test_a_lone_leader_draws_every_figure(tmp_path):
     setup = make_checked_setup(n_uav=1)
     plan = make_plan(make_scenario(n_uav=1))
     paths = draw_figures(setup, plan, make_flight(plan), None, tmp_path)
+    assert "formation_shape.png" not in [p.name for p in paths]  # no wingman, no shape
     assert len(paths) == 5 and all(p.stat().st_size > 10_000 for p in paths)
     assert formation_error_series(plan).error.shape == (0, len(plan.t))
     assert formation_error_series(plan, setup).error.shape == (0, len(plan.t))

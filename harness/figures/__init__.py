@@ -5,18 +5,23 @@
 
 - ``formation_error.png``, ``tracking_error.png``, ``flying_state.png``: the time series
   (``harness.figures.timeseries``);
+- ``formation_shape.png``: the UAVs and their rigid Eq. 8 slots from above at a few times after
+  forming, with the leader's heading (``harness.figures.shape``);
 - ``paths_topdown.png``, ``paths_3d.png``: the paths over the terrain (``harness.figures.paths``).
+
+``run_figures`` returns the same figures as ``matplotlib.figure.Figure`` objects, unsaved.
 
 The modules: ``series`` (what is plotted, from the run's arrays, with the definitions of
 ``scoring``; ``field_of`` reads a result object or a mapping), ``style`` (the palette
 ``uav_color``, shared with the MuJoCo renders and the video of ``harness.render``, the line
-styles, the Agg figure and atomic PNG helpers), ``surface`` (the terrain surface of the setup's
-world), ``timeseries``, ``paths`` and ``draw`` (``draw_figures``).
+styles, the colours and hatches of each meaning, the fonts, the outside legends, the Agg figure
+and atomic PNG helpers), ``surface`` (the terrain surface of the setup's world), ``timeseries``,
+``shape``, ``paths`` and ``draw`` (``draw_figures``, ``run_figures``).
 """
 
 from __future__ import annotations
 
-from .draw import draw_figures
+from .draw import draw_figures, run_figures
 from .series import (
     FormationSeries,
     bound_limit,
@@ -34,6 +39,7 @@ __all__ = [
     "draw_figures",
     "flying_state_series",
     "formation_error_series",
+    "run_figures",
     "tracking_error_series",
     "uav_color",
 ]

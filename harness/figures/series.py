@@ -40,7 +40,7 @@ class FormationSeries:
     """The formation error of the wingmen (W = U-1 rows), as ``scoring`` scores it.
 
     With a setup (the scenario and its world): ``error`` is the distance to the scorer's rigid
-    Eq. 8 slot (``scoring.rigid``), ``before_formed`` the samples before the end of the forming hold,
+    Eq. 8 slot (``scoring.rigid``; ``slots`` holds them), ``before_formed`` the samples before the end of the forming hold,
     ``excused`` the geometric exclusions by reason, and ``steering`` the planner's own
     diagnostic |p_i - plan.target_i| (None where the plan has no ``target``). Without one (a plan
     alone, nothing to rebuild the slots from): ``error`` is that steering error, nothing is
@@ -55,6 +55,7 @@ class FormationSeries:
     scored: np.ndarray  # (W, N) bool, what the bound applies to
     steering: np.ndarray | None  # (W, N) m, |plan.p[i] - plan.target[i]| (diagnostic)
     rigid: bool  # error is the distance to the rigid slot
+    slots: np.ndarray | None = None  # (W, N, 3) m, the rigid Eq. 8 slots (None: not rebuilt)
 
     @property
     def any_excused(self) -> np.ndarray:
@@ -87,7 +88,9 @@ def formation_error_series(plan: Any, setup: Setup | None = None) -> FormationSe
         return FormationSeries(t, names[1:], steering, none, {}, ~none, steering, False)
     j = judge_plan(setup.scenario, setup.world, _Arrays(t, p))
     before = ~j.after_hold
-    return FormationSeries(t, names[1:], j.distance, before, j.excused, j.scored, steering, True)
+    return FormationSeries(
+        t, names[1:], j.distance, before, j.excused, j.scored, steering, True, j.slots
+    )
 
 
 @dataclass(frozen=True)

@@ -19,12 +19,22 @@ from matplotlib.figure import Figure
 from contract.atomic import atomic_path
 
 __all__ = [
+    "AXIS_COLORS",
+    "BEFORE_FORMED",
     "BOUND_STYLE",
     "DPI",
+    "EXCUSE_STYLES",
+    "FLAT_TERRAIN",
+    "FLOWN_STYLE",
+    "FONT",
     "LIMIT_STYLE",
     "PALETTE",
+    "PLANNED_STYLE",
+    "STALL_STYLE",
+    "STATUS_COLORS",
     "TERRAIN_CMAP",
     "add_bound_line",
+    "legend_outside",
     "new_figure",
     "save_figure",
     "shade_spans",
@@ -47,6 +57,32 @@ PALETTE = (
 DPI = 100
 BOUND_STYLE = {"color": "crimson", "linestyle": "--", "linewidth": 1.3}
 LIMIT_STYLE = {"color": "black", "linestyle": "--", "linewidth": 1.0}
+# planned and flown, in every path view: a thin dashed line over a wide translucent band, so the
+# dashes stay visible where the flight follows the plan to centimetres
+PLANNED_STYLE = {"linestyle": "--", "linewidth": 1.0}
+FLOWN_STYLE = {"linestyle": "-", "linewidth": 3.2, "alpha": 0.45}
+FONT = {"title": 10, "label": 9, "legend": 8, "tick": 8, "note": 8}  # points
+# spans of the formation error: none of these colours is a UAV's, and each has its own hatch
+BEFORE_FORMED = {"color": "0.86", "label": "before formed (+ hold)"}
+EXCUSE_STYLES = {  # reason -> (colour, hatch, legend label)
+    "terrain": ("#a6761d", "..", "excused: near the terrain"),
+    "zone": ("#e7298a", "xx", "excused: near a no-fly zone"),
+    "uav": ("#7570b3", "\\\\", "excused: near another UAV"),
+    "box": ("#1b9e77", "||", "excused: slot outside the box"),
+}
+STALL_STYLE = {"facecolor": "none", "edgecolor": "#b2182b", "hatch": "//", "linewidth": 0.0}
+# the per-axis error of the leader: x, y, z (the renders' axis colours)
+AXIS_COLORS = ("#d62728", "#2ca02c", "#1f77b4")
+# run statuses of a campaign or a compare
+STATUS_COLORS = {
+    "ok": "tab:green",
+    "bound_failed": "tab:orange",
+    "crashed": "tab:red",
+    "error": "tab:gray",
+    "timeout": "tab:purple",
+}
+# m: a terrain whose heights span less than this is flat (a float-noise range is no colour bar)
+FLAT_TERRAIN = 1e-6
 # matplotlib's "terrain" without its blue (sea) end: the lowest ground is green, not water
 TERRAIN_CMAP = ListedColormap(colormaps["terrain"](np.linspace(0.25, 1.0, 256)), name="land")
 
@@ -90,3 +126,10 @@ def add_bound_line(ax, value: float | None, label: str) -> None:
     """A horizontal line at a bound (none if ``value`` is None)."""
     if value is not None:
         ax.axhline(value, label=label, **BOUND_STYLE)
+
+
+def legend_outside(ax, **kw):
+    """The legend of ``ax`` to the right of it, outside the axes, so it never covers data."""
+    kw = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0,
+          "fontsize": FONT["legend"], **kw}  # fmt: skip
+    return ax.legend(**kw)
