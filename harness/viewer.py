@@ -89,6 +89,7 @@ def replay(
     import mujoco
     import mujoco.viewer
 
+    from harness.render.marks import formation_marks
     from harness.render.track import Track, targets_at
     from harness.render.uavs import uav_qpos_addresses
     from mjcf.scene import build_model
@@ -102,7 +103,7 @@ def replay(
     t0, t1 = float(track.t[0]), float(track.t[-1])
     clock = ReplayClock(t=float(np.clip(at, t0, t1)), t_end=t1, speed=speed)
     clock.n_uav = len(scenario.names)
-    drawing = _Drawing(scenario, plan, track)
+    drawing = _Drawing(run.setup, plan, track, formation_marks(run.setup, plan, flight))
     _extend_view(model, scenario)
     shown = 0
     p = track.state(clock.t)[0]
@@ -202,10 +203,11 @@ def _texts(clock: ReplayClock, scenario, mujoco):
 class _Drawing:
     """Paths, trails, markers and targets added to a scene (a viewer's user_scn, a Renderer's)."""
 
-    def __init__(self, scenario: Any, plan: Any, track: Any):
+    def __init__(self, setup: Any, plan: Any, track: Any, marks: Any = None):
         from harness.figures.style import uav_color
 
-        self.track = track
+        scenario = setup.scenario
+        self.setup, self.marks, self.track = setup, marks, track
         n = len(scenario.names)
         self.colors = [np.array([*uav_color(i), 1.0], np.float32) for i in range(n)]
         p = np.asarray(plan.p, float)
@@ -235,6 +237,7 @@ class _Drawing:
             self._line(scene, flown, rgba, 3.0)
             if np.all(np.isfinite(p[i])) and (g := _new(scene)) is not None:
                 mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_SPHERE, [size] * 3, p[i], eye, rgba)
+                g.label = str(self.setup.scenario.names[i])  # the viewer draws it beside
             if i > 0 and targets is not None and np.all(np.isfinite(targets[i])):
                 if (g := _new(scene)) is not None:
                     ghost = rgba.copy()
@@ -243,6 +246,24 @@ class _Drawing:
                     mujoco.mjv_initGeom(
                         g, mujoco.mjtGeom.mjGEOM_SPHERE, [r] * 3, targets[i], eye, ghost
                     )
+
+        self._marks(scene, t, p, cam)
+
+    def _marks(self, scene, t: float, p: np.ndarray, cam) -> None:
+        """The video's marks (``harness.render.marks``): drop lines, shadows, slots, target."""
+        from harness.render.camera import CameraPose
+        from harness.render.marks import add_drop_lines, add_goal, add_slots, ground_under
+
+        pose = CameraPose(tuple(cam.lookat), float(cam.distance), cam.azimuth, cam.elevation)
+        eye, pix = pose.position, 2.0 * math.tan(math.radians(45.0) / 2) / 720  # rad a pixel
+        ground = ground_under(self.setup, p)
+        add_drop_lines(scene, p, ground, self.colors, eye, pix, width=1.5, shadow_px=5.0)
+        if self.marks is not None:
+            add_slots(scene, self.marks.at(t)[0], self.colors, eye, pix, radius_px=6.0)
+        goal = np.asarray(self.setup.scenario.target.position, float)
+        add_goal(
+            scene, goal, float(ground_under(self.setup, goal[None])[0]), eye, pix, radius_px=9.0
+        )
 
     def _planned_lines(self, scene) -> None:
         for i, rgba in enumerate(self.colors):
@@ -286,5 +307,17 @@ def _screenshot(model, data, cam, drawing, clock, plan, p, path, size) -> None:
         renderer.update_scene(data, camera=cam)
         drawing.draw(renderer.scene, clock.t, p, targets_at(plan, clock.t), cam, append=True)
         image = renderer.render()
+    from harness.render.overlays import blend, legend_overlay, text_overlay
+    from harness.render.video import error_texts
+
+    names = list(drawing.setup.scenario.names)
+    errors = None if drawing.marks is None else drawing.marks.at(clock.t)[1]
+    blend(image, text_overlay(f"t = {clock.t:7.1f} s", max(10, height // 32)), 10, 10)
+    blend(
+        image,
+        legend_overlay(names, max(10, height // 45), error_texts(errors, len(names))),
+        -10,
+        10,
+    )
     with atomic_path(Path(path)) as tmp:
         iio.imwrite(tmp, image, extension=".png")

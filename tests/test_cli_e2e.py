@@ -94,10 +94,14 @@ def test_video_and_overview_have_content(small_run):
     assert len(frames) == 12  # 2 s at 6 fps
     frame = np.asarray(frames[len(frames) // 2])
     assert frame.shape[:2] == (240, 320)
-    # Not a blank frame: sky and terrain give at least a few hundred distinct colours, and
-    # the lower half (terrain) differs from the upper half (sky).
+    # Not a blank frame: sky and terrain give at least a few hundred distinct colours, and the
+    # camera keeps the ground in view (harness.render.ground): the pale-blue sky is under half
+    # the frame, the terrain's green over a third of it.
     assert len(np.unique(frame.reshape(-1, 3) // 8, axis=0)) > 50
-    assert abs(frame[120:].mean() - frame[:120].mean()) > 5
+    rgb = frame.astype(int)
+    sky = (rgb[..., 2] > 200) & (rgb[..., 2] > rgb[..., 0] + 15)
+    green = (rgb[..., 1] > rgb[..., 0] + 8) & (rgb[..., 1] > rgb[..., 2] + 8)
+    assert sky.mean() < 0.5 and green.mean() > 1 / 3, (sky.mean(), green.mean())
     overview = iio.imread(out / "figures" / "overview.png")
     assert overview.std() > 10
 

@@ -5,8 +5,11 @@ EGL: ``MUJOCO_GL`` must name the OpenGL platform before ``import mujoco``; this 
 imports it, which works with a GPU's EGL and with Mesa's llvmpipe on a CPU.
 
 The modules, each importing only those above it: ``style`` (``RenderStyle``), ``track`` (a
-flight's positions over time, paths simplified to a tolerance), ``camera`` (camera poses, the
-video's follow-camera track), ``overlays`` (clock and legend burned into the images),
+flight's positions over time, paths simplified to a tolerance), ``ground`` (the share of a
+frame that shows ground, and a pose pitched until it is enough), ``camera`` (camera poses, the
+video's follow-camera track), ``marks`` (the scorer's rigid slots, the target, drop lines and
+shadows for altitude, each wingman's distance to its slot), ``overlays`` (clock, legend and
+names placed without overlap, burned into the images),
 ``terrain`` (the renders' own model, its heightfield decimated to what the nearest view's
 pixel covers), ``sky`` (the flat sky, the sub-pixel bodies), ``scene`` (``SceneRenderer``),
 ``encoder`` (H.264 through ffmpeg, optionally fed from its own thread), ``views``

@@ -13,6 +13,7 @@ from terrain.heightfield import grid_height
 
 from ..figures.series import field_of
 from ..figures.surface import surface_of
+from .ground import grounded
 from .style import RenderStyle
 from .track import Track
 
@@ -94,7 +95,9 @@ def camera_track(
 ) -> list[CameraPose]:
     """Follow-camera poses at ``times`` (s), smoothed with a Gaussian of ``smooth_s`` s.
 
-    Every UAV not yet crashed is kept in view. The look-at point and the azimuth (unwrapped)
+    Every UAV not yet crashed is kept in view, and the ground fills most of each raw pose's
+    frame (``harness.render.ground.grounded``: near the world's edge the look-at point moves
+    inside and the camera pitches down or turns inward). The look-at point and the azimuth (unwrapped)
     are smoothed; the distance is the one that fits the group around the smoothed look-at
     point, widened ahead of need (a running max over +-2 sigma) before smoothing and never
     below need after it. The elevation is then raised where the camera would be under the
@@ -106,13 +109,15 @@ def camera_track(
     crash = field_of(source, "crash_time")
     crash = np.inf if crash is None else np.nan_to_num(np.asarray(crash, float), nan=np.inf)
     groups, raw = [], []
+    lo, hi = np.asarray(setup.scenario.world.lo, float), np.asarray(setup.scenario.world.hi, float)
+    surface = surface_of(setup)
     for t in times:
         p = tr.state(float(t))[0]
         keep = (crash > t) & np.all(np.isfinite(p), axis=1)  # a crashed UAV is drawn, not followed
         groups.append(p[keep] if np.any(keep) else (groups[-1] if groups else np.zeros((1, 3))))
-        raw.append(
-            formation_pose(groups[-1], tr.heading(float(t), fallback), fovy=fovy, aspect=aspect)
-        )
+        pose = formation_pose(groups[-1], tr.heading(float(t), fallback), fovy=fovy, aspect=aspect)
+        ground = lo[2] if surface is None else float(grid_height(surface, *pose.lookat[:2]))
+        raw.append(grounded(pose, fovy, aspect, lo, hi, ground))  # harness.render.ground
     look = np.array([r.lookat for r in raw])
     az = np.unwrap(np.radians([r.azimuth for r in raw]))
     el = np.array([r.elevation for r in raw])
@@ -126,7 +131,6 @@ def camera_track(
         ]
     )
     d = np.exp(_smooth_above(np.log(need), sigma))
-    surface = surface_of(setup)
     if surface is not None:
         back = (d * np.cos(np.radians(el)))[:, None] * np.stack([np.cos(az), np.sin(az)], -1)
         cam_xy = look[:, :2] - back

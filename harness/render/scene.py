@@ -18,7 +18,6 @@ too coarse to show anything. The renderer writes ``model.vis`` (offscreen size, 
 
 from __future__ import annotations
 
-import itertools
 import math
 import os
 import platform
@@ -29,6 +28,7 @@ import numpy as np
 
 from ..figures.style import uav_color
 from .camera import CameraPose, formation_pose, overview_pose
+from .marks import add_drop_lines, add_goal, add_slots, ground_under, new_geom, polyline
 from .overlays import blend_labels
 from .sky import SkyBands, hidden_bodies
 from .style import TERRAIN_FLAT_RGBA, RenderStyle
@@ -38,7 +38,6 @@ from .uavs import uav_qpos_addresses
 
 __all__ = ["SceneRenderer"]
 
-_LINE = mujoco.mjtGeom.mjGEOM_LINE
 _SPHERE = mujoco.mjtGeom.mjGEOM_SPHERE
 _ARROW = mujoco.mjtGeom.mjGEOM_ARROW
 _EYE = np.eye(3).ravel()
@@ -103,6 +102,7 @@ class SceneRenderer:
         target = np.asarray(scenario.target.position, float)
         self._fallback_heading = target[:2]
         self.pose: CameraPose | None = None  # the camera of the last frame
+        self.label_boxes = np.zeros((0, 4))  # px (column, row, w, h) of the last frame's names
 
     def _build(self, setup: Any, terrain_distance: float | None, height: int) -> mujoco.MjModel:
         """The scene of the setup; with a nearest distance, its terrain decimated for it."""
@@ -194,6 +194,7 @@ class SceneRenderer:
         planned: np.ndarray | None = None,
         flown: bool = True,
         targets: np.ndarray | None = None,
+        slots: np.ndarray | None = None,
         labels: bool | None = None,
         out: np.ndarray | None = None,
     ) -> np.ndarray:
@@ -203,7 +204,10 @@ class SceneRenderer:
         an array (U, 3) of positions. index_or_time: an int is a sample index, a float a time
         in s (positions interpolated). planned: (U, N, 3) paths drawn faint (all of them);
         flown: draw each UAV's path so far; targets: (U, 3) points drawn as small translucent
-        spheres (the virtual targets T*_i; NaN rows skipped); labels: the UAV names (None: the style's).
+        spheres (the virtual targets T*_i; NaN rows skipped); slots: (W, 3) the wingmen's
+        rigid slots (``harness.render.marks``); labels: the UAV names (None: the style's),
+        placed apart (their boxes in ``self.label_boxes``). Each UAV's drop line and shadow and
+        the mission's target are drawn as the style says (``drop_lines``, ``goal``).
         """
         source = flight_or_states
         if isinstance(source, np.ndarray | list | tuple):
@@ -224,12 +228,28 @@ class SceneRenderer:
         names = self._markers(p, v, cam, pix, self.style.labels if labels is None else labels)
         if targets is not None:
             self._targets(np.asarray(targets, float), cam, pix)
+        self._marks(p, slots, cam, pix)
         self._paths(tr, k, p, flown, planned)
         img = self._renderer.render(out=out)
+        self.label_boxes = np.zeros((0, 4))
         if names:
             at = self.project(np.array([q for _, q in names]))
-            blend_labels(img, [n for n, _ in names], at, max(10, round(self.height / 34)))
+            size = max(10, round(self.height / 34))
+            self.label_boxes = blend_labels(img, [n for n, _ in names], at, size)
         return img
+
+    def _marks(self, p: np.ndarray, slots, cam: np.ndarray, pix: float) -> None:
+        """The drop lines and shadows, the slots and the target (``harness.render.marks``)."""
+        s, scene = self.style, self._renderer.scene
+        if s.drop_lines:
+            add_drop_lines(scene, p, ground_under(self.setup, p), self._colors, cam, pix,
+                           width=s.drop_px, shadow_px=s.shadow_px)  # fmt: skip
+        if slots is not None:
+            add_slots(scene, slots, self._colors, cam, pix, radius_px=s.slot_px)
+        if s.goal:
+            goal = np.asarray(self.scenario.target.position, float)
+            ground = float(ground_under(self.setup, goal[None])[0])
+            add_goal(scene, goal, ground, cam, pix, radius_px=s.goal_px)
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """(K, 2) pixel (column, row) of world points (K, 3) in the last frame; NaN behind."""
@@ -294,12 +314,7 @@ class SceneRenderer:
         self.model.vis.map.zfar = (pose.distance + 2.0 * span) / extent
 
     def _new_geom(self):
-        scene = self._renderer.scene
-        if scene.ngeom >= scene.maxgeom:
-            return None
-        g = scene.geoms[scene.ngeom]
-        scene.ngeom += 1
-        return g
+        return new_geom(self._renderer.scene)
 
     def _markers(
         self, p: np.ndarray, v: np.ndarray, cam: np.ndarray, pix: float, labels: bool
@@ -343,13 +358,7 @@ class SceneRenderer:
             mujoco.mjv_initGeom(g, _SPHERE, np.array([r, r, r]), q, _EYE, rgba)
 
     def _polyline(self, pts: np.ndarray, rgba: np.ndarray, width: float) -> None:
-        pts = pts[np.all(np.isfinite(pts), axis=1)]
-        for a, b in itertools.pairwise(pts):
-            g = self._new_geom()
-            if g is None:
-                return
-            mujoco.mjv_initGeom(g, _LINE, _ZERO, _ZERO, _EYE, rgba)
-            mujoco.mjv_connector(g, _LINE, width, a, b)
+        polyline(self._renderer.scene, pts, rgba, width)
 
     def _decimated(self, planned: np.ndarray) -> list[np.ndarray]:
         key = id(planned)

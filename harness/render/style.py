@@ -26,6 +26,12 @@ class RenderStyle:
     planned_px: float = 1.5  # px, width of a planned path
     planned_alpha: float = 0.45  # opacity of a planned path
     labels: bool = True  # UAV names beside the markers
+    drop_lines: bool = True  # each UAV's vertical line to the terrain and its shadow (altitude)
+    drop_px: float = 1.5  # px, width of a drop line
+    shadow_px: float = 5.0  # px, radius of the dark disc under each UAV on the terrain
+    slot_px: float = 6.0  # px, radius of a wingman's rigid-slot sphere (translucent)
+    goal: bool = True  # the mission's target point (gold) and its drop line
+    goal_px: float = 9.0  # px, radius of the target's sphere
     shadows: bool = False  # see the module docstring
     samples: int = 0  # MSAA of the offscreen buffer; MuJoCo's default 4 doubles a llvmpipe frame
     terrain_clearance: float = 60.0  # m, the follow camera stays this far above the surface

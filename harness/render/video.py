@@ -5,8 +5,11 @@ lasts about ``seconds`` whatever its length (a 1,000 s mission at the defaults p
 Only those frames are rendered. The camera follows the formation
 (``harness.render.camera.camera_track``: every UAV in view, smoothed over about one second of
 video, kept above the terrain); the planned paths are drawn faint, the flown paths so far solid,
-the virtual targets T*_i as small spheres. The mission time, the speed-up and a legend of the
-UAV colours are burned into each frame (``harness.render.overlays``). The terrain is drawn
+the virtual targets T*_i as small spheres; each UAV's drop line to the terrain and its shadow,
+the scorer's rigid slots (``harness.render.marks``) and the mission's target (gold); the names
+placed apart (``overlays.place_labels``); the ground kept in most of the frame
+(``harness.render.ground``). The mission time, the speed-up and a legend of the
+UAV colours with each wingman's distance to its rigid slot are burned into each frame (``harness.render.overlays``). The terrain is drawn
 decimated, and the paths simplified, to what a pixel covers at the nearest camera distance of
 the video (``harness.render.terrain``, ``RenderStyle.terrain_px`` and ``line_px``). Frames go
 to ffmpeg (``imageio_ffmpeg.write_frames``, libx264 ``ultrafast``, yuv420p) through
@@ -34,6 +37,7 @@ from contract.atomic import atomic_path
 from ..figures.series import field_of
 from .camera import camera_track
 from .encoder import FrameEncoder
+from .marks import formation_marks
 from .overlays import blend, legend_overlay, text_overlay
 from .scene import SceneRenderer
 from .segments import available_cores, render_segments
@@ -47,6 +51,7 @@ __all__ = [
     "DEFAULT_WIDTH",
     "PRESET",
     "default_workers",
+    "error_texts",
     "render_block",
     "render_video",
 ]
@@ -106,18 +111,14 @@ def render_video(
     style = style or VIDEO_STYLE
     fovy = float(model.vis.global_.fovy) if model is not None else scene_fovy()
     poses = camera_track(
-        source,
-        times,
-        setup,
-        smooth_s=SMOOTH_VIDEO_S * speed,
-        fovy=fovy,
-        aspect=width / height,
-        style=style,
-    )
+        source, times, setup, smooth_s=SMOOTH_VIDEO_S * speed, fovy=fovy,
+        aspect=width / height, style=style,
+    )  # fmt: skip
     job = {
         "setup": setup, "plan": plan, "flight": flight, "model": model, "style": style,
         "times": times, "poses": poses, "speed": speed, "fps": fps, "width": width,
         "height": height, "quality": quality, "threaded": threaded,
+        "marks": formation_marks(setup, plan, flight),  # the scorer's slots, computed once
         "nearest": min(p.distance for p in poses),  # the terrain is drawn for the closest view
     }  # fmt: skip
     count = 1 if model is not None else min(n, workers or default_workers(n))
@@ -127,6 +128,16 @@ def render_video(
         else:
             render_segments(job, tmp, n, count, progress=progress)
     return path
+
+
+def error_texts(errors: np.ndarray | None, n: int) -> list[str] | None:
+    """The legend's values: "leader", then each wingman's distance to its rigid slot (m)."""
+    if errors is None:
+        return None
+    return [
+        "leader",
+        *("-" if not np.isfinite(e) else f"{e:.{2 if e < 10 else 1}f} m" for e in errors),
+    ][:n]
 
 
 def _check_options(seconds: float, fps: int, width: int, height: int, workers) -> None:
@@ -160,7 +171,8 @@ def render_block(
     source = plan if job["flight"] is None else job["flight"]
     planned = None if plan is None else np.asarray(field_of(plan, "p"), float)
     width, height, speed = job["width"], job["height"], job["speed"]
-    legend = legend_overlay(list(scenario.names), size=max(10, height // 45))
+    names, marks = list(scenario.names), job.get("marks")
+    legend_size = max(10, height // 45)
     clock_size = max(10, height // 32)
     with (
         SceneRenderer(
@@ -174,16 +186,20 @@ def render_block(
     ):  # fmt: skip
         for j in range(j0, j1):
             when = float(times[j])
+            slots, errors = (None, None) if marks is None else marks.at(when)
             frame = r.frame(
                 source,
                 when,
                 camera=job["poses"][j],
                 planned=planned,
                 targets=targets_at(plan, when),
+                slots=slots,
                 out=encoder.buffer(),
             )
             blend(frame, text_overlay(f"t = {when:7.1f} s   x{speed:.1f}", clock_size), 10, 10)
-            blend(frame, legend, -10, 10)
+            blend(
+                frame, legend_overlay(names, legend_size, error_texts(errors, len(names))), -10, 10
+            )
             encoder.submit(frame)
             if counter is not None:
                 counter.add()
