@@ -1,4 +1,4 @@
-"""``uavform export RUN --format csv|qgc|wpl [--out DIR]``: a finished run's missions out."""
+"""``uavform export RUN --format csv|qgc|wpl|rerun|mcap [--out DIR]``: a finished run out."""
 
 from __future__ import annotations
 
@@ -7,15 +7,21 @@ import math
 from pathlib import Path
 
 from .cli_guard import positive_float
+from .export.mission import ENDS
+from .export.run_export import FORMATS
 
 EXAMPLE = """examples:
   uavform export runs/small --format csv             # runs/small/export/plan/*.csv, flight/*.csv
   uavform export runs/jacksboro --format qgc --out missions
-  uavform export runs/small --format wpl --origin 47.3977,8.5456,488
+  uavform export runs/small --format wpl --origin 47.3977,8.5456,488 --end rtl
+  uavform export runs/small --format rerun           # runs/small/export/run.rrd: rerun FILE
+  uavform export runs/small --format mcap            # runs/small/export/run.mcap: Foxglove
 
 csv: t,x,y,z,vx,vy,vz,ax,ay,az,yaw in ENU metres (plan/ is a plan `uavform fly --plan` reads).
-qgc, wpl: waypoints within --tolerance of the plan, a speed change per leg, a start hold, on
-WGS84 through the scenario's [world] origin (or a raster terrain's south-west corner)."""
+qgc, wpl: a take-off, waypoints within --tolerance of the plan, a speed change per leg, a start
+hold, a landing (or --end rtl), on WGS84 through the scenario's [world] origin (or a raster
+terrain's south-west corner). rerun, mcap: the scene, paths, poses, rigid slots and errors over
+time; they need the export extra (pip install 'uavform[export]')."""
 
 TOLERANCE_MAX = 1.0e7  # m: a local frame reaches at most this far (contract.ranges.MAX_LENGTH)
 # m: the origin's altitude, from the deepest ocean floor to the edge of space (100 km)
@@ -25,13 +31,14 @@ ALT_LOW, ALT_HIGH = -11000.0, 100000.0
 def add_parser(sub) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "export",
-        help="the plan and the flight as per-UAV CSV, QGroundControl .plan or MAVLink WPL files",
+        help="the plan and the flight as per-UAV CSV, QGroundControl .plan or MAVLink WPL files, "
+        "a Rerun recording or an MCAP log",
         description="Export a finished run's plan (and flight, for csv) for other tools.",
         epilog=EXAMPLE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("dir", type=Path, metavar="RUN", help="a finished run folder")
-    p.add_argument("--format", required=True, choices=("csv", "qgc", "wpl"))
+    p.add_argument("--format", required=True, choices=FORMATS)
     p.add_argument("--out", type=Path, help="output folder (default: RUN/export)")
     p.add_argument(
         "--origin",
@@ -50,6 +57,12 @@ def add_parser(sub) -> argparse.ArgumentParser:
         default="auto",
         help="amsl: heights in the DEM's datum; relative: above home (the ground under the "
         "start); auto: amsl when the datum is known",
+    )
+    p.add_argument(
+        "--end",
+        choices=tuple(ENDS),
+        default="land",
+        help="qgc, wpl: the mission's last item: land below the plan's end, or return to launch",
     )
     return p
 
@@ -79,9 +92,12 @@ def run(args, bars) -> int:
     from .export import MissionOptions, export_run
 
     origin = parse_origin(args.origin) if args.origin else None
-    options = MissionOptions(tolerance=args.tolerance, altitude=args.altitude)
+    options = MissionOptions(tolerance=args.tolerance, altitude=args.altitude, end=args.end)
     paths = export_run(args.dir, args.format, args.out, origin=origin, options=options)
     bars.close()
     folder = paths[0].parent if args.format != "csv" else paths[0].parent.parent
+    if len(paths) == 1:
+        print(f"wrote {paths[0]}")
+        return 0
     print(f"wrote {len(paths)} {args.format} files in {folder}")
     return 0

@@ -4,7 +4,9 @@ CSV: the plan written and read back (``fly --plan OUT/plan``) is the plan to the
 ``.plan``: read through its documented JSON schema, every waypoint back in ENU within 0.01 m of
 the plan sample it came from, every plan sample within the tolerance of the waypoints' polyline,
 the legs' speeds and holds reproduce the plan's arrival times, the geofence is the box. WPL: read
-by pymavlink's mission reader (an independent parser), the same items as the ``.plan``.
+by pymavlink's mission reader (an independent parser), the same items as the ``.plan``. Both
+flyable: a TAKEOFF (MAV_CMD 22) to the first waypoint first, LAND (21) below the plan's end or
+RTL (20) last.
 """
 
 from __future__ import annotations
@@ -149,6 +151,37 @@ def test_wpl_round_trip_through_pymavlink(run, tmp_path):
     fence = mavwp.MAVWPLoader()
     assert fence.load(str(out / "fence.waypoints")) == 4
     assert {fence.wp(j).command for j in range(4)} == {5001}
+
+
+@pytest.mark.parametrize("end", ["land", "rtl"])
+def test_missions_take_off_first_and_land_last(run, tmp_path, end):
+    mavwp = pytest.importorskip("pymavlink.mavwp", reason="pymavlink: the test extra")
+    args = ("--origin", ORIGIN_ARG, "--altitude", "amsl", "--end", end)
+    qgc, wpl = export(run, tmp_path, "qgc", *args), export(run, tmp_path, "wpl", *args)
+    last = {"land": 21, "rtl": 20}[end]
+    for i, name in enumerate(run.scenario.names):
+        items = json.loads((qgc / f"{name}.plan").read_text())["mission"]["items"]
+        commands = [it["command"] for it in items]
+        assert commands[0] == 22 and commands[-1] == last
+        assert 22 not in commands[1:] and {20, 21}.isdisjoint(commands[:-1])
+        takeoff, first = items[0]["params"], items[1]["params"]
+        assert items[1]["command"] == 16
+        assert takeoff[4:] == first[4:]  # straight up to the first waypoint, at its altitude
+        start = to_enu(ORIGIN, takeoff[4], takeoff[5], takeoff[6])
+        assert np.allclose(start, run.plan.p[i, 0], atol=0.01)
+        loader = mavwp.MAVWPLoader()
+        n = loader.load(str(wpl / f"{name}.waypoints"))
+        got = [loader.wp(j).command for j in range(n)]
+        assert got == [16, *commands]  # row 0: home
+        end_item = loader.wp(n - 1)
+        if end == "rtl":
+            assert end_item.frame == 2
+            continue
+        assert end_item.frame == 0  # amsl, as the waypoints
+        down = to_enu(ORIGIN, end_item.x, end_item.y, end_item.z)
+        goal = run.plan.p[i, -1]
+        assert np.allclose(down[:2], goal[:2], atol=0.01)
+        assert down[2] == pytest.approx(float(run.setup.world.surface_height(goal[:2])), abs=0.01)
 
 
 def test_export_refuses_to_overwrite(run, tmp_path, capsys):

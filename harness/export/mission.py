@@ -10,10 +10,20 @@ it, so each UAV reaches each waypoint at the plan's time: the missions stay in s
 are started together, every UAV holding at its first waypoint (its start point; take off to it
 first).
 
-``mission_items(...)`` turns the waypoints into MAVLink mission items (MAV_CMD and frame
-numbers of the MAVLink common set): NAV_WAYPOINT (16, param1 = hold s) per waypoint, each
-after a DO_CHANGE_SPEED (178, param1 = 1 ground speed, param2 = m/s, param3 = -1 throttle
-unchanged) for the leg into it. Altitudes, ``altitude``:
+``make_mission(...)`` turns the waypoints into a flyable list of MAVLink mission items (MAV_CMD
+and frame numbers of the MAVLink common set):
+
+- NAV_TAKEOFF (22) first, straight up from home to the first waypoint's altitude (param1 =
+  0 minimum pitch, param4 = None yaw unchanged, latitude and longitude of the start);
+- NAV_WAYPOINT (16, param1 = hold s) per waypoint, each after a DO_CHANGE_SPEED (178, param1 =
+  1 ground speed, param2 = m/s, param3 = -1 throttle unchanged) for the leg into it;
+- last, with ``end`` "land", NAV_LAND (21) below the plan's end (param1 = 0 no abort
+  altitude, param2 = 0 no precision landing, param4 = None, altitude: the ground there), or,
+  with "rtl", NAV_RETURN_TO_LAUNCH (20, no parameters, MAV_FRAME_MISSION): back to home.
+
+The take-off is not in the plan: the missions keep the plan's times from the first waypoint on,
+so start them together once every UAV hovers there (its first hold is the plan's start delay).
+Altitudes, ``altitude``:
 
 - "amsl": MAV_FRAME_GLOBAL (0), the height in the origin's vertical datum (z + origin.alt);
   the default when the datum is known (``[world] origin`` datum, or the raster's);
@@ -29,6 +39,7 @@ import numpy as np
 
 __all__ = [
     "ALTITUDE_FRAMES",
+    "ENDS",
     "Mission",
     "MissionOptions",
     "Waypoint",
@@ -40,6 +51,8 @@ __all__ = [
 
 STAND_MIN = 5.0  # s: standing still at least this long becomes a hold (shorter: a slow leg)
 CMD_WAYPOINT, CMD_CHANGE_SPEED = 16, 178  # MAV_CMD_NAV_WAYPOINT, MAV_CMD_DO_CHANGE_SPEED
+CMD_RTL, CMD_LAND, CMD_TAKEOFF = 20, 21, 22  # MAV_CMD_NAV_RETURN_TO_LAUNCH, _LAND, _TAKEOFF
+ENDS = {"land": CMD_LAND, "rtl": CMD_RTL}
 CMD_FENCE_VERTEX = 5001  # MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION
 FRAME_GLOBAL, FRAME_MISSION, FRAME_RELATIVE = 0, 2, 3  # MAV_FRAME_*
 ALTITUDE_FRAMES = {"amsl": FRAME_GLOBAL, "relative": FRAME_RELATIVE}
@@ -51,6 +64,7 @@ class MissionOptions:
 
     tolerance: float = 1.0  # m, every plan sample within this of the waypoints' polyline
     altitude: str = "auto"  # "amsl", "relative" or "auto" (amsl when the datum is known)
+    end: str = "land"  # "land" (below the last waypoint) or "rtl" (return to launch)
 
 
 @dataclass(frozen=True)
@@ -149,9 +163,9 @@ def fence_polygon(box, origin) -> list[tuple[float, float]]:
     return [(float(a), float(b)) for a, b, _ in geo]
 
 
-def make_mission(name, t, p, origin, ground: float, options: MissionOptions) -> Mission:
-    """The mission of one UAV: t (N,), p (N, 3) ENU; ``ground`` m, the surface z under its
-    start (the home position's height is ground + origin.alt)."""
+def make_mission(name, t, p, origin, ground, options: MissionOptions) -> Mission:
+    """The mission of one UAV: t (N,), p (N, 3) ENU; ``ground`` (2,) m, the surface z under its
+    start and under its end (home's height is ground[0] + origin.alt)."""
     from terrain.geo import to_geodetic
 
     altitude = options.altitude
@@ -159,15 +173,30 @@ def make_mission(name, t, p, origin, ground: float, options: MissionOptions) -> 
         altitude = "amsl" if origin.datum else "relative"
     frame = ALTITUDE_FRAMES[altitude]
     wps = waypoints(np.asarray(t, float), np.asarray(p, float), options.tolerance)
+    last = np.asarray(p, float)[-1]  # the plan's end: the last waypoint, within tolerance / 2
+    ends = np.array([[wps[0].p[0], wps[0].p[1], ground[0]], [last[0], last[1], ground[1]]])
     geo = to_geodetic(origin, np.array([w.p for w in wps]))
-    home_geo = to_geodetic(origin, np.array([[wps[0].p[0], wps[0].p[1], ground]]))[0]
+    home_geo, land_geo = to_geodetic(origin, ends)
     home = (float(home_geo[0]), float(home_geo[1]), float(home_geo[2]))
-    items: list[tuple[int, int, tuple[float | None, ...]]] = []
+
+    def alt(h) -> float:
+        return float(h) if altitude == "amsl" else float(h) - home[2]
+
+    lat0, lon0, h0 = (float(v) for v in geo[0])
+    items: list[tuple[int, int, tuple[float | None, ...]]] = [
+        (CMD_TAKEOFF, frame, (0.0, 0.0, 0.0, None, lat0, lon0, alt(h0)))
+    ]
     for j, (w, (lat, lon, h)) in enumerate(zip(wps, geo, strict=True)):
         if j > 0:
             items.append((CMD_CHANGE_SPEED, FRAME_MISSION, (1.0, w.speed, -1.0, 0.0, 0, 0, 0)))
-        alt = float(h) if altitude == "amsl" else float(h) - home[2]
-        items.append((CMD_WAYPOINT, frame, (w.hold, 0.0, 0.0, None, float(lat), float(lon), alt)))
+        items.append(
+            (CMD_WAYPOINT, frame, (w.hold, 0.0, 0.0, None, float(lat), float(lon), alt(h)))
+        )
+    if options.end == "rtl":
+        items.append((CMD_RTL, FRAME_MISSION, (0.0, 0.0, 0.0, 0.0, 0, 0, 0)))
+    else:
+        lat, lon, h = (float(v) for v in land_geo)
+        items.append((CMD_LAND, frame, (0.0, 0.0, 0.0, None, lat, lon, alt(h))))
     return Mission(
         name=name, waypoints=tuple(wps), items=tuple(items), home=home, altitude=altitude
     )
