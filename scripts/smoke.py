@@ -42,10 +42,24 @@ def unbounded(requirements: list[str]) -> list[str]:
     return out
 
 
+def project_requirements(extra: str = "test") -> list[str]:
+    """The project's dependencies and those of ``extra``, the project's own extras it names
+    (``uavform[export]``) expanded: the project is not on the package index."""
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    extras, out, todo = meta["optional-dependencies"], list(meta["dependencies"]), [extra]
+    while todo:
+        for req in extras[todo.pop()]:
+            own = re.fullmatch(rf"\s*{meta['name']}\[([^\]]*)\]\s*", req)
+            if own:
+                todo += [e.strip() for e in own.group(1).split(",")]
+            else:
+                out.append(req)
+    return out
+
+
 def build(venv: Path, pins: list[str]) -> Path:
     """A fresh virtual environment with the project and the newest releases of what it needs."""
-    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
-    reqs = unbounded(meta["dependencies"] + meta["optional-dependencies"]["test"])
+    reqs = unbounded(project_requirements())
     pinned = {re.split(r"[=<>!~ ]", p, maxsplit=1)[0].lower() for p in pins}
     reqs = [r for r in reqs if re.split(r"[\[;]", r)[0].lower() not in pinned] + pins
     print(f"smoke: building {venv} with the newest releases", flush=True)

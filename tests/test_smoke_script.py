@@ -35,3 +35,9 @@ def test_the_bounds_are_dropped_markers_kept():
         'ray[default]>=2.9,<2.62; sys_platform == "linux"',
     ]
     assert smoke.unbounded(reqs) == ["mujoco", "numba", 'ray[default]; sys_platform == "linux"']
+
+
+def test_the_smoke_build_expands_the_projects_own_extras():
+    reqs = smoke.unbounded(smoke.project_requirements())
+    assert not any(r.lower().startswith("uavform") for r in reqs), reqs  # not on the index
+    assert {"rerun-sdk", "mcap", "pytest", "mujoco"} <= set(reqs)
