@@ -308,14 +308,16 @@ def _screenshot(model, data, cam, drawing, clock, plan, p, path, size) -> None:
         drawing.draw(renderer.scene, clock.t, p, targets_at(plan, clock.t), cam, append=True)
         image = renderer.render()
     from harness.render.overlays import blend, legend_overlay, text_overlay
-    from harness.render.video import error_texts
+    from harness.render.video import ERRORS_HEADER, error_texts
 
     names = list(drawing.setup.scenario.names)
     errors = None if drawing.marks is None else drawing.marks.at(clock.t)[1]
     blend(image, text_overlay(f"t = {clock.t:7.1f} s", max(10, height // 32)), 10, 10)
     blend(
         image,
-        legend_overlay(names, max(10, height // 45), error_texts(errors, len(names))),
+        legend_overlay(
+            names, max(10, height // 45), error_texts(errors, len(names)), ERRORS_HEADER
+        ),
         -10,
         10,
     )

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from harness.figures.style import FONT, STATUS_COLORS, legend_outside, new_figure, save_figure
 
@@ -39,6 +40,8 @@ def _hist(ax, values: np.ndarray, label: str) -> None:
         ax.text(0.5, 0.5, "no finished run", ha="center", va="center", transform=ax.transAxes)
     ax.set_xlabel(f"{label} (m)")
     ax.set_ylabel("runs (count)")
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # runs are whole
+    ax.xaxis.set_major_locator(MaxNLocator(5))  # tick labels that do not run into each other
 
 
 def error_distribution_figure(columns: dict[str, Any]) -> Figure:

@@ -62,10 +62,14 @@ def label_overlay(text: str, size: int = 16) -> np.ndarray:
 
 
 def legend_overlay(
-    names: Sequence[str], size: int = 16, values: Sequence[str] | None = None
+    names: Sequence[str],
+    size: int = 16,
+    values: Sequence[str] | None = None,
+    header: str | None = None,
 ) -> np.ndarray:
     """(h, w, 4) uint8 RGBA: one line per UAV, a swatch of its colour, its name and, with
-    ``values``, its value (a wingman's formation error) in a column to the right."""
+    ``values``, its value (a wingman's formation error) in a column to the right; ``header``
+    a first line saying what the values are."""
     from PIL import Image, ImageDraw
 
     font = _font(size)
@@ -75,10 +79,17 @@ def legend_overlay(
     vals = [""] * len(names) if values is None else [str(v) for v in values]
     extra = max(int(font.getlength(v)) for v in vals)
     width = col + (extra + pad if extra else 0)
-    img = Image.new("RGBA", (width, line * len(names) + 2 * pad - (line - size)), (0, 0, 0, 140))
+    top = line if header else 0
+    if header:
+        width = max(width, int(font.getlength(header)) + 2 * pad)
+    height = top + line * len(names) + 2 * pad - (line - size)
+    img = Image.new("RGBA", (width, height), (0, 0, 0, 140))
     draw = ImageDraw.Draw(img)
+    if header:
+        draw.text((width - pad - font.getlength(header), pad), header, font=font,
+                  fill=(200, 200, 200, 255))  # fmt: skip
     for i, (name, value) in enumerate(zip(names, vals, strict=True)):
-        y = pad + i * line
+        y = pad + top + i * line
         rgb = tuple(int(255 * c) for c in uav_color(i))
         draw.rectangle((pad, y + 2, pad + size - 4, y + size - 2), fill=(*rgb, 255))
         draw.text((pad + line - 4, y), str(name), font=font, fill=(255, 255, 255, 255))

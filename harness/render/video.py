@@ -130,6 +130,9 @@ def render_video(
     return path
 
 
+ERRORS_HEADER = "distance to rigid slot"  # what the legend's values are
+
+
 def error_texts(errors: np.ndarray | None, n: int) -> list[str] | None:
     """The legend's values: "leader", then each wingman's distance to its rigid slot (m)."""
     if errors is None:
@@ -198,7 +201,10 @@ def render_block(
             )
             blend(frame, text_overlay(f"t = {when:7.1f} s   x{speed:.1f}", clock_size), 10, 10)
             blend(
-                frame, legend_overlay(names, legend_size, error_texts(errors, len(names))), -10, 10
+                frame,
+                legend_overlay(names, legend_size, error_texts(errors, len(names)), ERRORS_HEADER),
+                -10,
+                10,
             )
             encoder.submit(frame)
             if counter is not None:
