@@ -1,7 +1,7 @@
 """The lines a run leads with, on the console and at the top of the report: what went wrong in
 words before any table. Each comes from the scores (``metrics.json``), never from the planner.
 
-- a crash: who, when, why (``CRASH: wingman2 at 486.0 s (flip)``);
+- a crash: who, when, why (``CRASH: wingman2 at 486 s (flip)``);
 - a stall of the plan (``STALL: ...``, ``scoring.stall``);
 - a wingman that never formed, with the closest it came to its slot and when;
 - a plan whose saved v or a disagree with its positions (``scoring.reference``): the limits
@@ -11,22 +11,14 @@ words before any table. Each comes from the scores (``metrics.json``), never fro
 from __future__ import annotations
 
 from scoring.results import Scores
-from scoring.verdicts import format_value
+from scoring.verdicts import closest_text, crash_text, format_value
 
-__all__ = ["closest_text", "headline_notes", "headlines"]
-
-
-def closest_text(side) -> str:
-    """ "closest 3.2 m at 140 s" for a wingman's formation side (``WingmanFormation``)."""
-    c = side.formation_closest
-    if c is None:
-        return "every sample excused"
-    return f"closest {format_value(c.distance)} m at {format_value(c.time)} s"
+__all__ = ["headline_notes", "headlines"]
 
 
 def _crashes(s: Scores) -> list[str]:
     return [
-        f"CRASH: {u.name} at {u.crash_time:.1f} s ({u.crash_reason}): its flown formation and "
+        f"CRASH: {crash_text(u)}: its flown formation and "
         "tracking errors count its wreck from then on"
         for u in s.per_uav
         if u.crash_time is not None
@@ -50,7 +42,9 @@ def _never_formed(s: Scores) -> list[str]:
     for u in s.per_uav:
         for label, side in (("planned", u.planned), ("flown", u.flown)):
             if side is not None and side.formation_time is None:
-                out.append(f"NEVER FORMED ({label}): {u.name}, {closest_text(side)}")
+                out.append(
+                    f"NEVER FORMED ({label}): {u.name}, {closest_text(side.formation_closest)}"
+                )
     return out
 
 
@@ -73,14 +67,15 @@ def headlines(s: Scores) -> list[str]:
 
 def headline_notes(s: Scores) -> list[str]:
     """The same facts as ``headlines``, short, for a table's cell (``compare``)."""
-    notes = [f"{u.name} crashed at {u.crash_time:.0f} s ({u.crash_reason})" for u in s.per_uav
-             if u.crash_time is not None]  # fmt: skip
+    notes = [crash_text(u, "crashed") for u in s.per_uav if u.crash_time is not None]
     if s.stalled_at is not None:
         notes.append(f"stalled at {s.stalled_at.time:.0f} s for {s.stalled_at.duration:.0f} s")
     for u in s.per_uav:
         for label, side in (("", u.planned), (" (flown)", u.flown)):
             if side is not None and side.formation_time is None:
-                notes.append(f"{u.name} never formed{label}, {closest_text(side)}")
+                notes.append(
+                    f"{u.name} never formed{label}, {closest_text(side.formation_closest)}"
+                )
     if s.plan_consistency is not None and not s.plan_consistency.consistent:
         notes.append("plan inconsistent with its positions")
     return notes

@@ -9,9 +9,9 @@ from typing import Any
 from contract.atomic import save_text
 from scoring.limits import default_bounds, excuse_radii
 from scoring.results import Scores, as_scores
-from scoring.verdicts import format_value
+from scoring.verdicts import closest_text, crash_text, format_value
 
-from .headlines import closest_text, headlines
+from .headlines import headlines
 from .report_effort import effort_section
 from .run_folder import RunFolder
 
@@ -104,8 +104,7 @@ def _limit_rows(scenario, m: Scores) -> list[Row]:
 def _failure_rows(m: Scores) -> list[Row]:
     """Crashes and a stall, which the paper's results take for granted, first."""
     rows: list[Row] = []
-    crashed = [f"{u.name} at {u.crash_time:.1f} s ({u.crash_reason})" for u in m.per_uav
-               if u.crash_time is not None]  # fmt: skip
+    crashed = [crash_text(u) for u in m.per_uav if u.crash_time is not None]
     if crashed:
         rows.append(("every UAV flies the mission", "yes (every simulation)",
                      "**NO**: crashed " + ", ".join(crashed)))  # fmt: skip
@@ -140,7 +139,7 @@ def _excluded(m: Scores) -> list[str]:
         formed_txt = (
             f"formed at {formed:.1f} s"
             if formed is not None
-            else f"**never formed** ({closest_text(uav.planned)}): not scored"
+            else f"**never formed** ({closest_text(uav.planned.formation_closest)}): not scored"
         )
         ex = uav.planned.formation_excused
         reasons = [f"{reason}: {_spans(spans)}" for reason, spans in ex.items() if spans]
@@ -158,7 +157,7 @@ def _uav_row(uav) -> str:
     p, f = uav.planned, uav.flown  # None for the leader
     formed = "-" if p is None else p.formation_time
     if p is not None and formed is None:
-        formed = f"never ({closest_text(p)})"
+        formed = f"never ({closest_text(p.formation_closest)})"
     cells = [
         "-" if p is None else p.formation_error_max,
         "-" if p is None else p.formation_error_p95,

@@ -18,7 +18,7 @@ from __future__ import annotations
 from .flyability import flyability_bounds
 from .limits import LIMIT_TOLERANCE, limit_of
 from .results import FormationScore, Scores
-from .verdicts import Verdict, at_least, at_most, format_value
+from .verdicts import Verdict, at_least, at_most, closest_text, crash_text, format_value
 
 __all__ = ["score_bounds"]
 
@@ -35,13 +35,7 @@ def _never_formed(s: Scores, flown: bool) -> list[str]:
         side = u.flown if flown else u.planned
         if side is None or side.formation_time is not None:
             continue
-        c = side.formation_closest
-        near = (
-            "every step excused"
-            if c is None
-            else f"closest {format_value(c.distance)} m at {format_value(c.time)} s"
-        )
-        out.append(f"{u.name} never formed ({near})")
+        out.append(f"{u.name} never formed ({closest_text(side.formation_closest)})")
     return out
 
 
@@ -55,12 +49,7 @@ def _formation_why(scenario, s: Scores, flown: bool) -> str | None:
         test = f"never within {b.formed_within:g} m of the rigid slot for {b.formed_hold:g} s"
         parts.append(f"{', '.join(never)}: {test}")
     if flown:
-        parts += [
-            f"{u.name} crashed at {format_value(u.crash_time)} s"
-            + (f" ({u.crash_reason})" if u.crash_reason else "")
-            for u in s.per_uav
-            if u.crash_time is not None
-        ]
+        parts += [crash_text(u, "crashed") for u in s.per_uav if u.crash_time is not None]
     return "; ".join(parts) or None
 
 
@@ -149,11 +138,7 @@ def _stalled(scenario, s: Scores) -> Verdict:
 
 def _crashed(s: Scores) -> str | None:
     """Which UAVs crashed, when and why ("wingman2 at 0.9 s (nan)")."""
-    hits = [
-        f"{u.name} at {format_value(u.crash_time)} s ({u.crash_reason})"
-        for u in s.per_uav
-        if u.crash_time is not None
-    ]
+    hits = [crash_text(u) for u in s.per_uav if u.crash_time is not None]
     return "crashed: " + ", ".join(hits) if hits else None
 
 

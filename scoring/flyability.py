@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from .limits import has_obstacles
+from .rigid import after_crash
 from .verdicts import Verdict, beyond
 
 __all__ = [
@@ -83,10 +84,7 @@ def tracking_errors(flight, up_to_crash: bool = False) -> np.ndarray:
     err = np.linalg.norm(np.asarray(flight.p) - np.asarray(flight.ref_p), axis=-1)
     if not up_to_crash:
         return err
-    crash = np.asarray(flight.crash_time, float)
-    t = np.asarray(flight.t, float)
-    after = t[None, :] > np.where(np.isnan(crash), np.inf, crash)[:, None]
-    return np.where(after, np.nan, err)
+    return np.where(after_crash(flight), np.nan, err)
 
 
 def stable_mask(flight) -> np.ndarray:

@@ -42,6 +42,7 @@ __all__ = [
     "Kinematics",
     "PlanConsistency",
     "acceleration_error",
+    "curve_chunks",
     "curve_intervals",
     "curve_velocity",
     "plan_consistency",
@@ -154,12 +155,7 @@ def reference_kinematics(scenario, plan) -> Kinematics:
         speed = _peaks(v)  # at the knots
         accel = _peaks(curve_intervals(t, p, v)[:2])  # both ends of every interval
         times = sample_times(float(t[0]), float(t[-1]), scenario.flight.control_dt)
-        step = max(1, CHUNK_VALUES // (9 * p.shape[0]))
-        out = np.zeros((3, min(step, times.size), p.shape[0], 3))
-        for k0 in range(0, times.size, step):
-            chunk = np.ascontiguousarray(times[k0 : k0 + step])
-            view = out[:, : chunk.size]
-            hermite_many(t, p, v, chunk, view)
+        for _, view in curve_chunks(t, p, v, times):
             speed = np.maximum(speed, _peaks(view[1]))
             accel = np.maximum(accel, _peaks(view[2]))
         if not np.all(np.isfinite(t)):
@@ -172,16 +168,24 @@ def reference_kinematics(scenario, plan) -> Kinematics:
     )
 
 
-def curve_velocity(t: np.ndarray, p: np.ndarray, v: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """(U, K, 3) m/s, the curve's velocity at the times (K,), sampled a chunk at a time."""
-    out = np.zeros((p.shape[0], times.size, 3))
+def curve_chunks(t: np.ndarray, p: np.ndarray, v: np.ndarray, times: np.ndarray):
+    """(k0, view) for successive chunks of the times (K,): view (3, k, U, 3) the curve's
+    position, velocity and acceleration at times[k0 : k0 + k], at most ``CHUNK_VALUES``
+    numbers at once (one buffer, overwritten by the next chunk)."""
     step = max(1, CHUNK_VALUES // (9 * p.shape[0]))
     buf = np.zeros((3, min(step, times.size), p.shape[0], 3))
     for k0 in range(0, times.size, step):
         chunk = np.ascontiguousarray(times[k0 : k0 + step])
         view = buf[:, : chunk.size]
         hermite_many(t, p, v, chunk, view)
-        out[:, k0 : k0 + chunk.size] = np.moveaxis(view[1], 0, 1)
+        yield k0, view
+
+
+def curve_velocity(t: np.ndarray, p: np.ndarray, v: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """(U, K, 3) m/s, the curve's velocity at the times (K,), sampled a chunk at a time."""
+    out = np.zeros((p.shape[0], times.size, 3))
+    for k0, view in curve_chunks(t, p, v, times):
+        out[:, k0 : k0 + view.shape[1]] = np.moveaxis(view[1], 0, 1)
     return out
 
 

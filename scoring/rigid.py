@@ -219,12 +219,18 @@ def judge_plan(scenario, world, plan) -> Judgement:
     return judge(scenario, world, plan.t, p, rigid_slots(p[0], rot, offsets_of(scenario)))
 
 
+def after_crash(flight) -> np.ndarray:
+    """(U, M) bool, each UAV's log samples after its crash time (none: no crash): what the
+    measures that stop at a crash leave out."""
+    crash = np.asarray(flight.crash_time, float)
+    t = np.asarray(flight.t, float)
+    return t[None, :] > np.where(np.isnan(crash), np.inf, crash)[:, None]
+
+
 def flown_positions(flight) -> np.ndarray:
     """(U, M, 3) flown positions, NaN after a UAV's crash (separation, clearance, zones)."""
     p = np.array(flight.p, float)
-    crash = np.asarray(flight.crash_time, float)
-    after = np.asarray(flight.t)[None, :] > np.where(np.isnan(crash), np.inf, crash)[:, None]
-    p[after] = np.nan
+    p[after_crash(flight)] = np.nan
     return p
 
 

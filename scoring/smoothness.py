@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from .reference import curve_intervals, curve_velocity, sample_times
+from .rigid import after_crash
 
 __all__ = ["Smoothness", "flown_jerk", "reference_jerk", "rotor_energy", "smoothness"]
 
@@ -73,12 +74,6 @@ class Smoothness:
         })  # fmt: skip
 
 
-def _up_to_crash(flight, i: int) -> np.ndarray:
-    """The log samples of UAV i at or before its crash (all without one), as a bool mask."""
-    t, crash = np.asarray(flight.t, float), float(np.asarray(flight.crash_time, float)[i])
-    return t <= crash if math.isfinite(crash) else np.ones(t.size, bool)
-
-
 def reference_jerk(plan, log_dt: float) -> tuple[list[np.ndarray | None], np.ndarray]:
     """Per UAV: |j_m| of the plan's curve at the interior log samples (``jerk_of``; None for a
     non-finite curve or under 3 samples), and the largest acceleration jump at a knot (m/s^2)."""
@@ -111,7 +106,7 @@ def flown_jerk(flight, i: int) -> np.ndarray | None:
     t, v = np.asarray(flight.t, float), np.asarray(getattr(flight, "v", np.zeros(0)))
     if v.shape != (len(flight.names), t.size, 3):
         return None
-    keep = _up_to_crash(flight, i)
+    keep = ~after_crash(flight)[i]
     return jerk_of(t[keep], v[i, keep].astype(float))
 
 
@@ -128,7 +123,7 @@ def rotor_energy(flight, i: int) -> tuple[float | None, str | None]:
     d = coefficient[i].astype(float)
     if not np.all(np.isfinite(d)):
         return None, NO_THRUST_COEFFICIENT
-    keep = _up_to_crash(flight, i)
+    keep = ~after_crash(flight)[i]
     t, w = t[keep], speed[i, keep].astype(float)
     if not np.all(np.isfinite(w)):
         return None, SPEED_NOT_FINITE

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Verdict", "at_least", "at_most", "beyond", "format_value"]
+__all__ = ["Verdict", "at_least", "at_most", "beyond", "closest_text", "crash_text", "format_value"]
 
 
 def format_value(value: Any, missing: str = "none") -> str:
@@ -21,6 +21,22 @@ def format_value(value: Any, missing: str = "none") -> str:
     if isinstance(value, float):
         return f"{value:.4g}"
     return str(value)
+
+
+def crash_text(uav, verb: str = "") -> str:
+    """ "wingman2 at 486 s (flip)" (or "wingman2 crashed at ..." with ``verb``) for a UAV's
+    scores (``UavScore``) with a crash."""
+    who = f"{uav.name} {verb}" if verb else uav.name
+    why = f" ({uav.crash_reason})" if uav.crash_reason else ""
+    return f"{who} at {format_value(uav.crash_time)} s{why}"
+
+
+def closest_text(closest) -> str:
+    """ "closest 3.2 m at 140 s" for a wingman's closest approach to its slot (``Closest``), or
+    that every sample was excused (None)."""
+    if closest is None:
+        return "every sample excused"
+    return f"closest {format_value(closest.distance)} m at {format_value(closest.time)} s"
 
 
 def beyond(value, limit, side: str) -> str:
