@@ -210,8 +210,9 @@ def _cell(name: str, label: str, plan_s: float, metrics: list[dict]) -> Cell:
                 if len(arr) == 1
                 else tuple(float(x) for x in np.nanquantile(arr, [0.1, 0.5, 0.9]))
             )
-    passed = all(as_scores(m).passed for m in metrics)
-    notes = "; ".join(dict.fromkeys(n for m in metrics for n in headline_notes(as_scores(m))))
+    scores = [as_scores(m) for m in metrics]
+    passed = all(s.passed for s in scores)
+    notes = "; ".join(dict.fromkeys(n for s in scores for n in headline_notes(s)))
     return Cell(name, label, "ok" if passed else "bound failed", plan_s, values, passed, notes)
 
 
