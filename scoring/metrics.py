@@ -42,7 +42,8 @@ nothing a planner says about itself, such as ``plan.target``, ``plan.influence``
   ``leader_arrival_error`` the same on the flight; ``mission_time``: the plan's duration;
   ``path_length``: per UAV, the length of the flown path.
 - ``stalled_at``: the plan's first stall (``scoring.stall``: ``[bounds] stall_time`` without
-  the leader nearing the target or a wingman nearing its slot, short of the target), as
+  the leader nearing the target, along the way round the obstacles (``scoring.geodesic``), or
+  a wingman nearing its slot, short of the target), as
   {"time", "position", "duration"}, or None.
 """
 
@@ -56,6 +57,7 @@ import numpy as np
 from .bounds import score_bounds
 from .flyability import flyability, tracking_errors
 from .formation import finite_max, formation_scores, intervals, shape_max
+from .geodesic import distance_to_go
 from .limits import limit_of
 from .reference import plan_consistency, reference_kinematics
 from .results import Safety, Scores, Tracking, UavScore
@@ -114,11 +116,13 @@ def _safety(world, p: np.ndarray, sep: np.ndarray) -> Safety:
     return Safety(float(finite.min()) if finite.size else None, clearance, depth)
 
 
-def _stall(scenario, plan, j_plan: Judgement) -> Stall | None:
+def _stall(scenario, world, plan, j_plan: Judgement) -> Stall | None:
     """The plan's first stall (``scoring.stall``), its tolerances the arrival and forming ones."""
     b = scenario.bounds
-    return find_stall(plan.t, np.asarray(plan.p, float)[0], scenario.target.position,
-                      j_plan.distance, b.stall_time, b.arrival_within, b.formed_within)  # fmt: skip
+    lead = np.asarray(plan.p, float)[0]
+    to_go = distance_to_go(world, scenario.world, scenario.target.position, lead)
+    return find_stall(plan.t, lead, scenario.target.position, j_plan.distance, b.stall_time,
+                      b.arrival_within, b.formed_within, to_go)  # fmt: skip
 
 
 def finite_rms(values: np.ndarray) -> float:
@@ -204,7 +208,7 @@ def compute_metrics(scenario, world, plan, flight) -> Scores:
         ),
         leader_reached=bool(planned_arrival <= scenario.bounds.arrival_within),
         planner_says_reached=bool(getattr(plan, "reached", False)),  # diagnostic only
-        stalled_at=_stall(scenario, plan, j_plan),
+        stalled_at=_stall(scenario, world, plan, j_plan),
         planner=getattr(plan, "provenance", None),
         controller=getattr(flight, "controller", None),
     )

@@ -2,9 +2,10 @@
 
 Progress over a window [t_s, t_s + ``[bounds] stall_time``] is either of:
 
-- the leader's least-so-far distance to the target, L*(t) = min over t' <= t of
-  |p_L(t') - target|, falls by at least ``[bounds] arrival_within`` (the arrival tolerance: a
-  leader that moves less than that toward the target has not moved toward it);
+- the leader's least-so-far distance to go, L*(t) = min over t' <= t of D(p_L(t')), falls by at least ``[bounds] arrival_within`` (the arrival tolerance: a
+  leader that moves less than that toward the target has not moved toward it); D is the
+  length of the shortest way to the target round the terrain and the zones
+  (``scoring.geodesic``, from the scenario alone), so a detour round a wall is progress;
 - some wingman's least-so-far distance to its rigid Eq. 8 slot (``scoring.rigid``'s judgement
   distance, every sample, no exclusions) falls by at least ``[bounds] formed_within`` (the
   forming tolerance).
@@ -64,17 +65,21 @@ def _fallen(best: np.ndarray, a, b, tol: float) -> np.ndarray:
         return (best[..., a] - best[..., b]) >= tol
 
 
-def find_stall(t, p_lead, target, wing_dist, stall_time, lead_tol, wing_tol) -> Stall | None:
+def find_stall(
+    t, p_lead, target, wing_dist, stall_time, lead_tol, wing_tol, to_go=None
+) -> Stall | None:
     """The plan's first stall or None (module doc).
 
     t (N,) s; p_lead (N, 3) m the planned leader; target (3,) m; wing_dist (W, N) m each
     wingman's distance to its rigid slot; stall_time s; lead_tol m (``arrival_within``, also the
-    arrival radius); wing_tol m (``formed_within``).
+    arrival radius); wing_tol m (``formed_within``); to_go (N,) m the leader's distance to go
+    (``scoring.geodesic``, the way round the obstacles), which its progress is measured on
+    (None: the straight distance).
     """
     t = np.asarray(t, float)
     n = t.size
     lead = np.linalg.norm(np.asarray(p_lead, float) - np.asarray(target, float), axis=-1)
-    lead_best = least_so_far(lead)
+    lead_best = least_so_far(lead if to_go is None else np.asarray(to_go, float))
     wing_best = least_so_far(np.asarray(wing_dist, float).reshape(-1, n))
     arrived = lead <= lead_tol
     ends = np.searchsorted(t, t + stall_time - TIME_EPS)

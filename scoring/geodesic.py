@@ -1,0 +1,109 @@
+"""The scorer's own distance to go: the length of the shortest way to the target around the
+obstacles, from the scenario's box, terrain and zones alone (no planner's path is read).
+
+Progress toward the target (``scoring.stall``) is measured on it rather than on the straight
+distance: a leader that flies away from the target to go round a wall of zones is making
+progress, and one that circles in a trap is not.
+
+The way is found on a grid of the box, CELLS cells along its longer horizontal side and
+Z_CELLS up (at least one cell a side): a cell is free when its centre lies above the terrain's
+surface and outside every zone (the hard obstacles: the scorer judges progress, not margins).
+Dijkstra on the 26-connected free cells, from the free cells next to the target (each at its
+straight distance from it), gives the field D; a point's distance to go is the least of
+D(c) + |p - c| over the free corners c of its cell, or its straight distance to the target
+where it has none (inside an obstacle, or where the grid is too coarse for a passage).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+__all__ = ["distance_to_go"]
+
+CELLS = 48  # along the box's longer horizontal side: a 2 km box in 42 m cells
+Z_CELLS = 12  # up the box
+# The 13 offsets of a 26-connected grid, each once (the other 13 are their negatives).
+_OFFSETS = [o for o in itertools.product((-1, 0, 1), repeat=3) if o > (0, 0, 0)]
+
+
+def _axes(box) -> list[np.ndarray]:
+    lo = np.array([box.x[0], box.y[0], box.z[0]], float)
+    hi = np.array([box.x[1], box.y[1], box.z[1]], float)
+    span = hi - lo
+    h_xy = max(float(max(span[0], span[1])) / CELLS, 1e-9)
+    counts = [max(int(np.ceil(span[0] / h_xy)), 1), max(int(np.ceil(span[1] / h_xy)), 1), Z_CELLS]
+    return [np.linspace(lo[i], hi[i], counts[i] + 1) for i in range(3)]
+
+
+def _free(world, pts: np.ndarray) -> np.ndarray:
+    free = np.asarray(world.height_above_surface(pts), float) >= 0.0
+    zd = np.asarray(world.zone_signed_distance(pts), float)
+    if zd.size:
+        free &= zd.min(axis=0) >= 0.0
+    return free
+
+
+def _field(world, box, target: np.ndarray):
+    axes = _axes(box)
+    shape = tuple(len(a) for a in axes)
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    free = _free(world, pts).reshape(shape)
+    idx = np.arange(pts.shape[0]).reshape(shape)
+    steps = [a[1] - a[0] if len(a) > 1 else 0.0 for a in axes]
+    rows, cols, weights = [], [], []
+    for off in _OFFSETS:
+        a = tuple(slice(max(o, 0), n + min(o, 0)) for o, n in zip(off, shape, strict=True))
+        b = tuple(slice(max(-o, 0), n + min(-o, 0)) for o, n in zip(off, shape, strict=True))
+        ok = free[a] & free[b]
+        rows.append(idx[a][ok])
+        cols.append(idx[b][ok])
+        length = float(np.linalg.norm(np.multiply(off, steps)))
+        weights.append(np.full(int(ok.sum()), length))
+    # the source: the free corners of the target's cell, each at its straight distance
+    n = pts.shape[0]
+    near = _corners(axes, target[None])[0]
+    near = near[free.reshape(-1)[near]]
+    rows.append(np.full(len(near), n))
+    cols.append(near)
+    weights.append(np.maximum(np.linalg.norm(pts[near] - target, axis=1), 1e-9))
+    graph = coo_matrix(
+        (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(n + 1, n + 1),
+    ).tocsr()
+    dist = dijkstra(graph, directed=False, indices=n)[:n]
+    dist[~free.reshape(-1)] = np.inf
+    return axes, pts, dist
+
+
+def _corners(axes, points: np.ndarray) -> np.ndarray:
+    """(P, 8) flat indices of the grid nodes at the corners of each point's cell."""
+    shape = [len(a) for a in axes]
+    lower = []
+    for i, a in enumerate(axes):
+        k = np.searchsorted(a, points[:, i], side="right") - 1
+        lower.append(np.clip(k, 0, max(shape[i] - 2, 0)))
+    out = []
+    for dx, dy, dz in itertools.product((0, 1), repeat=3):
+        ix = np.minimum(lower[0] + dx, shape[0] - 1)
+        iy = np.minimum(lower[1] + dy, shape[1] - 1)
+        iz = np.minimum(lower[2] + dz, shape[2] - 1)
+        out.append((ix * shape[1] + iy) * shape[2] + iz)
+    return np.stack(out, axis=1)
+
+
+def distance_to_go(world, box, target, points) -> np.ndarray:
+    """(P,) m, the length of the shortest way from each of points (P, 3) to ``target`` (3,)
+    around the terrain and the zones of ``world`` inside ``box`` (the scenario's ``world``
+    box; the module's text)."""
+    target = np.asarray(target, float)
+    points = np.asarray(points, float).reshape(-1, 3)
+    axes, nodes, dist = _field(world, box, target)
+    corners = _corners(axes, points)
+    via = dist[corners] + np.linalg.norm(nodes[corners] - points[:, None, :], axis=2)
+    best = via.min(axis=1)
+    straight = np.linalg.norm(points - target, axis=1)
+    return np.where(np.isfinite(best), best, straight)
