@@ -185,8 +185,12 @@ def check_points(s: Scenario, world) -> None:
 
 def check_target_band(s: Scenario, gap_terrain: float, gap_zones: np.ndarray) -> None:
     """The target outside the planner's obstacle repulsion band (``[planner] d_safe``, scaled,
-    ``contract.planning.scale_of``): inside it the leader would come to rest short of it."""
+    ``contract.planning.scale_of``): inside it the leader would come to rest short of it. Not
+    checked under the ``goal_aware`` remedy, whose repulsion fades at the target."""
     from contract.planning import scale_of
+
+    if s.planner.active.goal_aware:
+        return
 
     band = s.planner.d_safe * scale_of(s.planner, s.limits)
     p = s.target.position

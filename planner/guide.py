@@ -41,6 +41,14 @@ CHECK_SHARE = 0.75
 # Those segments are checked (exact geometry) at points CHECK_STEP_SHARE of the smaller grid
 # cell apart: finer than the grid the path came from, at a cost linear in its length.
 CHECK_STEP_SHARE = 0.5
+# widest_passage: the bisection's steps (a 160 m margin to 2.5 m), and the share of the zone
+# gaps at a segment's ends that the shortened path keeps (a line of sight that would pull a
+# path centred in a gate toward one of its sides is not taken)
+WIDEST_STEPS = 6
+# widest_passage: the weight of the zones' proximity in the grid path's cost (1: an edge at a
+# zone's surface costs twice its length)
+CENTRE_WEIGHT = 1.0
+WIDEST_SHARE = 0.75
 ARC_TRIES = 8  # a corner's arc radius is halved at most this often to fit (300 m -> 2.3 m)
 STRAIGHT = 1e-3  # rad: a corner turning less is left as it is (an arc would be too flat)
 MARGIN_FLOOR = 1.0  # m: the grid margin, halved while no path exists, drops to 0 below this
@@ -49,6 +57,8 @@ MARGIN_FLOOR = 1.0  # m: the grid margin, halved while no path exists, drops to 
 # checked every ENTRY_STEP m.
 ENTRY_CANDIDATES = 32
 ENTRY_STEP = 5.0
+# The entry cell lies within this many cell diagonals of its point, or the margin is too wide
+ENTRY_REACH = 3.0
 
 
 class NoPathError(RuntimeError):
@@ -63,6 +73,12 @@ def constraint_gap(world, points: np.ndarray, clearance: float) -> np.ndarray:
     if zd.size:
         gap = np.minimum(gap, zd.min(axis=0))
     return gap
+
+
+def zone_gap(world, points: np.ndarray) -> np.ndarray:
+    """(P,) m, the least signed distance of points (P, 3) to the zones (inf: none)."""
+    zd = np.asarray(world.zone_signed_distance(points))
+    return zd.min(axis=0) if zd.size else np.full(len(points), np.inf)
 
 
 class GuideRecord(NamedTuple):
@@ -119,8 +135,30 @@ class GuidePath:
         return GuideRecord(*records, spline is not None)
 
 
-def grid_path(world, box, clearance, start, target, *, h_xy, h_z, margin) -> np.ndarray:
-    """Dijkstra on the 26-connected grid of cells whose gap is at least ``margin``.
+def cell_margin(world, clearance, pts, start, target, margin, glide=None) -> np.ndarray:
+    """(P,) m, the gap each of the points (P, 3) must keep: ``margin``, or with ``glide`` (the
+    ``arrival_glide`` remedy) less near the ends: at most the end's own gap plus ``glide``
+    times the distance to it. The path can then leave the start and reach the target along a
+    slope of about ``glide`` instead of along the margin's surface and a steep last leg (a
+    target lower than the margin lies under it: the path ran at the margin's height and fell
+    to the target at the end, pitching the slot frame of Eqs. 5-8 down as the leader slowed)."""
+    need = np.full(len(pts), float(margin))
+    if glide is None:
+        return need
+    for end in (np.asarray(start, float), np.asarray(target, float)):
+        g_end = max(float(constraint_gap(world, end[None], clearance)[0]), 0.0)
+        need = np.minimum(need, g_end + glide * np.linalg.norm(pts - end, axis=1))
+    return need
+
+
+def grid_path(
+    world, box, clearance, start, target, *, h_xy, h_z, margin, glide=None, centre=None
+) -> np.ndarray:
+    """Dijkstra on the 26-connected grid of cells whose gap is at least ``margin``
+    (``cell_margin``: less near the ends with ``glide``). With ``centre`` (m, the
+    ``widest_passage`` remedy) an edge costs its length times 1 + CENTRE_WEIGHT x the mean
+    over its two cells of max(0, 1 - zone gap / centre): the path keeps to the middle of a gate
+    between zones narrower than 2 x ``centre``.
 
     Returns the polyline (M, 3): start, the cell centres, target. Raises NoPathError.
     """
@@ -128,7 +166,8 @@ def grid_path(world, box, clearance, start, target, *, h_xy, h_z, margin) -> np.
     axes = [_cell_centres(lo[i], hi[i], h) for i, h in enumerate((h_xy, h_xy, h_z))]
     shape = tuple(len(a) for a in axes)
     pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    free = constraint_gap(world, pts, clearance) >= margin
+    need = cell_margin(world, clearance, pts, start, target, margin, glide)
+    free = constraint_gap(world, pts, clearance) >= need
     idx = np.full(pts.shape[0], -1, dtype=np.int64)
     idx[free] = np.arange(int(free.sum()))
     idx = idx.reshape(shape)
@@ -144,10 +183,14 @@ def grid_path(world, box, clearance, start, target, *, h_xy, h_z, margin) -> np.
         cols.append(b[ok])
         weights.append(np.full(int(ok.sum()), float(np.linalg.norm(off * [h_xy, h_xy, h_z]))))
     rows, cols, weights = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+    if centre is not None:
+        pen = np.clip(1.0 - zone_gap(world, fpts) / centre, 0.0, 1.0)
+        weights = weights * (1.0 + CENTRE_WEIGHT * 0.5 * (pen[rows] + pen[cols]))
     n = fpts.shape[0]
     graph = coo_matrix((weights, (rows, cols)), shape=(n, n)).tocsr()
-    src = _entry_cell(world, clearance, fpts, np.asarray(start, float))
-    dst = _entry_cell(world, clearance, fpts, np.asarray(target, float))
+    reach = ENTRY_REACH * float(np.linalg.norm([h_xy, h_xy, h_z]))
+    src = _entry_cell(world, clearance, fpts, np.asarray(start, float), reach)
+    dst = _entry_cell(world, clearance, fpts, np.asarray(target, float), reach)
     dist, pred = dijkstra(graph, directed=False, indices=src, return_predecessors=True)
     if not np.isfinite(dist[dst]):
         raise NoPathError(f"target unreachable at a margin of {margin:g} m")
@@ -158,20 +201,25 @@ def grid_path(world, box, clearance, start, target, *, h_xy, h_z, margin) -> np.
     return np.vstack([start, fpts[chain], target])
 
 
-def string_pull(world, clearance, poly: np.ndarray, margin: float, step: float) -> np.ndarray:
+def string_pull(world, clearance, poly: np.ndarray, margin, step: float, centre=None) -> np.ndarray:
     """Greedy line-of-sight shortening of a polyline (M, 3).
 
     From each kept vertex, jump to the farthest later vertex whose straight segment keeps a gap
-    of at least min(margin, the gaps at both ends) (sampled every ``step`` m, exact geometry).
+    of at least min(margin, the gaps at both ends) (sampled every ``step`` m, exact geometry);
+    ``margin`` a number or one per vertex (M,). With ``centre`` (m, ``widest_passage``) the
+    segment also keeps a zone gap of WIDEST_SHARE x min(centre, the zone gaps at both ends):
+    the shortening does not pull a path centred in a gate back to one of its sides.
     """
     gaps = np.minimum(constraint_gap(world, poly, clearance), margin)
+    zg = None if centre is None else WIDEST_SHARE * np.minimum(zone_gap(world, poly), centre)
     keep = [0]
     i, m = 0, len(poly)
     while i < m - 1:
         cand = np.arange(m - 1, i, -1)
         ok = segments_clear(
-            world, clearance, poly[i], poly[cand], np.minimum(gaps[i], gaps[cand]) - 1e-6, step
-        )
+            world, clearance, poly[i], poly[cand], np.minimum(gaps[i], gaps[cand]) - 1e-6, step,
+            zone_thresholds=None if zg is None else np.minimum(zg[i], zg[cand]) - 1e-6,
+        )  # fmt: skip
         j = int(cand[np.argmax(ok)]) if ok.any() else i + 1
         keep.append(j)
         i = j
@@ -229,6 +277,8 @@ def build_guide(
     reach=0.0,
     v_h=None,
     v_v=None,
+    glide=None,
+    widest=False,
 ) -> GuidePath:
     """The guide path from start to target with its speed cap (see the module docstring).
 
@@ -237,22 +287,47 @@ def build_guide(
     arcs that round the corners. cruise_h, cruise_v m/s: the reference's horizontal and
     vertical cruise limits; accel m/s^2: its acceleration, used to brake to rest at the target.
     reach m: the formation's largest slot distance from the leader; with the speed limits v_h,
-    v_v m/s the cap also slows the reference in turns (``turn_cap``).
+    v_v m/s the cap also slows the reference in turns (``turn_cap``). glide: the slope of
+    the margin's relaxation about the ends (``cell_margin``, the ``arrival_glide`` remedy).
+    widest: where the margin must shrink, the largest margin that still has a path (bisected,
+    the ``widest_passage`` remedy), the path's shortening keeping WIDEST_SHARE of it, instead
+    of the first halving that has one, kept to CHECK_SHARE: the path then runs through the
+    middle of a narrow gate instead of along one of its sides.
     """
     start, target = np.asarray(start, float), np.asarray(target, float)
+
+    centre = margin if widest else None
+
+    def path(m):
+        return grid_path(
+            world, box, clearance, start, target, h_xy=h_xy, h_z=h_z, margin=m, glide=glide,
+            centre=centre,
+        )  # fmt: skip
+
     m = margin
     while True:
         try:
-            poly = grid_path(world, box, clearance, start, target, h_xy=h_xy, h_z=h_z, margin=m)
+            poly = path(m)
             break
         except NoPathError:
             if m <= 0.0:
                 raise
             m = 0.0 if m < MARGIN_FLOOR else m / 2.0
-    check = CHECK_SHARE * m
+    share = CHECK_SHARE
+    if widest and m < margin:  # the widest_passage remedy: bisect between m and 2 m
+        lo, hi = m, min(2.0 * m, margin) if m > 0.0 else MARGIN_FLOOR
+        for _ in range(WIDEST_STEPS):
+            mid = 0.5 * (lo + hi)
+            try:
+                poly, lo = path(mid), mid
+            except NoPathError:
+                hi = mid
+        m = lo
+    check = share * cell_margin(world, clearance, poly, start, target, m, glide)
     step = CHECK_STEP_SHARE * min(h_xy, h_z)
-    poly = string_pull(world, clearance, poly, check, step)
-    dense = round_corners(world, clearance, poly, radius, check)
+    pulled = string_pull(world, clearance, poly, check, step, centre)
+    check = CHECK_SHARE * cell_margin(world, clearance, pulled, start, target, m, glide)
+    dense = round_corners(world, clearance, pulled, radius, check)
     if reach > 0.0:
         dense = smooth_path(dense)
     return _with_speed_cap(dense, cruise_h, cruise_v, accel, reach, v_h, v_v)
@@ -310,17 +385,21 @@ def _shifted_slices(off, shape, sign):
     return tuple(out)
 
 
-def _entry_cell(world, clearance, fpts: np.ndarray, p: np.ndarray) -> int:
+def _entry_cell(world, clearance, fpts: np.ndarray, p: np.ndarray, reach: float) -> int:
     """The nearest free cell to p whose segment to p is clear (of the ENTRY_CANDIDATES
-    nearest; the nearest if none is)."""
+    nearest; the nearest if none is). NoPathError if the nearest is farther than ``reach``: a
+    free cell across the box is no entry (its segment may graze every obstacle between)."""
     d = np.linalg.norm(fpts - p, axis=1)
     order = np.argsort(d)[:ENTRY_CANDIDATES]
+    if d[order[0]] > reach:
+        raise NoPathError(f"no free cell within {reach:g} m of {np.round(p, 1).tolist()}")
     ok = segments_clear(world, clearance, p, fpts[order], np.full(len(order), -1e-6), ENTRY_STEP)
     return int(order[np.argmax(ok)]) if ok.any() else int(order[0])
 
 
-def segments_clear(world, clearance, a, bs, thresholds, step) -> np.ndarray:
-    """(J,) bool: each segment a -> bs[j] keeps the gap >= thresholds[j] at all its samples."""
+def segments_clear(world, clearance, a, bs, thresholds, step, zone_thresholds=None) -> np.ndarray:
+    """(J,) bool: each segment a -> bs[j] keeps the gap >= thresholds[j] at all its samples
+    (and the zone gap >= zone_thresholds[j], if given)."""
     lengths = np.linalg.norm(bs - a, axis=1)
     counts = np.maximum(2, np.ceil(lengths / step).astype(int) + 1)
     seg = np.repeat(np.arange(len(bs)), counts)
@@ -329,6 +408,8 @@ def segments_clear(world, clearance, a, bs, thresholds, step) -> np.ndarray:
     pts = a + f[:, None] * (bs[seg] - a)
     gap = constraint_gap(world, pts, clearance)
     bad = gap < thresholds[seg]
+    if zone_thresholds is not None:
+        bad = bad | (zone_gap(world, pts) < zone_thresholds[seg])
     return ~np.bincount(seg, weights=bad, minlength=len(bs)).astype(bool)
 
 

@@ -43,7 +43,21 @@ from .kernel_layout import (
 )
 from .kernel_paper import scheduled_force
 
-GOLDEN = 2.399963229728653  # rad, the golden angle: a distinct fallback direction per UAV
+GOLDEN = 2.399963229728653
+# arrival_hold: the leader's last metres are flown under this share of frame_speed_min (0.8: a
+# margin for the 0.1 s step's rounding and the scorer's central differences)
+HOLD_SHARE = 0.8  # rad, the golden angle: a distinct fallback direction per UAV
+
+
+@njit(**INNER)
+def _designed(slot, u, o):
+    """The designed distance of UAVs u and o (0 the leader): their slots' distance."""
+    d2 = 0.0
+    for j in range(3):
+        a = slot[u - 1, j] if u > 0 else 0.0
+        b = slot[o - 1, j] if o > 0 else 0.0
+        d2 += (a - b) * (a - b)
+    return math.sqrt(d2)
 
 
 @njit(**INNER)
@@ -74,7 +88,7 @@ SOURCES = (
     "terrain/heightfield.py",
     "terrain/zones.py",
 )
-SOURCES_DIGEST = "7749f3f0a0c6b06d"
+SOURCES_DIGEST = "23da3284869edb0f"
 
 
 @njit(**INNER)
@@ -162,9 +176,14 @@ def _proximity(prm, p, gap, normal, at, supplied, due, zones, gaps, fresh, tmp):
 
 @njit(**INNER)
 def _forces(prm, k, any_fresh, p, v, hist, ref, gaps, fresh, normal, e, es, fb, near, vel, acc,
-            qa, wa, an, paper=True):  # fmt: skip
+            qa, wa, an, slot, paper=True):  # fmt: skip
     """3-4. The references' motion, the potential and additional forces, the command an: with
-    frozen_gain the frozen Riccati gain, else the paper's G(k) (``kernel_paper``)."""
+    frozen_gain the frozen Riccati gain, else the paper's G(k) (``kernel_paper``). With
+    goal_aware the obstacles' repulsion on a UAV is scaled by min(1, |p - r| / goal_radius)^2
+    (Ge and Cui 2000: it vanishes at the UAV's own reference r, a point the planner chose clear
+    of the obstacles: the guide point, T, or the wingman's target moved out of them). With
+    slot_equilibrium a pair's repulsion is less its value at the pair's designed distance (the
+    slots' distance, from ``slot``) and 0 beyond it: the slots are the field's equilibrium."""
     n_u, n_k = p.shape[0], gaps.shape[0]
     dt = prm.dt
     cap, ff = prm.cap, prm.ff
@@ -198,8 +217,12 @@ def _forces(prm, k, any_fresh, p, v, hist, ref, gaps, fresh, normal, e, es, fb, 
     for u in range(n_u):
         rx, ry, rz = 0.0, 0.0, 0.0
         if any_fresh:
+            near_goal = 1.0
+            if prm.goal:  # goal_aware: the obstacles' repulsion fades within goal_radius of r
+                rho = math.sqrt(e[u, 0] * e[u, 0] + e[u, 1] * e[u, 1] + e[u, 2] * e[u, 2])
+                near_goal = min(rho / prm.goal_radius, 1.0) ** 2
             for kk in range(n_k):
-                mag = _magnitude(gaps[kk, u], prm.k_rep, prm.l_rep, prm.d_safe, cap)
+                mag = near_goal * _magnitude(gaps[kk, u], prm.k_rep, prm.l_rep, prm.d_safe, cap)
                 rx += mag * normal[kk, u, 0]
                 ry += mag * normal[kk, u, 1]
                 rz += mag * normal[kk, u, 2]
@@ -216,6 +239,12 @@ def _forces(prm, k, any_fresh, p, v, hist, ref, gaps, fresh, normal, e, es, fb, 
             mag = _magnitude(
                 dist - prm.separation, prm.k_rep_uav, prm.l_rep_uav, prm.d_safe_uav, cap
             )
+            if prm.slot_eq:
+                far = _designed(slot, u, o)
+                at_slot = _magnitude(
+                    far - prm.separation, prm.k_rep_uav, prm.l_rep_uav, prm.d_safe_uav, cap
+                )
+                mag = max(mag - at_slot, 0.0) if dist < far else 0.0
             if dist < 1e-6:  # coincident: along the fallback, the other one the other way
                 sign = 1.0 if (u > o or o == 0) else -1.0
                 ux, uy, uz = sign * fb[u, 0], sign * fb[u, 1], sign * fb[u, 2]
@@ -243,6 +272,21 @@ def _forces(prm, k, any_fresh, p, v, hist, ref, gaps, fresh, normal, e, es, fb, 
             for u in range(n_u):
                 for j in range(3):
                     an[u, j] = qa[u, j] + an[u, j] - prm.kz * v[u, j]
+
+
+@njit(**INNER)
+def _arrival_cap(prm, v, lead, length):
+    """arrival_hold: the leader's speed cap (m/s; inf: none). Once the leader's reference is
+    within ``leash`` of the guide path's end and the leader is slower than frame_speed_min,
+    HOLD_SHARE of it, approached by ``kernel_hard.constrain``'s governor: below that speed the
+    slot frame holds its direction (Eqs. 5-8 as the scorer and ``kernel_frame.along_velocity``
+    read them), and the leader's last metres, which may point anywhere, no longer swing it."""
+    if length - lead[0] > prm.leash:
+        return np.inf
+    sp2 = v[0, 0] * v[0, 0] + v[0, 1] * v[0, 1] + v[0, 2] * v[0, 2]
+    if not sp2 < prm.frame_speed_min * prm.frame_speed_min:
+        return np.inf
+    return HOLD_SHARE * prm.frame_speed_min
 
 
 @njit(**INNER)
@@ -322,8 +366,9 @@ def steps(prm, ist, p, v, a, frame, lead, fold, hist, gap, normal, at, supplied,
             return
         ist[ZONEQ] += flags & 1
         _forces(prm, k, flags >= 2, p, v, hist, ref, gaps, fresh, normal, e, es, fb, near, vel,
-                acc, qa, wa, an, paper)  # fmt: skip
-        constrain(prm, p, v, a, gaps, normal, an, vn)
+                acc, qa, wa, an, arms.slot, paper)  # fmt: skip
+        cap = _arrival_cap(prm, v, lead, length) if prm.hold and prm.guide else np.inf
+        constrain(prm, p, v, a, gaps, normal, an, vn, cap)
         got = _record(prm, k, length, p, v, an, ref, raw, moved, gaps, near, lead, rp, rv, ra, rt,
                       rr, ri)  # fmt: skip
         if got < 0:

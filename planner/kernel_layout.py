@@ -63,6 +63,10 @@ class StepParams(NamedTuple):
     gov: bool
     jerk: bool
     cap: bool
+    slot_eq: bool  # slot_equilibrium
+    goal: bool  # goal_aware
+    hold: bool  # arrival_hold
+    goal_radius: float  # m, goal_aware's radius
     frozen: bool
     smooth: bool  # frame_smoothing
     target: np.ndarray  # (3,) m, the mission target T
