@@ -17,6 +17,7 @@ from contract.planning import Remedies
 from harness.setup import load_scenario
 from planner import plan
 from terrain.scenario_world import build_scenario_world
+from tests.test_remedies_reproduced import REPRODUCED
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -112,7 +113,11 @@ def trap_short(trap):
     return s, plan(s, build_scenario_world(s))
 
 
-@pytest.mark.parametrize("remedy", [f.name for f in dataclasses.fields(Remedies)])
+# the remedies of the generated missions' failure classes are flipped, each on a mission that
+# reproduces its class, by tests/test_remedies_reproduced.py
+@pytest.mark.parametrize(
+    "remedy", [f.name for f in dataclasses.fields(Remedies) if f.name not in REPRODUCED]
+)
 def test_each_remedy_alone_changes_the_plan(simple_short, behind, trap_short, remedy):
     where = {"formation_wait": behind, "frame_smoothing": trap_short}
     s, base = where.get(remedy, simple_short)
