@@ -47,7 +47,7 @@ TURN_RATE = Range(
     "rad/s", "racing quadrotors turn at up to about 35 rad/s (2000 deg/s)", gt=0.0, le=100.0
 )
 TURN_ACCEL = Range("rad/s^2", "100 rad/s reached within 10 ms", gt=0.0, le=1.0e4)
-SLOPE = Range("rise over run", "steeper than 10:1 is a vertical leg", gt=0.0, le=10.0)
+BAND_SHARE = Range("fraction", "a share of the repulsion band", gt=0.0, le=1.0)
 FOLD_ANGLE = Range("deg", "a fold at most a right angle either way", ge=-90.0, lt=90.0)
 
 
@@ -113,20 +113,10 @@ class Remedies:
       distance (their slots' distance), by the paper's field less its value there, instead of
       the field of Sec. 3.3 out to separation + ``d_safe_uav``, which pushes wingmen whose slots
       lie inside that range off their slots for the whole mission (a steady bias).
-    - ``arrival_glide``: the guide path may leave the start and reach the target along a slope
-      of ``glide_slope`` through the guide margin, instead of keeping the whole margin to the
-      last grid cell and falling to a target that lies lower at the end: that last steep leg
-      pitched the slot frame (Eqs. 5-8 lie along the leader's velocity) as the leader slowed,
-      and the wingmen, 50-100 m out, could not follow the swing.
     - ``widest_passage``: where the guide margin leaves no path, the guide path keeps the
       largest margin that has one (bisected: through the middle of a gate), instead of the
       first halving of it that has one (a path along one side of the gate, the slots of that
       side in the cylinders).
-    - ``arrival_hold``: once the leader's reference is within ``leash`` of the guide path's end and the
-      leader has slowed under ``frame_speed_min``, it flies its last metres under 0.8 of that
-      speed, instead of at whatever speed the field gives: above ``frame_speed_min`` the slot
-      frame lies along the leader's velocity again (Eqs. 5-8), and a last correction (a height,
-      a sideways lag) swung the whole formation about the leader at the target.
     - ``goal_aware``: the obstacles' repulsion on a UAV fades as (|p - r| / ``goal_radius``)^2
       within ``goal_radius`` of its own reference r (Ge and Cui 2000, the goals non-reachable
       with obstacles nearby problem), instead of acting in full there: a target inside the
@@ -151,10 +141,8 @@ class Remedies:
     jerk_bound: bool = True
     repulsion_cap: bool = True
     slot_equilibrium: bool = True
-    arrival_glide: bool = True
     goal_aware: bool = True
     widest_passage: bool = True
-    arrival_hold: bool = True
     frozen_gain: bool = True
     frame_smoothing: bool = False
 
@@ -210,6 +198,11 @@ class PlannerParams:
     k_rep: float = field(default=264.0, metadata={"range": FIELD_K})
     # goal_aware: the obstacles' repulsion on a UAV fades within this distance of its reference
     goal_radius: float = field(default=20.0, metadata={"range": LENGTH})
+    # goal_aware: a wingman's target is moved out of an obstacle's way (target_relocation) only
+    # while its slot lies within this share of d_safe of it, not the whole d_safe: its
+    # repulsion faded at its target, the wingman flies its own slot through the rest of the band
+    # and is on it as the band (and the scorer's exclusion) ends
+    relocation_share: float = field(default=0.5, metadata={"range": BAND_SHARE})
     # decay of the obstacles' repulsion (l_phi)
     l_rep: float = field(default=1.25e-3, metadata={"range": FIELD_L})
     # range of the obstacles' repulsion
@@ -329,9 +322,6 @@ class PlannerParams:
     turn_slowdown: bool = True
     # radius of the arcs at the guide path's corners
     guide_radius: float = field(default=300.0, metadata={"range": LENGTH})
-    # the slope along which the guide path may leave the start and reach the target below the
-    # guide margin (arrival_glide: planner.guide.cell_margin), 0.25: 14 deg
-    glide_slope: float = field(default=0.25, metadata={"range": SLOPE})
 
     # Ends of the mission.
 

@@ -47,9 +47,9 @@ class Bounds:
     excuse_obstacle: float | None = field(default=None, metadata={"range": DISTANCE})
     # ... or the wingman this close to another UAV; None: twice [limits] separation
     excuse_uav: float | None = field(default=None, metadata={"range": DISTANCE})
-    # a stall: this long without progress (the leader's least distance to the target shrinks by
-    # under arrival_within, no wingman's least distance to its slot by formed_within) while the
-    # leader is not at the target
+    # a stall: this long without progress (the leader's least distance to go, the way round the
+    # obstacles, shrinks by under arrival_within, no wingman's least distance to its slot by
+    # formed_within) while the leader is not at the target
     stall_time: float = field(default=60.0, metadata={"range": DURATION})
     # the leader has arrived when its last planned position is this close to the target
     arrival_within: float = field(default=1.0, metadata={"range": LENGTH})

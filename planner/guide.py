@@ -135,27 +135,11 @@ class GuidePath:
         return GuideRecord(*records, spline is not None)
 
 
-def cell_margin(world, clearance, pts, start, target, margin, glide=None) -> np.ndarray:
-    """(P,) m, the gap each of the points (P, 3) must keep: ``margin``, or with ``glide`` (the
-    ``arrival_glide`` remedy) less near the ends: at most the end's own gap plus ``glide``
-    times the distance to it. The path can then leave the start and reach the target along a
-    slope of about ``glide`` instead of along the margin's surface and a steep last leg (a
-    target lower than the margin lies under it: the path ran at the margin's height and fell
-    to the target at the end, pitching the slot frame of Eqs. 5-8 down as the leader slowed)."""
-    need = np.full(len(pts), float(margin))
-    if glide is None:
-        return need
-    for end in (np.asarray(start, float), np.asarray(target, float)):
-        g_end = max(float(constraint_gap(world, end[None], clearance)[0]), 0.0)
-        need = np.minimum(need, g_end + glide * np.linalg.norm(pts - end, axis=1))
-    return need
-
-
 def grid_path(
-    world, box, clearance, start, target, *, h_xy, h_z, margin, glide=None, centre=None
+    world, box, clearance, start, target, *, h_xy, h_z, margin, centre=None
 ) -> np.ndarray:
-    """Dijkstra on the 26-connected grid of cells whose gap is at least ``margin``
-    (``cell_margin``: less near the ends with ``glide``). With ``centre`` (m, the
+    """Dijkstra on the 26-connected grid of cells whose gap is at least ``margin``. With
+    ``centre`` (m, the
     ``widest_passage`` remedy) an edge costs its length times 1 + CENTRE_WEIGHT x the mean
     over its two cells of max(0, 1 - zone gap / centre): the path keeps to the middle of a gate
     between zones narrower than 2 x ``centre``.
@@ -166,8 +150,7 @@ def grid_path(
     axes = [_cell_centres(lo[i], hi[i], h) for i, h in enumerate((h_xy, h_xy, h_z))]
     shape = tuple(len(a) for a in axes)
     pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    need = cell_margin(world, clearance, pts, start, target, margin, glide)
-    free = constraint_gap(world, pts, clearance) >= need
+    free = constraint_gap(world, pts, clearance) >= margin
     idx = np.full(pts.shape[0], -1, dtype=np.int64)
     idx[free] = np.arange(int(free.sum()))
     idx = idx.reshape(shape)
@@ -182,22 +165,26 @@ def grid_path(
         rows.append(a[ok])
         cols.append(b[ok])
         weights.append(np.full(int(ok.sum()), float(np.linalg.norm(off * [h_xy, h_xy, h_z]))))
-    rows, cols, weights = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+    rows, cols, weights = [np.concatenate(rows)], [np.concatenate(cols)], np.concatenate(weights)
     if centre is not None:
         pen = np.clip(1.0 - zone_gap(world, fpts) / centre, 0.0, 1.0)
-        weights = weights * (1.0 + CENTRE_WEIGHT * 0.5 * (pen[rows] + pen[cols]))
+        weights = weights * (1.0 + CENTRE_WEIGHT * 0.5 * (pen[rows[0]] + pen[cols[0]]))
     n = fpts.shape[0]
-    graph = coo_matrix((weights, (rows, cols)), shape=(n, n)).tocsr()
     reach = ENTRY_REACH * float(np.linalg.norm([h_xy, h_xy, h_z]))
-    src = _entry_cell(world, clearance, fpts, np.asarray(start, float), reach)
-    dst = _entry_cell(world, clearance, fpts, np.asarray(target, float), reach)
-    dist, pred = dijkstra(graph, directed=False, indices=src, return_predecessors=True)
-    if not np.isfinite(dist[dst]):
+    for node, end in ((n, start), (n + 1, target)):  # the ends, joined to their entry cells
+        cells, length = _entry_cells(world, clearance, fpts, np.asarray(end, float), reach)
+        rows.append(np.full(len(cells), node))
+        cols.append(cells)
+        weights = np.concatenate([weights, length])
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    graph = coo_matrix((weights, (rows, cols)), shape=(n + 2, n + 2)).tocsr()
+    dist, pred = dijkstra(graph, directed=False, indices=n, return_predecessors=True)
+    if not np.isfinite(dist[n + 1]):
         raise NoPathError(f"target unreachable at a margin of {margin:g} m")
-    chain = [dst]
-    while chain[-1] != src:
+    chain = [int(pred[n + 1])]
+    while chain[-1] != n:
         chain.append(int(pred[chain[-1]]))
-    chain.reverse()
+    chain = chain[-2::-1]  # the cells, from the start's entry to the target's
     return np.vstack([start, fpts[chain], target])
 
 
@@ -206,7 +193,7 @@ def string_pull(world, clearance, poly: np.ndarray, margin, step: float, centre=
 
     From each kept vertex, jump to the farthest later vertex whose straight segment keeps a gap
     of at least min(margin, the gaps at both ends) (sampled every ``step`` m, exact geometry);
-    ``margin`` a number or one per vertex (M,). With ``centre`` (m, ``widest_passage``) the
+    With ``centre`` (m, ``widest_passage``) the
     segment also keeps a zone gap of WIDEST_SHARE x min(centre, the zone gaps at both ends):
     the shortening does not pull a path centred in a gate back to one of its sides.
     """
@@ -277,7 +264,6 @@ def build_guide(
     reach=0.0,
     v_h=None,
     v_v=None,
-    glide=None,
     widest=False,
 ) -> GuidePath:
     """The guide path from start to target with its speed cap (see the module docstring).
@@ -287,9 +273,7 @@ def build_guide(
     arcs that round the corners. cruise_h, cruise_v m/s: the reference's horizontal and
     vertical cruise limits; accel m/s^2: its acceleration, used to brake to rest at the target.
     reach m: the formation's largest slot distance from the leader; with the speed limits v_h,
-    v_v m/s the cap also slows the reference in turns (``turn_cap``). glide: the slope of
-    the margin's relaxation about the ends (``cell_margin``, the ``arrival_glide`` remedy).
-    widest: where the margin must shrink, the largest margin that still has a path (bisected,
+    v_v m/s the cap also slows the reference in turns (``turn_cap``). widest: where the margin must shrink, the largest margin that still has a path (bisected,
     the ``widest_passage`` remedy), the path's shortening keeping WIDEST_SHARE of it, instead
     of the first halving that has one, kept to CHECK_SHARE: the path then runs through the
     middle of a narrow gate instead of along one of its sides.
@@ -300,8 +284,7 @@ def build_guide(
 
     def path(m):
         return grid_path(
-            world, box, clearance, start, target, h_xy=h_xy, h_z=h_z, margin=m, glide=glide,
-            centre=centre,
+            world, box, clearance, start, target, h_xy=h_xy, h_z=h_z, margin=m, centre=centre,
         )  # fmt: skip
 
     m = margin
@@ -313,7 +296,6 @@ def build_guide(
             if m <= 0.0:
                 raise
             m = 0.0 if m < MARGIN_FLOOR else m / 2.0
-    share = CHECK_SHARE
     if widest and m < margin:  # the widest_passage remedy: bisect between m and 2 m
         lo, hi = m, min(2.0 * m, margin) if m > 0.0 else MARGIN_FLOOR
         for _ in range(WIDEST_STEPS):
@@ -323,10 +305,9 @@ def build_guide(
             except NoPathError:
                 hi = mid
         m = lo
-    check = share * cell_margin(world, clearance, poly, start, target, m, glide)
+    check = CHECK_SHARE * m
     step = CHECK_STEP_SHARE * min(h_xy, h_z)
     pulled = string_pull(world, clearance, poly, check, step, centre)
-    check = CHECK_SHARE * cell_margin(world, clearance, pulled, start, target, m, glide)
     dense = round_corners(world, clearance, pulled, radius, check)
     if reach > 0.0:
         dense = smooth_path(dense)
@@ -385,16 +366,21 @@ def _shifted_slices(off, shape, sign):
     return tuple(out)
 
 
-def _entry_cell(world, clearance, fpts: np.ndarray, p: np.ndarray, reach: float) -> int:
-    """The nearest free cell to p whose segment to p is clear (of the ENTRY_CANDIDATES
-    nearest; the nearest if none is). NoPathError if the nearest is farther than ``reach``: a
-    free cell across the box is no entry (its segment may graze every obstacle between)."""
+def _entry_cells(world, clearance, fpts: np.ndarray, p: np.ndarray, reach: float):
+    """The free cells p joins the grid at, and their distances: those of the ENTRY_CANDIDATES
+    nearest within ``reach`` whose segment to p is clear (the nearest if none is). Dijkstra
+    then enters and leaves the grid where the whole way is shortest, not at the nearest cell (a
+    nearest cell beyond the target made the path overshoot it and hook back). NoPathError if
+    the nearest is farther than ``reach``: a free cell across the box is no entry (its segment
+    may graze every obstacle between)."""
     d = np.linalg.norm(fpts - p, axis=1)
     order = np.argsort(d)[:ENTRY_CANDIDATES]
     if d[order[0]] > reach:
         raise NoPathError(f"no free cell within {reach:g} m of {np.round(p, 1).tolist()}")
+    order = order[d[order] <= reach]
     ok = segments_clear(world, clearance, p, fpts[order], np.full(len(order), -1e-6), ENTRY_STEP)
-    return int(order[np.argmax(ok)]) if ok.any() else int(order[0])
+    cells = order[ok] if ok.any() else order[:1]
+    return cells, np.maximum(d[cells], 1e-9)
 
 
 def segments_clear(world, clearance, a, bs, thresholds, step, zone_thresholds=None) -> np.ndarray:

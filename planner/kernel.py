@@ -43,10 +43,7 @@ from .kernel_layout import (
 )
 from .kernel_paper import scheduled_force
 
-GOLDEN = 2.399963229728653
-# arrival_hold: the leader's last metres are flown under this share of frame_speed_min (0.8: a
-# margin for the 0.1 s step's rounding and the scorer's central differences)
-HOLD_SHARE = 0.8  # rad, the golden angle: a distinct fallback direction per UAV
+GOLDEN = 2.399963229728653  # rad, the golden angle: a distinct fallback direction per UAV
 
 
 @njit(**INNER)
@@ -88,7 +85,7 @@ SOURCES = (
     "terrain/heightfield.py",
     "terrain/zones.py",
 )
-SOURCES_DIGEST = "23da3284869edb0f"
+SOURCES_DIGEST = "9dfa2407346d402b"
 
 
 @njit(**INNER)
@@ -121,8 +118,8 @@ def _references(prm, p, frame, fold, lead, arms, zones, surf, rot, want, cand, g
     if folded:
         pass
     elif prm.reloc:
-        band_targets(raw, wt, moved, zones, surf, prm.hard.clearance, prm.d_safe, prm.space_lo,
-                     prm.space_hi)  # fmt: skip
+        band_targets(raw, wt, moved, zones, surf, prm.hard.clearance, prm.reloc_band,
+                     prm.space_lo, prm.space_hi)  # fmt: skip
     else:
         for w in range(n_w):
             moved[w] = 0.0
@@ -275,21 +272,6 @@ def _forces(prm, k, any_fresh, p, v, hist, ref, gaps, fresh, normal, e, es, fb, 
 
 
 @njit(**INNER)
-def _arrival_cap(prm, v, lead, length):
-    """arrival_hold: the leader's speed cap (m/s; inf: none). Once the leader's reference is
-    within ``leash`` of the guide path's end and the leader is slower than frame_speed_min,
-    HOLD_SHARE of it, approached by ``kernel_hard.constrain``'s governor: below that speed the
-    slot frame holds its direction (Eqs. 5-8 as the scorer and ``kernel_frame.along_velocity``
-    read them), and the leader's last metres, which may point anywhere, no longer swing it."""
-    if length - lead[0] > prm.leash:
-        return np.inf
-    sp2 = v[0, 0] * v[0, 0] + v[0, 1] * v[0, 1] + v[0, 2] * v[0, 2]
-    if not sp2 < prm.frame_speed_min * prm.frame_speed_min:
-        return np.inf
-    return HOLD_SHARE * prm.frame_speed_min
-
-
-@njit(**INNER)
 def _record(prm, k, length, p, v, an, ref, raw, moved, gaps, near, lead, rp, rv, ra, rt, rr, ri):
     """6. The record of step k and the checks: -1 - u for a non-finite acceleration of UAV
     u, else 1 (reached) + 2 (settled)."""
@@ -367,8 +349,7 @@ def steps(prm, ist, p, v, a, frame, lead, fold, hist, gap, normal, at, supplied,
         ist[ZONEQ] += flags & 1
         _forces(prm, k, flags >= 2, p, v, hist, ref, gaps, fresh, normal, e, es, fb, near, vel,
                 acc, qa, wa, an, arms.slot, paper)  # fmt: skip
-        cap = _arrival_cap(prm, v, lead, length) if prm.hold and prm.guide else np.inf
-        constrain(prm, p, v, a, gaps, normal, an, vn, cap)
+        constrain(prm, p, v, a, gaps, normal, an, vn)
         got = _record(prm, k, length, p, v, an, ref, raw, moved, gaps, near, lead, rp, rv, ra, rt,
                       rr, ri)  # fmt: skip
         if got < 0:

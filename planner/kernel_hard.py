@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from . import kmath
@@ -29,20 +28,12 @@ def _clip_acc(a, u, a_h, a_v):
 
 
 @njit(**INNER)
-def constrain(prm, p, v, a, gaps, normal, an, vn, lead_cap=np.inf):
+def constrain(prm, p, v, a, gaps, normal, an, vn):
     """5. The governor, the jerk bound and the hard constraints on the command an (U, 3), in
-    place; vn (U, 3) scratch. lead_cap m/s: the leader's speed cap of ``arrival_hold``
-    (``planner.kernel._arrival_cap``), approached like the governor's, before the jerk bound."""
+    place; vn (U, 3) scratch."""
     n_u, n_k = p.shape[0], gaps.shape[0]
     dt = prm.dt
     tau, vh_max, vv_max = prm.speed_tau, prm.v_h, prm.v_v
-    if lead_cap < np.inf:
-        sp = math.sqrt(v[0, 0] * v[0, 0] + v[0, 1] * v[0, 1] + v[0, 2] * v[0, 2])
-        if sp > 1e-9:
-            along = (an[0, 0] * v[0, 0] + an[0, 1] * v[0, 1] + an[0, 2] * v[0, 2]) / sp
-            excess = max(along - max((lead_cap - sp) / tau, 0.0), 0.0)
-            for j in range(3):
-                an[0, j] -= excess * v[0, j] / sp
     if prm.gov:
         for u in range(n_u):
             sh = math.sqrt(v[u, 0] * v[u, 0] + v[u, 1] * v[u, 1])

@@ -65,8 +65,8 @@ class StepParams(NamedTuple):
     cap: bool
     slot_eq: bool  # slot_equilibrium
     goal: bool  # goal_aware
-    hold: bool  # arrival_hold
     goal_radius: float  # m, goal_aware's radius
+    reloc_band: float  # m, a slot nearer an obstacle has its target moved (target_relocation)
     frozen: bool
     smooth: bool  # frame_smoothing
     target: np.ndarray  # (3,) m, the mission target T

@@ -72,7 +72,6 @@ class Mission:
                 reach=reach if prm.turn_slowdown else 0.0,
                 v_h=lim.v_horizontal,
                 v_v=lim.v_vertical,
-                glide=prm.glide_slope if rem.arrival_glide else None,
                 widest=rem.widest_passage,
             )
         )
@@ -111,7 +110,7 @@ class Mission:
             fold=rem.target_relocation and prm.fold_arms, ff=rem.feed_forward,
             gov=rem.speed_governor, jerk=rem.jerk_bound, cap=rem.repulsion_cap,
             slot_eq=rem.slot_equilibrium, goal=rem.goal_aware, goal_radius=prm.goal_radius,
-            hold=rem.arrival_hold,
+            reloc_band=prm.d_safe * (prm.relocation_share if rem.goal_aware else 1.0),
             frozen=rem.frozen_gain, smooth=rem.frame_smoothing, target=_vec(self.target),
             heading=_vec(self.heading), space_lo=_vec(self.space_lo),
             space_hi=_vec(self.space_hi), gains=self.gains.record(), hard=self.hard.record(),

@@ -6,12 +6,16 @@ distance: a leader that flies away from the target to go round a wall of zones i
 progress, and one that circles in a trap is not.
 
 The way is found on a grid of the box, CELLS cells along its longer horizontal side and
-Z_CELLS up (at least one cell a side): a cell is free when its centre lies above the terrain's
-surface and outside every zone (the hard obstacles: the scorer judges progress, not margins).
-Dijkstra on the 26-connected free cells, from the free cells next to the target (each at its
-straight distance from it), gives the field D; a point's distance to go is the least of
-D(c) + |p - c| over the free corners c of its cell, or its straight distance to the target
-where it has none (inside an obstacle, or where the grid is too coarse for a passage).
+Z_CELLS up (at least one cell a side): a node is free when it lies at least the clearance
+above the terrain's surface and outside every zone (the hard constraints: the scorer judges
+progress, not margins), each kept ``width`` from (the formation's cross radius, where a way
+that wide exists: the way the formation can fly in formation, which a planner may take even
+where the leader alone could go a shorter way).
+Dijkstra on the 26-connected free nodes, from the free nodes within NEAR cell diagonals of the
+target (each at its straight distance from it), gives the field D; a point's distance to go is
+the least of D(c) + |p - c| over the free corners c of its cell (within NEAR cell diagonals of
+the target, its straight distance if less), or its straight distance to the target where it has none (inside an
+obstacle, or where the grid is too coarse for a passage).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ __all__ = ["distance_to_go"]
 
 CELLS = 48  # along the box's longer horizontal side: a 2 km box in 42 m cells
 Z_CELLS = 12  # up the box
+NEAR = 2.0  # cell diagonals about the target within which the way is taken as straight
 # The 13 offsets of a 26-connected grid, each once (the other 13 are their negatives).
 _OFFSETS = [o for o in itertools.product((-1, 0, 1), repeat=3) if o > (0, 0, 0)]
 
@@ -39,19 +44,24 @@ def _axes(box) -> list[np.ndarray]:
     return [np.linspace(lo[i], hi[i], counts[i] + 1) for i in range(3)]
 
 
-def _free(world, pts: np.ndarray) -> np.ndarray:
-    free = np.asarray(world.height_above_surface(pts), float) >= 0.0
+def _near(axes) -> float:
+    """m, NEAR diagonals of a cell: the radius about the target taken as straight."""
+    return NEAR * float(np.linalg.norm([a[1] - a[0] if len(a) > 1 else 0.0 for a in axes]))
+
+
+def _free(world, pts: np.ndarray, clearance: float, width: float) -> np.ndarray:
+    free = np.asarray(world.height_above_surface(pts), float) >= clearance + width
     zd = np.asarray(world.zone_signed_distance(pts), float)
     if zd.size:
-        free &= zd.min(axis=0) >= 0.0
+        free &= zd.min(axis=0) >= width
     return free
 
 
-def _field(world, box, target: np.ndarray):
+def _field(world, box, target: np.ndarray, clearance: float, width: float):
     axes = _axes(box)
     shape = tuple(len(a) for a in axes)
     pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    free = _free(world, pts).reshape(shape)
+    free = _free(world, pts, clearance, width).reshape(shape)
     idx = np.arange(pts.shape[0]).reshape(shape)
     steps = [a[1] - a[0] if len(a) > 1 else 0.0 for a in axes]
     rows, cols, weights = [], [], []
@@ -63,10 +73,10 @@ def _field(world, box, target: np.ndarray):
         cols.append(idx[b][ok])
         length = float(np.linalg.norm(np.multiply(off, steps)))
         weights.append(np.full(int(ok.sum()), length))
-    # the source: the free corners of the target's cell, each at its straight distance
+    # the source: the free nodes within NEAR cell diagonals of the target, each at its
+    # straight distance (the grid does not resolve the last cells' obstacles)
     n = pts.shape[0]
-    near = _corners(axes, target[None])[0]
-    near = near[free.reshape(-1)[near]]
+    near = np.flatnonzero(free.reshape(-1) & (np.linalg.norm(pts - target, axis=1) <= _near(axes)))
     rows.append(np.full(len(near), n))
     cols.append(near)
     weights.append(np.maximum(np.linalg.norm(pts[near] - target, axis=1), 1e-9))
@@ -95,15 +105,23 @@ def _corners(axes, points: np.ndarray) -> np.ndarray:
     return np.stack(out, axis=1)
 
 
-def distance_to_go(world, box, target, points) -> np.ndarray:
+def distance_to_go(
+    world, box, target, points, clearance: float = 0.0, width: float = 0.0
+) -> np.ndarray:
     """(P,) m, the length of the shortest way from each of points (P, 3) to ``target`` (3,)
-    around the terrain and the zones of ``world`` inside ``box`` (the scenario's ``world``
-    box; the module's text)."""
+    around the terrain (``clearance`` above it) and the zones of ``world`` inside ``box`` (the
+    scenario's ``world`` box; the module's text), keeping ``width`` m from them (a formation's
+    cross radius: the way it can fly in formation) where such a way joins the first point to
+    the target, else with no width."""
     target = np.asarray(target, float)
     points = np.asarray(points, float).reshape(-1, 3)
-    axes, nodes, dist = _field(world, box, target)
+    axes, nodes, dist = _field(world, box, target, clearance, width)
     corners = _corners(axes, points)
+    if width > 0.0 and not np.isfinite(dist[corners[0]]).any():
+        return distance_to_go(world, box, target, points, clearance)
     via = dist[corners] + np.linalg.norm(nodes[corners] - points[:, None, :], axis=2)
     best = via.min(axis=1)
     straight = np.linalg.norm(points - target, axis=1)
+    # within NEAR cell diagonals of the target the way is straight, as the source's edges take it
+    best = np.where(straight <= _near(axes), np.minimum(best, straight), best)
     return np.where(np.isfinite(best), best, straight)

@@ -120,7 +120,10 @@ def _stall(scenario, world, plan, j_plan: Judgement) -> Stall | None:
     """The plan's first stall (``scoring.stall``), its tolerances the arrival and forming ones."""
     b = scenario.bounds
     lead = np.asarray(plan.p, float)[0]
-    to_go = distance_to_go(world, scenario.world, scenario.target.position, lead)
+    offsets = offsets_of(scenario)
+    cross = float(np.hypot(offsets[:, 1], offsets[:, 2]).max()) if len(offsets) else 0.0
+    to_go = distance_to_go(world, scenario.world, scenario.target.position, lead,
+                           scenario.terrain.clearance, cross)  # fmt: skip
     return find_stall(plan.t, lead, scenario.target.position, j_plan.distance, b.stall_time,
                       b.arrival_within, b.formed_within, to_go)  # fmt: skip
 

@@ -150,14 +150,13 @@ def test_a_start_in_a_zone_and_a_target_in_the_band_fail():
     s = copy.deepcopy(m.scenario)
     s["target"]["position"][2] = 30.0 + 40.0  # half the band (80 m) over the clearance
     second = feasibility(type(m)(m.kind, m.seed, s, m.tag, m.files))
-    assert not second.ok and "repulsion band" in second.failures[0].value
+    assert not second.ok and second.failures[0].name == "target_clear"  # the generator's own
 
 
-def test_near_target_is_at_the_bands_edge():
-    for seed in (0, 1, 2, 4):
-        m = generate("near_target", seed)
-        gap = m.tag["feasibility"]["near"]["value"]
-        assert 80.0 <= gap <= 1.25 * 80.0 + 0.2  # d_safe 80 m at the 20 m separation
+def test_near_target_is_about_the_bands_edge_and_inside_it():
+    gaps = [generate("near_target", seed).tag["feasibility"]["near"]["value"] for seed in range(12)]
+    assert all(0.5 * 80.0 - 0.2 <= g <= 1.25 * 80.0 + 0.2 for g in gaps)  # d_safe 80 m at 20 m
+    assert any(g < 80.0 for g in gaps)  # some inside the band (goal_aware reaches them)
 
 
 def test_the_corridor_search_meets_the_closed_form_of_a_gap():

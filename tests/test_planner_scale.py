@@ -96,8 +96,10 @@ def test_tiny_world_plans_reaches_and_holds_its_formation():
 def test_conflicting_small_world_is_refused_naming_the_key():
     with pytest.raises(ScenarioError, match=r"\[formation\] spacing: .*inside the separation"):
         tiny(formation__spacing=4.0)
+    low = {"position": [270.0, 150.0, 25.0]}  # 15 m above terrain + clearance
     with pytest.raises(ScenarioError, match=r"\[target\] position: .*repulsion band"):
-        tiny(target={"position": [270.0, 150.0, 25.0]})  # 15 m above terrain + clearance
+        tiny(target=low, planner__method="paper")  # the leader would stop short of it
+    assert tiny(target=low).target.position[2] == 25.0  # goal_aware's repulsion fades there
     # the same world in the paper's units (length_scale = 1): its target is inside the 80 m band
     with pytest.raises(ScenarioError, match=r"\[target\] position: .*d_safe = 80 m"):
-        tiny(planner__length_scale=1.0)
+        tiny(planner={"length_scale": 1.0, "method": "paper"})

@@ -19,7 +19,7 @@ from scoring.rigid import judge_plan, offsets_of
 from terrain.scenario_world import build_scenario_world
 
 # the remedies this file reproduces (tests/test_planner_methods.py flips the others)
-REPRODUCED = ("slot_equilibrium", "arrival_glide", "widest_passage", "goal_aware", "arrival_hold")
+REPRODUCED = ("slot_equilibrium", "widest_passage", "goal_aware")
 
 
 def _planned(kind: str, seed: int, **remedies):
@@ -48,17 +48,21 @@ def test_slot_equilibrium_removes_the_steady_bias():
     assert np.nanmax(j.distance[:, -1]) < 0.05  # at rest at the target: on the slots
 
 
-def test_arrival_glide_keeps_the_frame_level_at_the_target():
-    # the target 80 m under the guide margin: the path fell to it at the end, the frame pitched
-    # down as the leader slowed and the wingmen were 136 m off their slots
-    *_, f, bound = _planned("heading", 100, arrival_glide=False)
-    assert f.formation_error_max > 20 * bound
-    *_, plan, _, f, bound = _planned("heading", 100)
+@pytest.mark.parametrize("kind, seed", [("heading", 100), ("near_target", 7)])
+def test_guide_path_reaches_its_ends_without_hooking_back(kind, seed):
+    # the guide path entered the grid at the cell nearest the target, which lay above it
+    # (heading 100: a vertical last leg) or beyond it (near_target 7: past the target and back);
+    # the frame of Eqs. 5-8, along the leader's velocity, swung as the leader slowed through
+    # that last leg, 136 m and 90 m off the wingmen's slots. Dijkstra now joins the ends to
+    # every free cell in reach and leaves the grid where the whole way is shortest.
+    _, setup, plan, _, f, bound = _planned(kind, seed)
     assert f.formation_error_max <= bound
+    s = setup.scenario
     g = np.asarray(plan.guide)
-    d = np.diff(g, axis=0)
-    h, v = np.linalg.norm(d[:, :2], axis=1).sum(), np.abs(d[:, 2]).sum()
-    assert v <= 0.3 * h  # no vertical last leg: the whole descent at most a 0.3 slope on average
+    to_target = np.linalg.norm(g - np.asarray(s.target.position), axis=1)
+    assert np.all(np.diff(to_target[to_target < 300.0]) <= 1e-6)  # closing in, never away
+    d = np.diff(g[to_target < 300.0], axis=0)
+    assert np.abs(d[:, 2]).sum() <= 0.5 * np.linalg.norm(d[:, :2], axis=1).sum()  # no fall
 
 
 def test_widest_passage_centres_the_gate():
@@ -71,12 +75,13 @@ def test_widest_passage_centres_the_gate():
     assert zone_gap(setup.world, np.asarray(plan.p)[0]).min() > 0.35 * gap
 
 
-def test_arrival_hold_does_not_swing_the_frame():
-    # a 10-UAV wedge: the leader's last correction, above 1 m/s, swung the frame 60 deg
-    *_, f, _ = _planned("crowd", 0, arrival_hold=False)
-    assert f.formation_error_max > 100.0
-    *_, f, _ = _planned("crowd", 0)
-    assert f.formation_error_max < 10.0
+def test_goal_aware_keeps_the_wingman_on_its_slot_through_a_gate():
+    # a 1.3 x gate: the outer wingman's target moved out of a cylinder's way and back; the
+    # cylinder's repulsion held the wingman 14.6 m off it as its slot left the exclusion
+    *_, f, bound = _planned("gates", 2, goal_aware=False)
+    assert f.formation_error_max > 3 * bound
+    *_, f, bound = _planned("gates", 2)
+    assert f.formation_error_max <= bound
 
 
 def _near_ground(goal_aware: bool):
@@ -125,4 +130,4 @@ def test_geodesic_distance_goes_round_a_wall():
     corner = np.array([1560.0, 1000.0, 150.0])  # the wall's open end
     way = np.linalg.norm(p[0] - corner) + np.linalg.norm(corner - s.target.position)
     assert d[0] >= 0.99 * way and d[0] <= 1.1 * way  # round the wall, not through it
-    assert straight[1] <= d[1] <= 1.1 * straight[1]  # in the open: the straight distance
+    assert straight[1] - 1e-6 <= d[1] <= 1.1 * straight[1]  # in the open: the straight distance

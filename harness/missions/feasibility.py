@@ -9,8 +9,8 @@ of the loader first) and then checks, on the world it built, with the formation'
 - ``starts_clear``: the leader's start's gap (height above terrain + clearance, distance to
   every zone: ``planner.guide.constraint_gap``) at least r + s, every wingman's at least s;
 - ``starts_apart``: no two starts closer than s;
-- ``target_clear``: the target's gap at least the larger of the repulsion band (``[planner]
-  d_safe`` scaled) and r + s;
+- ``target_clear``: the target's gap at least r + s, and the repulsion band (``[planner]
+  d_safe`` scaled) where the planner is not ``goal_aware`` (the loader's own rule);
 - ``corridor``: a tube of radius r from the leader's start to the target, inside the box less
   r at its walls and the formation's height at its top and bottom (``corridor.corridor``);
 - ``arrival``: the slots about the target, the frame along the corridor's last leg, inside the
@@ -116,9 +116,10 @@ def _general(ctx: Context) -> list[Check]:
     pair = np.linalg.norm(starts[:, None] - starts[None], axis=-1)[np.triu_indices(len(starts), 1)]
     least = float(pair.min()) if pair.size else math.inf
     out.append(check("starts_apart", bool(least >= sep), least, f">= s = {sep:g} m"))
-    need = max(ctx.band, r + sep)
+    # inside the band only where the planner's goal_aware remedy reaches it (the loader's rule)
+    need = r + sep if s.planner.active.goal_aware else max(ctx.band, r + sep)
     gap = float(_gap(ctx, target)[0])
-    out.append(check("target_clear", bool(gap >= need), gap, f">= {need:.4g} m (band, r + s)"))
+    out.append(check("target_clear", bool(gap >= need), gap, f">= {need:.4g} m (r + s; band)"))
     c = ctx.corridor
     value = f"radius {r:.4g} m, length {c.length:.6g} m, least gap {c.least_gap:.4g} m, cell {c.cell:.3g} m"
     out.append(

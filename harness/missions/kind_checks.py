@@ -38,6 +38,7 @@ ONLY_WAY_FACTOR = 1.1  # the width of the disc that must find no way: this x the
 CONTROL_FACTOR = 0.9  # ... and of the one that must find a way (the gate, not the box, decides)
 NO_FLOOR = 1e9  # m, a clearance below every terrain: the zones alone bound the plane's search
 NEAR_SHARE = 1.25  # near_target: the target's gap at most this x the repulsion band
+NEAR_LOW = 0.5  # near_target: and at least this x it (inside it: goal_aware reaches it)
 CLIMB_MIN = 100.0  # m, climb: the least height between the leader's start and the target
 SCALE_BOX = (300.0, 30000.0)  # m, the box's longer side
 SCALE_SEPARATION = (5.0, 150.0)  # m
@@ -189,8 +190,9 @@ def _near_target(ctx: Context) -> list:
     gap = float(constraint_gap(ctx.world, np.array([ctx.scenario.target.position]),
                                ctx.world.clearance)[0])  # fmt: skip
     top = NEAR_SHARE * ctx.band + TOLERANCE
-    return [check("near", ctx.band <= gap <= top, gap,
-                  f"the target's gap within {ctx.band:.4g}-{top:.4g} m (the band's edge)")]  # fmt: skip
+    low = NEAR_LOW * ctx.band - TOLERANCE
+    return [check("near", low <= gap <= top, gap,
+                  f"the target's gap within {low:.4g}-{top:.4g} m (about the band's edge)")]  # fmt: skip
 
 
 def _climb(ctx: Context) -> list:

@@ -181,15 +181,16 @@ def build_ceiling(rng, name: str, seed: int) -> Draft:
 
 
 NEAR = ("radar", "weather", "terrain")
+NEAR_LOW = 0.55  # bands: the nearest the target lies to its obstacle (kind_checks allows 0.5)
 NEAR_TOP = 1.2  # bands: the farthest the target lies from its obstacle (kind_checks allows 1.25)
 SPACING_MIN = 45.0  # m, over the scorer's UAV exclusion radius (twice the separation)
 
 
 def build_near_target(rng, name: str, seed: int) -> Draft:
-    """The target at a drawn 1.02-1.2 x the repulsion band from a radar dome, a weather
-    cylinder or a hill's surface (the loader refuses it inside the band: at its edge the
-    formation about the target reaches into it), and at least the formation's cross radius +
-    the separation from it; the formation small enough for that."""
+    """The target at a drawn 0.5-1.2 x the repulsion band from a radar dome, a weather
+    cylinder or a hill's surface (inside the band the ``goal_aware`` remedy reaches it; at its
+    edge the formation about the target reaches into it), and at least the formation's cross
+    radius + the separation from it; the formation small enough for that."""
     w = int(rng.integers(2, 4))
     band = band_of(SEPARATION)
     angle = rng.uniform(90.0, 120.0)
@@ -202,7 +203,7 @@ def build_near_target(rng, name: str, seed: int) -> Draft:
     spacing = q(rng.uniform(SPACING_MIN, min(70.0, most)))
     formation = {"shape": "herringbone", "spacing": spacing, "angle_deg": q(angle)}
     extent = extent_of(formation, w)
-    lowest = max(1.02, (extent.cross_radius + SEPARATION + 1.0) / band)
+    lowest = max(NEAR_LOW, (extent.cross_radius + SEPARATION + 1.0) / band)
     obstacle, f = NEAR[int(rng.integers(0, 3))], rng.uniform(lowest, NEAR_TOP)
     x = [0.0, q(rng.uniform(900.0, 1600.0), 10.0)]
     y = [0.0, q(x[1] * rng.uniform(0.6, 1.0), 10.0)]

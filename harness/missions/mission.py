@@ -38,7 +38,7 @@ __all__ = [
     "parse_spec",
 ]
 
-GENERATOR = 1  # the generator's version: a change of what it draws for a seed is a new version
+GENERATOR = 2  # the generator's version: a change of what it draws for a seed is a new version
 # Each kind's index seeds its draws: fixed forever (a new kind takes the next number).
 KIND_INDEX = {
     "open": 0, "peaks": 1, "dem": 2, "gates": 3, "ceiling": 4, "climb": 5, "corners": 6,
