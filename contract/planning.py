@@ -238,9 +238,10 @@ class PlannerParams:
     horizon: float = field(default=10.0, metadata={"range": DURATION})
     # per-axis bound of the additional control force (Eq. 24)
     u_max: float = field(default=2.5, metadata={"range": ACCEL})
-    # the receding horizon of the paper's state-dependent gain (no frozen_gain): long enough
-    # that its first gain no longer changes (doubling it moves the gain by < 0.2 % for every
-    # G; tests/test_gain_schedule.py), with P(n)^-1 = 0 at its end (planner.gain_schedule)
+    # the receding horizon of the paper's state-dependent gain (no frozen_gain), with
+    # P(n)^-1 = 0 at its end (planner.gain_schedule): it sets the position gain where the field
+    # is weak, about 0.44 s^-1 / horizon (doubling it halves that gain; the velocity gain moves
+    # by < 0.2 %; tests/test_gain_schedule.py)
     paper_horizon: float = field(default=800.0, metadata={"range": DURATION})
 
     # Smoothness of the command (planner.dynamics) and of the references' feed-forward

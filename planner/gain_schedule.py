@@ -23,11 +23,14 @@ compositions of 2 x 2 matrices a UAV and axis. The compiled planner evaluates it
 (``planner.kernel_paper``: ``first_gain``, ``scheduled_force``); ``paper_lq_gain`` here is the
 plain recursion of ``planner.riccati`` the tests compare it with.
 
-The horizon is long enough that its first gain no longer changes: doubling the default 800 s
-moves K(0) by less than 0.2 % of its norm for every G from the strongest attraction to beyond
-the repulsion's peak, G = 0 included (tests/test_gain_schedule.py). Its limit is the
-infinite-horizon gain, which (Eq. 3 weighs only the path's steps and the control) mostly damps
-the motion: the paper's method then flies on its potential field.
+What the horizon sets (tests/test_gain_schedule.py, docs/method.md): doubling the default 800 s
+moves the velocity gain K_w by less than 0.2 % for every G from the strongest attraction to
+beyond the repulsion's peak, but wherever the field is weak (|G| up to 1e-4 1/s^2: the conic
+attraction far from T, free flight) the position gain K_e is the hard terminal condition's
+pull, about 0.44 s^-1 / horizon: doubling the horizon halves it (a change of 41-154 %). Within
+the quadratic attraction and the repulsion (G beyond 8e-3 1/s^2, or the attraction's -4e-3)
+K_e does not change. The infinite-horizon limit (Eq. 3 weighs only the path's steps and the
+control) mostly damps the motion: the paper's method then flies on its potential field.
 """
 
 from __future__ import annotations

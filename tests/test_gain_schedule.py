@@ -57,15 +57,30 @@ def test_hard_terminal_condition_brings_the_model_to_rest_at_the_target():
     assert np.abs(x).max() < 1e-9
 
 
-def test_default_horizon_is_long_enough_that_the_first_gain_no_longer_changes():
+def test_the_horizon_sets_the_position_gain_where_the_field_is_weak():
+    """K(0) = [K_e, K_w] apart: doubling the 800 s horizon leaves the velocity gain K_w within
+    0.2 % for every G, and K_e where the field is strong (the quadratic attraction, the
+    repulsion), but where it is weak the terminal condition's pull K_e ~ 0.44 s^-1 / horizon
+    halves. (A norm of K(0) is K_w's: it hid this.)"""
     n = round(PRM.paper_horizon / PRM.dt)
     k1 = np.sum(first_gain(G_RANGE, n, PRM.dt, PRM.kz, PRM.alpha, PRM.beta), axis=0)
     k2 = np.sum(first_gain(G_RANGE, 2 * n, PRM.dt, PRM.kz, PRM.alpha, PRM.beta), axis=0)
-    change = np.linalg.norm(k2 - k1, axis=1) / np.linalg.norm(k2, axis=1)
-    assert change.max() < 2e-3, change
-    # ... while a tenth of it is not (the horizon is not longer than it needs to be by far)
-    k_short = np.sum(first_gain(G_RANGE, n // 10, PRM.dt, PRM.kz, PRM.alpha, PRM.beta), axis=0)
-    assert (np.linalg.norm(k_short - k1, axis=1) / np.linalg.norm(k1, axis=1)).max() > 5e-3
+    w_change = np.abs(k2[:, 1] - k1[:, 1]) / np.abs(k1[:, 1])
+    assert w_change.max() < 2e-3, w_change
+    e_change = np.abs(k2[:, 0] - k1[:, 0]) / np.abs(k1[:, 0])
+    weak = np.abs(G_RANGE) <= 1e-3  # the conic attraction far out and free flight
+    strong = ~weak
+    assert e_change[strong].max() < 1e-4, e_change  # 0.005 % at the quadratic attraction
+    assert e_change[weak & (G_RANGE != -1e-3)].min() > 0.4  # 41-56 %
+    assert e_change[G_RANGE == -1e-3][0] > 1.0  # 154 %: K_e changes sign
+    # at G = 0, K_e x horizon is one constant: the gain is the horizon's, not the field's
+    free = int(np.flatnonzero(G_RANGE == 0.0)[0])
+    products = []
+    for h in (400.0, 800.0, 1600.0, 3200.0):
+        m = round(h / PRM.dt)
+        k = np.sum(first_gain(G_RANGE[free : free + 1], m, PRM.dt, PRM.kz, PRM.alpha, PRM.beta), 0)
+        products.append(k[0, 0] * h)
+    np.testing.assert_allclose(products, 0.441, rtol=0.01)
 
 
 def _magnitude(gap, k, l, d_safe):

@@ -50,9 +50,11 @@ def _cylinders(axis, a, us, radius, z) -> list[dict]:
 def _layout(rng, extent, walls: int, radius: float, across_min: float, clear: float = 0.0):
     """(along length, across length, wall positions along, start along, target along): the
     walls evenly from the start's end to the target's, each side of a wall at least ``clear``
-    (and the formation's reach + the separation) free."""
+    (and the formation's reach + the separation) free, plus the repulsion band (the scorer's
+    obstacle exclusion radius at the default separation): room for the formation to fly most
+    of the way unexcused (``[bounds] formation_excused_share``)."""
     inset = extent.reach + SEPARATION + 1.0
-    free = max(clear, extent.reach + SEPARATION)
+    free = max(clear, extent.reach + SEPARATION) + band_of(SEPARATION)
     room = free + radius + 30.0  # an end to a wall's centre line
     between = 2.0 * (free + radius) + SEPARATION + rng.uniform(20.0, 300.0)
     along = 2.0 * (inset + room) + (walls - 1) * between + rng.uniform(0.0, 300.0)
