@@ -47,7 +47,7 @@ TURN_RATE = Range(
     "rad/s", "racing quadrotors turn at up to about 35 rad/s (2000 deg/s)", gt=0.0, le=100.0
 )
 TURN_ACCEL = Range("rad/s^2", "100 rad/s reached within 10 ms", gt=0.0, le=1.0e4)
-BAND_SHARE = Range("fraction", "a share of the repulsion band", gt=0.0, le=1.0)
+BAND_SHARE = Range("fraction", "a share of a length or a thrust", gt=0.0, le=1.0)
 FOLD_ANGLE = Range("deg", "a fold at most a right angle either way", ge=-90.0, lt=90.0)
 
 
@@ -114,9 +114,14 @@ class Remedies:
       the field of Sec. 3.3 out to separation + ``d_safe_uav``, which pushes wingmen whose slots
       lie inside that range off their slots for the whole mission (a steady bias).
     - ``widest_passage``: where the guide margin leaves no path, the guide path keeps the
-      largest margin that has one (bisected: through the middle of a gate), instead of the
+      largest margin that has one no more than 5 % longer (bisected: through the middle of a
+      gate, not round a ridge's farther saddle), instead of the
       first halving of it that has one (a path along one side of the gate, the slots of that
       side in the cylinders).
+    - ``descent_cap``: the plan's downward acceleration is at most g (1 - ``descent_margin``),
+      besides ``[limits] a_vertical``, instead of ``a_vertical`` alone: the paper's 10 m/s^2 is
+      more than g, more than a quadrotor can give downward (its rotors would stop: a wingman
+      flipped at 486 s under a ceiling when its rotors fell to 1-40 rad/s).
     - ``goal_aware``: the obstacles' repulsion on a UAV fades as (|p - r| / ``goal_radius``)^2
       within ``goal_radius`` of its own reference r (Ge and Cui 2000, the goals non-reachable
       with obstacles nearby problem), instead of acting in full there: a target inside the
@@ -143,6 +148,7 @@ class Remedies:
     slot_equilibrium: bool = True
     goal_aware: bool = True
     widest_passage: bool = True
+    descent_cap: bool = True
     frozen_gain: bool = True
     frame_smoothing: bool = False
 
@@ -196,6 +202,9 @@ class PlannerParams:
 
     # strength of the obstacles' repulsion (k_phi)
     k_rep: float = field(default=264.0, metadata={"range": FIELD_K})
+    # descent_cap: the share of the hover thrust a descent keeps (its rotors turning, its
+    # attitude held): the downward acceleration is at most g (1 - this)
+    descent_margin: float = field(default=0.3, metadata={"range": BAND_SHARE})
     # goal_aware: the obstacles' repulsion on a UAV fades within this distance of its reference
     goal_radius: float = field(default=20.0, metadata={"range": LENGTH})
     # goal_aware: a wingman's target is moved out of an obstacle's way (target_relocation) only

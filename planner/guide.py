@@ -45,6 +45,10 @@ CHECK_STEP_SHARE = 0.5
 # gaps at a segment's ends that the shortened path keeps (a line of sight that would pull a
 # path centred in a gate toward one of its sides is not taken)
 WIDEST_STEPS = 6
+# widest_passage: a wider margin is taken only while its grid path is at most this much longer
+# than the first one found (a wider margin round another way, a ridge's farther saddle, is a
+# detour, not the middle of the same passage)
+WIDEST_DETOUR = 1.05
 # widest_passage: the weight of the zones' proximity in the grid path's cost (1: an edge at a
 # zone's surface costs twice its length)
 CENTRE_WEIGHT = 1.0
@@ -298,12 +302,18 @@ def build_guide(
             m = 0.0 if m < MARGIN_FLOOR else m / 2.0
     if widest and m < margin:  # the widest_passage remedy: bisect between m and 2 m
         lo, hi = m, min(2.0 * m, margin) if m > 0.0 else MARGIN_FLOOR
+        longest = WIDEST_DETOUR * _length(poly)
         for _ in range(WIDEST_STEPS):
             mid = 0.5 * (lo + hi)
             try:
-                poly, lo = path(mid), mid
+                wider = path(mid)
             except NoPathError:
                 hi = mid
+                continue
+            if _length(wider) > longest:  # wider, but round another way: not taken
+                hi = mid
+            else:
+                poly, lo = wider, mid
         m = lo
     check = CHECK_SHARE * m
     step = CHECK_STEP_SHARE * min(h_xy, h_z)
@@ -312,6 +322,10 @@ def build_guide(
     if reach > 0.0:
         dense = smooth_path(dense)
     return _with_speed_cap(dense, cruise_h, cruise_v, accel, reach, v_h, v_v)
+
+
+def _length(poly: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(poly, axis=0), axis=1).sum())
 
 
 def _with_speed_cap(

@@ -85,7 +85,7 @@ SOURCES = (
     "terrain/heightfield.py",
     "terrain/zones.py",
 )
-SOURCES_DIGEST = "9dfa2407346d402b"
+SOURCES_DIGEST = "6e8616225b02a4e5"
 
 
 @njit(**INNER)

@@ -17,14 +17,14 @@ SAFETY_BAND = 10.0  # m: positions whose predicted gap exceeds floor + this are 
 
 
 @njit(**INNER)
-def _clip_acc(a, u, a_h, a_v):
-    """Row u of a within the horizontal (a_h) and vertical (a_v) acceleration limits, in place
-    (the horizontal part scaled, the vertical one clipped)."""
+def _clip_acc(a, u, a_h, a_v, a_down):
+    """Row u of a within the horizontal (a_h) and vertical (a_v up, a_down down) acceleration
+    limits, in place (the horizontal part scaled, the vertical one clipped)."""
     h = math.sqrt(a[u, 0] * a[u, 0] + a[u, 1] * a[u, 1])
     s = min(1.0, a_h * (1.0 - 1e-12) / max(h, 1e-12))
     a[u, 0] *= s
     a[u, 1] *= s
-    a[u, 2] = min(max(a[u, 2], -a_v), a_v)
+    a[u, 2] = min(max(a[u, 2], -a_down), a_v)
 
 
 @njit(**INNER)
@@ -49,12 +49,12 @@ def constrain(prm, p, v, a, gaps, normal, an, vn):
         for u in range(n_u):
             for j in range(3):
                 an[u, j] = a[u, j] + min(max(an[u, j] - a[u, j], -jd), jd)
-    brake = 0.5 * min(prm.a_h, prm.a_v)
+    brake = 0.5 * min(prm.a_h, prm.a_v, prm.a_down)
     v_top = math.hypot(vh_max, vv_max)
     slack = v_top * v_top / (2.0 * brake) + 2.0 * v_top * dt
     box = False
     for u in range(n_u):
-        _clip_acc(an, u, prm.a_h, prm.a_v)
+        _clip_acc(an, u, prm.a_h, prm.a_v, prm.a_down)
         for j in range(3):
             vn[u, j] = v[u, j] + dt * an[u, j]
             box = box or p[u, j] - prm.hard.lo[j] < slack or prm.hard.hi[j] - p[u, j] < slack
@@ -78,7 +78,7 @@ def constrain(prm, p, v, a, gaps, normal, an, vn):
         s = min(s, vv_max * (1.0 - 1e-12) / max(abs(vn[u, 2]), 1e-12))
         for j in range(3):
             an[u, j] = (vn[u, j] * s - v[u, j]) / dt
-        _clip_acc(an, u, prm.a_h, prm.a_v)
+        _clip_acc(an, u, prm.a_h, prm.a_v, prm.a_down)
 
 
 @njit(**INNER)

@@ -45,6 +45,7 @@ class StepParams(NamedTuple):
     v_v: float
     a_h: float  # m/s^2
     a_v: float
+    a_down: float  # m/s^2, the largest downward acceleration (descent_cap: under g)
     speed_tau: float  # s, the speed governor
     jerk_max: float  # m/s^3, the jerk bound
     ff_tau: float  # s, the feed-forward's low pass

@@ -101,7 +101,8 @@ class Mission:
             d_safe_uav=prm.d_safe_uav, separation=lim.separation, d_att=prm.d_att,
             k_att=prm.k_att, u_max=prm.u_max, kz=prm.kz, alpha=prm.alpha, beta=prm.beta,
             paper_steps=self.paper_steps, v_h=lim.v_horizontal, v_v=lim.v_vertical,
-            a_h=lim.a_horizontal, a_v=lim.a_vertical, speed_tau=prm.speed_tau,
+            a_h=lim.a_horizontal, a_v=lim.a_vertical,
+            a_down=descent_limit(lim, prm, rem), speed_tau=prm.speed_tau,
             jerk_max=prm.jerk_max, ff_tau=prm.ff_tau, arrive_tol=prm.arrive_tol,
             settle_speed=prm.settle_speed, wait_lag=prm.wait_lag, leash=prm.leash,
             ref_accel=prm.ref_accel, frame_speed_min=prm.frame_speed_min,
@@ -116,6 +117,18 @@ class Mission:
             space_hi=_vec(self.space_hi), gains=self.gains.record(), hard=self.hard.record(),
             frame=self.frame.record(),
         )  # fmt: skip
+
+
+G = 9.81  # m/s^2
+
+
+def descent_limit(lim: Limits, prm: PlannerParams, rem: Remedies) -> float:
+    """m/s^2, the largest downward acceleration the plan commands: ``[limits] a_vertical``, and
+    with ``descent_cap`` at most g (1 - ``descent_margin``): a quadrotor falls at most at g with
+    its rotors stopped, and keeps that share of its hover thrust to hold its attitude."""
+    if not rem.descent_cap:
+        return float(lim.a_vertical)
+    return float(min(lim.a_vertical, G * (1.0 - prm.descent_margin)))
 
 
 def _vec(x) -> np.ndarray:

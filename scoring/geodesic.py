@@ -8,9 +8,10 @@ progress, and one that circles in a trap is not.
 The way is found on a grid of the box, CELLS cells along its longer horizontal side and
 Z_CELLS up (at least one cell a side): a node is free when it lies at least the clearance
 above the terrain's surface and outside every zone (the hard constraints: the scorer judges
-progress, not margins), each kept ``width`` from (the formation's cross radius, where a way
-that wide exists: the way the formation can fly in formation, which a planner may take even
-where the leader alone could go a shorter way).
+progress, not margins), the zones kept ``width`` from (the formation's cross radius, where a
+way that wide exists: the way the formation can fly in formation between zones, which a planner
+may take even where the leader alone could go a shorter way; the terrain, under a formation
+that spreads across rather than up, only the clearance).
 Dijkstra on the 26-connected free nodes, from the free nodes within NEAR cell diagonals of the
 target (each at its straight distance from it), gives the field D; a point's distance to go is
 the least of D(c) + |p - c| over the free corners c of its cell (within NEAR cell diagonals of
@@ -50,7 +51,7 @@ def _near(axes) -> float:
 
 
 def _free(world, pts: np.ndarray, clearance: float, width: float) -> np.ndarray:
-    free = np.asarray(world.height_above_surface(pts), float) >= clearance + width
+    free = np.asarray(world.height_above_surface(pts), float) >= clearance
     zd = np.asarray(world.zone_signed_distance(pts), float)
     if zd.size:
         free &= zd.min(axis=0) >= width
@@ -110,9 +111,9 @@ def distance_to_go(
 ) -> np.ndarray:
     """(P,) m, the length of the shortest way from each of points (P, 3) to ``target`` (3,)
     around the terrain (``clearance`` above it) and the zones of ``world`` inside ``box`` (the
-    scenario's ``world`` box; the module's text), keeping ``width`` m from them (a formation's
-    cross radius: the way it can fly in formation) where such a way joins the first point to
-    the target, else with no width."""
+    scenario's ``world`` box; the module's text), keeping ``width`` m from the zones (a
+    formation's cross radius: the way it can fly in formation) where such a way joins the first
+    point to the target, else with no width."""
     target = np.asarray(target, float)
     points = np.asarray(points, float).reshape(-1, 3)
     axes, nodes, dist = _field(world, box, target, clearance, width)

@@ -137,6 +137,23 @@ def test_constrained_acceleration_bounds_the_jerk_and_governs_the_speed(base):
         assert abs(vn[0, 2]) <= lim.v_vertical + 1e-9
 
 
+def test_descent_cap_keeps_the_downward_command_under_g(base):
+    """The box's top braking a UAV that climbs at 5 m/s 0.5 m under it asks a downward
+    acceleration the paper's a_vertical (10 m/s^2, more than g) allows and no quadrotor gives:
+    descent_cap holds it to g (1 - descent_margin), a_vertical stays the upward limit."""
+    from contract.planning import PlannerParams
+
+    p, v = np.array([[0.0, 0.0, 99.5]]), np.array([[0.0, 0.0, 5.0]])
+    cap = 9.81 * (1.0 - PlannerParams().descent_margin)
+    assert base.a_down == pytest.approx(cap) and base.a_v == 10.0
+    free = _with(base, hi=100.0, gov=False, jerk=False, a_down=base.a_v)
+    assert _constrain(free, p, v, np.zeros((1, 3)), [[0.0, 0.0, 0.0]])[0, 2] < -cap - 1.0
+    held = _with(base, hi=100.0, gov=False, jerk=False)
+    assert _constrain(held, p, v, np.zeros((1, 3)), [[0.0, 0.0, 0.0]])[0, 2] >= -cap - 1e-9
+    up = _constrain(held, p, -v, np.zeros((1, 3)), [[0.0, 0.0, 50.0]])[0, 2]
+    assert up == pytest.approx(base.a_v)  # upward: a_vertical, as printed
+
+
 def test_integrate_is_eq1_in_free_space_and_keeps_the_box(base):
     prm = _with(base, lo=0.0, hi=1000.0)
     dt = prm.dt
