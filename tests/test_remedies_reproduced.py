@@ -131,3 +131,102 @@ def test_geodesic_distance_goes_round_a_wall():
     way = np.linalg.norm(p[0] - corner) + np.linalg.norm(corner - s.target.position)
     assert d[0] >= 0.99 * way and d[0] <= 1.1 * way  # round the wall, not through it
     assert straight[1] - 1e-6 <= d[1] <= 1.1 * straight[1]  # in the open: the straight distance
+
+
+def _judged(data: dict):
+    """The planned formation of a scenario given as a dict, scored by the scorer's own code:
+    (its formation score, its bound, its stall or None, the leader's arrival error)."""
+    from scoring.metrics import _stall
+
+    s = scenario_from_dict(data)
+    setup = load_setup(s, airframe=False)
+    plan = pipeline.plan(setup)
+    j = judge_plan(s, setup.world, plan)
+    bound = limit_of(s, "formation_error_max")
+    f, _ = formation_scores(
+        j, list(plan.names)[1:], bound, shape_max(j, np.asarray(plan.p), offsets_of(s))
+    )
+    arrival = float(np.linalg.norm(plan.p[0, -1] - np.asarray(s.target.position)))
+    return f, bound, _stall(s, setup.world, plan, j), arrival
+
+
+def _gate(gap: float) -> dict:
+    """A wall of 60 m cylinders across x = 1000 m sealed but for one gate of ``gap`` between
+    surfaces, and a 3-UAV herringbone 104 m wide (60 m spacing, 120 deg)."""
+    r, ys = 60.0, []
+    for k in range(12):
+        ys += [1000.0 - gap / 2 - r - 1.4 * r * k, 1000.0 + gap / 2 + r + 1.4 * r * k]
+    zones = [
+        {"kind": "weather", "center": [1000.0, y], "radius": r, "z": [-10.0, 400.0]}
+        for y in sorted(ys)
+        if -200.0 < y < 2200.0
+    ]
+    return {
+        "name": "gate",
+        "world": {"x": [0.0, 2000.0], "y": [0.0, 2000.0], "z": [0.0, 250.0]},
+        "uav": [
+            {"name": "lead", "start": [200.0, 1000.0, 150.0]},
+            {"name": "w1", "start": [150.0, 950.0, 150.0]},
+            {"name": "w2", "start": [150.0, 1050.0, 150.0]},
+        ],
+        "target": {"position": [1800.0, 1000.0, 150.0]},
+        "formation": {"spacing": 60.0, "angle_deg": 120.0},
+        "zones": zones,
+        "bounds": {"formation_error_max": 2.4},  # 4 % of the spacing
+        "planner": {"t_max": 1500.0},
+    }
+
+
+@pytest.mark.parametrize("gap", [170.0, 190.0])
+def test_a_gate_under_twice_the_formations_width_is_passed_in_formation(gap):
+    # the issue's deadlock: a 104 m formation held at a 170-190 m gate until t_max, the leader in
+    # both cylinders' bands; today it passes (0.26 m), and without goal_aware it breaks (5.5-7 m)
+    f, bound, stall, arrival = _judged(_gate(gap))
+    assert stall is None and arrival <= 1.0
+    assert not f.never_formed and f.formation_error_max <= bound
+    off = _gate(gap)
+    off["planner"]["remedies"] = {"goal_aware": False}
+    f, bound, *_ = _judged(off)
+    assert f.formation_error_max > 2 * bound
+
+
+def _transit(k: float) -> dict:
+    """The issue's 20 km transit (k = 1): 500 m spacing, 100 m separation, one storm cell
+    beside the route; k scales every length (k = 0.1: the 2 km mission)."""
+    length = 20000.0 * k
+    y0, z0, step = 0.2 * length, 1500.0 * k, 500.0 * k
+    wing = [
+        [
+            0.05 * length - 0.5 * step * (i // 2 + 1),
+            y0 + (1 if i % 2 else -1) * 0.87 * step * (i // 2 + 1),
+            z0,
+        ]
+        for i in range(4)
+    ]
+    return {
+        "name": "transit",
+        "world": {"x": [0.0, length], "y": [0.0, 0.4 * length], "z": [0.0, 3000.0 * k]},
+        "uav": [{"name": "lead", "start": [0.05 * length, y0, z0]}]
+        + [{"name": f"w{i + 1}", "start": p} for i, p in enumerate(wing)],
+        "target": {"position": [0.95 * length, y0, z0]},
+        "formation": {"spacing": step},
+        "limits": {"separation": 100.0 * k, "v_horizontal": 20.0, "v_vertical": 8.0},
+        "zones": [
+            {
+                "kind": "weather",
+                "center": [0.5 * length, y0 + 0.04 * length],
+                "radius": 0.03 * length,
+                "z": [-10.0, 4000.0 * k],
+            }
+        ],
+        "terrain": {"kind": "flat", "clearance": 150.0 * k},
+        "bounds": {"formation_error_max": min(8.0, 0.04 * step)},
+    }
+
+
+def test_a_20_km_transit_holds_its_formation_as_its_2_km_copy_does():
+    big, bound_big, stall_big, _ = _judged(_transit(1.0))
+    small, bound_small, stall_small, _ = _judged(_transit(0.1))
+    assert stall_big is None and stall_small is None
+    assert big.formation_error_max <= bound_big  # 0.68 m of 8 m
+    assert small.formation_error_max <= bound_small  # 1.22 m of 2 m
