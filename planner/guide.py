@@ -24,9 +24,14 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
+from .guide_grid import (
+    NoPathError,
+    constraint_gap,
+    grid_path,
+    segments_clear,
+    zone_gap,
+)
 from .path_shape import SAMPLE, smooth_path, turn_cap
 
 # Numerical choices of the path's construction (the tunings are [planner] grid_xy, grid_z,
@@ -49,40 +54,10 @@ WIDEST_STEPS = 6
 # than the first one found (a wider margin round another way, a ridge's farther saddle, is a
 # detour, not the middle of the same passage)
 WIDEST_DETOUR = 1.05
-# widest_passage: the weight of the zones' proximity in the grid path's cost (1: an edge at a
-# zone's surface costs twice its length)
-CENTRE_WEIGHT = 1.0
 WIDEST_SHARE = 0.75
 ARC_TRIES = 8  # a corner's arc radius is halved at most this often to fit (300 m -> 2.3 m)
 STRAIGHT = 1e-3  # rad: a corner turning less is left as it is (an arc would be too flat)
 MARGIN_FLOOR = 1.0  # m: the grid margin, halved while no path exists, drops to 0 below this
-# The free cells nearest to the start (target) tried as its entry into the grid: the block of
-# 26 neighbours and a few more, enough to find one in line of sight; the segment to it is
-# checked every ENTRY_STEP m.
-ENTRY_CANDIDATES = 32
-ENTRY_STEP = 5.0
-# The entry cell lies within this many cell diagonals of its point, or the margin is too wide
-ENTRY_REACH = 3.0
-
-
-class NoPathError(RuntimeError):
-    """No collision-free path from start to target on the grid."""
-
-
-def constraint_gap(world, points: np.ndarray, clearance: float) -> np.ndarray:
-    """(P,) m, the least gap of points (P, 3) to the obstacles: each zone's signed distance and
-    the height above terrain + clearance. Negative where a constraint is violated."""
-    gap = world.height_above_surface(points) - clearance
-    zd = np.asarray(world.zone_signed_distance(points))
-    if zd.size:
-        gap = np.minimum(gap, zd.min(axis=0))
-    return gap
-
-
-def zone_gap(world, points: np.ndarray) -> np.ndarray:
-    """(P,) m, the least signed distance of points (P, 3) to the zones (inf: none)."""
-    zd = np.asarray(world.zone_signed_distance(points))
-    return zd.min(axis=0) if zd.size else np.full(len(points), np.inf)
 
 
 class GuideRecord(NamedTuple):
@@ -137,59 +112,6 @@ class GuidePath:
         arrays = (self.s, coef, self.cap, self.tangent, self.points)
         records = (np.ascontiguousarray(x, dtype=float) for x in arrays)
         return GuideRecord(*records, spline is not None)
-
-
-def grid_path(
-    world, box, clearance, start, target, *, h_xy, h_z, margin, centre=None
-) -> np.ndarray:
-    """Dijkstra on the 26-connected grid of cells whose gap is at least ``margin``. With
-    ``centre`` (m, the
-    ``widest_passage`` remedy) an edge costs its length times 1 + CENTRE_WEIGHT x the mean
-    over its two cells of max(0, 1 - zone gap / centre): the path keeps to the middle of a gate
-    between zones narrower than 2 x ``centre``.
-
-    Returns the polyline (M, 3): start, the cell centres, target. Raises NoPathError.
-    """
-    lo, hi = np.array(box.lo, float), np.array(box.hi, float)
-    axes = [_cell_centres(lo[i], hi[i], h) for i, h in enumerate((h_xy, h_xy, h_z))]
-    shape = tuple(len(a) for a in axes)
-    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    free = constraint_gap(world, pts, clearance) >= margin
-    idx = np.full(pts.shape[0], -1, dtype=np.int64)
-    idx[free] = np.arange(int(free.sum()))
-    idx = idx.reshape(shape)
-    fpts = pts[free]
-    if fpts.shape[0] == 0:
-        raise NoPathError(f"no free cell at a margin of {margin:g} m")
-    rows, cols, weights = [], [], []
-    for off in _HALF_OFFSETS:
-        a = idx[_shifted_slices(off, shape, +1)]
-        b = idx[_shifted_slices(off, shape, -1)]
-        ok = (a >= 0) & (b >= 0)
-        rows.append(a[ok])
-        cols.append(b[ok])
-        weights.append(np.full(int(ok.sum()), float(np.linalg.norm(off * [h_xy, h_xy, h_z]))))
-    rows, cols, weights = [np.concatenate(rows)], [np.concatenate(cols)], np.concatenate(weights)
-    if centre is not None:
-        pen = np.clip(1.0 - zone_gap(world, fpts) / centre, 0.0, 1.0)
-        weights = weights * (1.0 + CENTRE_WEIGHT * 0.5 * (pen[rows[0]] + pen[cols[0]]))
-    n = fpts.shape[0]
-    reach = ENTRY_REACH * float(np.linalg.norm([h_xy, h_xy, h_z]))
-    for node, end in ((n, start), (n + 1, target)):  # the ends, joined to their entry cells
-        cells, length = _entry_cells(world, clearance, fpts, np.asarray(end, float), reach)
-        rows.append(np.full(len(cells), node))
-        cols.append(cells)
-        weights = np.concatenate([weights, length])
-    rows, cols = np.concatenate(rows), np.concatenate(cols)
-    graph = coo_matrix((weights, (rows, cols)), shape=(n + 2, n + 2)).tocsr()
-    dist, pred = dijkstra(graph, directed=False, indices=n, return_predecessors=True)
-    if not np.isfinite(dist[n + 1]):
-        raise NoPathError(f"target unreachable at a margin of {margin:g} m")
-    chain = [int(pred[n + 1])]
-    while chain[-1] != n:
-        chain.append(int(pred[chain[-1]]))
-    chain = chain[-2::-1]  # the cells, from the start's entry to the target's
-    return np.vstack([start, fpts[chain], target])
 
 
 def string_pull(world, clearance, poly: np.ndarray, margin, step: float, centre=None) -> np.ndarray:
@@ -300,21 +222,8 @@ def build_guide(
             if m <= 0.0:
                 raise
             m = 0.0 if m < MARGIN_FLOOR else m / 2.0
-    if widest and m < margin:  # the widest_passage remedy: bisect between m and 2 m
-        lo, hi = m, min(2.0 * m, margin) if m > 0.0 else MARGIN_FLOOR
-        longest = WIDEST_DETOUR * _length(poly)
-        for _ in range(WIDEST_STEPS):
-            mid = 0.5 * (lo + hi)
-            try:
-                wider = path(mid)
-            except NoPathError:
-                hi = mid
-                continue
-            if _length(wider) > longest:  # wider, but round another way: not taken
-                hi = mid
-            else:
-                poly, lo = wider, mid
-        m = lo
+    if widest and m < margin:  # the widest_passage remedy
+        poly, m = _widest(path, poly, m, margin)
     check = CHECK_SHARE * m
     step = CHECK_STEP_SHARE * min(h_xy, h_z)
     pulled = string_pull(world, clearance, poly, check, step, centre)
@@ -322,6 +231,25 @@ def build_guide(
     if reach > 0.0:
         dense = smooth_path(dense)
     return _with_speed_cap(dense, cruise_h, cruise_v, accel, reach, v_h, v_v)
+
+
+def _widest(path, poly: np.ndarray, m: float, margin: float) -> tuple[np.ndarray, float]:
+    """The widest margin in [m, min(2 m, margin)] whose grid path ``path(margin)`` has one at
+    most WIDEST_DETOUR longer than ``poly`` (found at m), bisected: (that path, its margin)."""
+    lo, hi = m, min(2.0 * m, margin) if m > 0.0 else MARGIN_FLOOR
+    longest = WIDEST_DETOUR * _length(poly)
+    for _ in range(WIDEST_STEPS):
+        mid = 0.5 * (lo + hi)
+        try:
+            wider = path(mid)
+        except NoPathError:
+            hi = mid
+            continue
+        if _length(wider) > longest:  # wider, but round another way: not taken
+            hi = mid
+        else:
+            poly, lo = wider, mid
+    return poly, lo
 
 
 def _length(poly: np.ndarray) -> float:
@@ -354,63 +282,6 @@ def _with_speed_cap(
     for i in range(len(cap) - 2, -1, -1):  # brake early enough for every later cap
         cap[i] = min(cap[i], np.sqrt(cap[i + 1] ** 2 + 2.0 * accel * (s[i + 1] - s[i])))
     return GuidePath(dense, s, tangent, cap)
-
-
-def _cell_centres(lo: float, hi: float, h: float) -> np.ndarray:
-    n = max(int(np.floor((hi - lo) / h)), 1)
-    return lo + (np.arange(n) + 0.5) * (hi - lo) / n
-
-
-_HALF_OFFSETS = [  # 13 of the 26 neighbour offsets: one of each +-pair (the graph is undirected)
-    np.array(off)
-    for off in (tuple(v - 1 for v in o) for o in np.ndindex(3, 3, 3))
-    if off > (0, 0, 0)
-]
-
-
-def _shifted_slices(off, shape, sign):
-    out = []
-    for o, n in zip(off, shape, strict=True):
-        if o == 0:
-            out.append(slice(0, n))
-        elif (o > 0) == (sign > 0):
-            out.append(slice(0, n - abs(o)))
-        else:
-            out.append(slice(abs(o), n))
-    return tuple(out)
-
-
-def _entry_cells(world, clearance, fpts: np.ndarray, p: np.ndarray, reach: float):
-    """The free cells p joins the grid at, and their distances: those of the ENTRY_CANDIDATES
-    nearest within ``reach`` whose segment to p is clear (the nearest if none is). Dijkstra
-    then enters and leaves the grid where the whole way is shortest, not at the nearest cell (a
-    nearest cell beyond the target made the path overshoot it and hook back). NoPathError if
-    the nearest is farther than ``reach``: a free cell across the box is no entry (its segment
-    may graze every obstacle between)."""
-    d = np.linalg.norm(fpts - p, axis=1)
-    order = np.argsort(d)[:ENTRY_CANDIDATES]
-    if d[order[0]] > reach:
-        raise NoPathError(f"no free cell within {reach:g} m of {np.round(p, 1).tolist()}")
-    order = order[d[order] <= reach]
-    ok = segments_clear(world, clearance, p, fpts[order], np.full(len(order), -1e-6), ENTRY_STEP)
-    cells = order[ok] if ok.any() else order[:1]
-    return cells, np.maximum(d[cells], 1e-9)
-
-
-def segments_clear(world, clearance, a, bs, thresholds, step, zone_thresholds=None) -> np.ndarray:
-    """(J,) bool: each segment a -> bs[j] keeps the gap >= thresholds[j] at all its samples
-    (and the zone gap >= zone_thresholds[j], if given)."""
-    lengths = np.linalg.norm(bs - a, axis=1)
-    counts = np.maximum(2, np.ceil(lengths / step).astype(int) + 1)
-    seg = np.repeat(np.arange(len(bs)), counts)
-    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    f = (np.arange(counts.sum()) - np.repeat(start, counts)) / np.repeat(counts - 1, counts)
-    pts = a + f[:, None] * (bs[seg] - a)
-    gap = constraint_gap(world, pts, clearance)
-    bad = gap < thresholds[seg]
-    if zone_thresholds is not None:
-        bad = bad | (zone_gap(world, pts) < zone_thresholds[seg])
-    return ~np.bincount(seg, weights=bad, minlength=len(bs)).astype(bool)
 
 
 def _corner_arc(b, u, w, r, phi) -> np.ndarray:

@@ -12,10 +12,11 @@ progress, not margins), the zones kept ``width`` from (the formation's cross rad
 way that wide exists: the way the formation can fly in formation between zones, which a planner
 may take even where the leader alone could go a shorter way; the terrain, under a formation
 that spreads across rather than up, only the clearance).
-Dijkstra on the 26-connected free nodes, from the free nodes within NEAR cell diagonals of the
-target (each at its straight distance from it), gives the field D; a point's distance to go is
-the least of D(c) + |p - c| over the free corners c of its cell (within NEAR cell diagonals of
-the target, its straight distance if less), or its straight distance to the target where it has none (inside an
+Dijkstra on the 26-connected free nodes, from the free nodes that see the target (their
+straight segment to it free, sampled a cell apart) or lie within NEAR cell diagonals of it, each
+at its straight distance from it, gives the field D; a point's distance to go is the least of
+D(c) + |p - c| over the free corners c of its cell (its straight distance where every corner
+sees the target, or within NEAR cell diagonals of it), or its straight distance to the target where it has none (inside an
 obstacle, or where the grid is too coarse for a passage).
 """
 
@@ -31,6 +32,7 @@ __all__ = ["distance_to_go"]
 
 CELLS = 48  # along the box's longer horizontal side: a 2 km box in 42 m cells
 Z_CELLS = 12  # up the box
+SEE_CHUNK = 2000  # nodes per batch of the line-of-sight test (memory: 2000 x 100 samples)
 NEAR = 2.0  # cell diagonals about the target within which the way is taken as straight
 # The 13 offsets of a 26-connected grid, each once (the other 13 are their negatives).
 _OFFSETS = [o for o in itertools.product((-1, 0, 1), repeat=3) if o > (0, 0, 0)]
@@ -74,10 +76,14 @@ def _field(world, box, target: np.ndarray, clearance: float, width: float):
         cols.append(idx[b][ok])
         length = float(np.linalg.norm(np.multiply(off, steps)))
         weights.append(np.full(int(ok.sum()), length))
-    # the source: the free nodes within NEAR cell diagonals of the target, each at its
-    # straight distance (the grid does not resolve the last cells' obstacles)
+    # the source: the free nodes that see the target, or lie within NEAR cell diagonals of it,
+    # each at its straight distance (the grid does not resolve the last cells' obstacles)
     n = pts.shape[0]
-    near = np.flatnonzero(free.reshape(-1) & (np.linalg.norm(pts - target, axis=1) <= _near(axes)))
+    close = np.linalg.norm(pts - target, axis=1) <= _near(axes)
+    seen = _sees(
+        world, pts, free.reshape(-1), target, clearance, width, min(s for s in steps if s > 0)
+    )
+    near = np.flatnonzero(free.reshape(-1) & (close | seen))
     rows.append(np.full(len(near), n))
     cols.append(near)
     weights.append(np.maximum(np.linalg.norm(pts[near] - target, axis=1), 1e-9))
@@ -87,7 +93,27 @@ def _field(world, box, target: np.ndarray, clearance: float, width: float):
     ).tocsr()
     dist = dijkstra(graph, directed=False, indices=n)[:n]
     dist[~free.reshape(-1)] = np.inf
-    return axes, pts, dist
+    return axes, pts, dist, seen
+
+
+def _sees(world, pts, free, target, clearance, width, step) -> np.ndarray:
+    """(P,) bool: the free nodes whose straight segment to the target stays free, sampled
+    every ``step`` m (the smaller cell side)."""
+    out = np.zeros(len(pts), bool)
+    cand = np.flatnonzero(free)
+    for chunk in np.array_split(cand, max(1, len(cand) // SEE_CHUNK)):
+        if not chunk.size:
+            continue
+        a = pts[chunk]
+        k = max(int(np.ceil(np.linalg.norm(a - target, axis=1).max() / step)), 1)
+        f = np.linspace(0.0, 1.0, k + 1)[1:-1]  # the inner samples
+        if not f.size:
+            out[chunk] = True
+            continue
+        q = a[:, None, :] + f[None, :, None] * (target - a)[:, None, :]
+        ok = _free(world, q.reshape(-1, 3), clearance, width).reshape(len(chunk), f.size)
+        out[chunk] = ok.all(axis=1)
+    return out
 
 
 def _corners(axes, points: np.ndarray) -> np.ndarray:
@@ -116,13 +142,15 @@ def distance_to_go(
     point to the target, else with no width."""
     target = np.asarray(target, float)
     points = np.asarray(points, float).reshape(-1, 3)
-    axes, nodes, dist = _field(world, box, target, clearance, width)
+    axes, nodes, dist, seen = _field(world, box, target, clearance, width)
     corners = _corners(axes, points)
     if width > 0.0 and not np.isfinite(dist[corners[0]]).any():
         return distance_to_go(world, box, target, points, clearance)
     via = dist[corners] + np.linalg.norm(nodes[corners] - points[:, None, :], axis=2)
     best = via.min(axis=1)
     straight = np.linalg.norm(points - target, axis=1)
-    # within NEAR cell diagonals of the target the way is straight, as the source's edges take it
-    best = np.where(straight <= _near(axes), np.minimum(best, straight), best)
+    # the way is straight within NEAR cell diagonals of the target, and where every corner of
+    # the point's cell sees the target, as the source's edges take it
+    open_ = (straight <= _near(axes)) | seen[corners].all(axis=1)
+    best = np.where(open_, np.minimum(best, straight), best)
     return np.where(np.isfinite(best), best, straight)

@@ -18,8 +18,9 @@ from scoring.limits import limit_of
 from scoring.rigid import judge_plan, offsets_of
 from terrain.scenario_world import build_scenario_world
 
-# the remedies this file reproduces (tests/test_planner_methods.py flips the others)
-REPRODUCED = ("slot_equilibrium", "widest_passage", "goal_aware")
+# the remedies this file reproduces, and descent_cap, which tests/test_planner_steps.py does at
+# the box's top (tests/test_planner_methods.py flips the others)
+REPRODUCED = ("slot_equilibrium", "widest_passage", "goal_aware", "descent_cap")
 
 
 def _planned(kind: str, seed: int, **remedies):
