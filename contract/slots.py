@@ -32,3 +32,10 @@ def slot_offsets(spec: FormationSpec, n_wingmen: int) -> np.ndarray:
     along = np.ceil(m / 2.0) * spec.spacing
     side = np.where(m % 2 == 1, -1.0, 1.0)  # odd: right arm (-y), even: left arm (+y)
     return np.stack([-along * math.cos(half), side * along * math.sin(half), 0.0 * m], axis=-1)
+
+
+def cross_radius(slots: np.ndarray) -> float:
+    """m, the formation's cross radius: the largest distance of a slot (W, 3) in the slot frame
+    from the leader across the flight direction, max |(y, z)| (0 with no slot)."""
+    slots = np.asarray(slots, float).reshape(-1, 3)
+    return float(np.max(np.hypot(slots[:, 1], slots[:, 2]), initial=0.0))

@@ -54,6 +54,8 @@ import math
 
 import numpy as np
 
+from contract.slots import cross_radius
+
 from .bounds import score_bounds
 from .flyability import flyability, tracking_errors
 from .formation import finite_max, formation_scores, intervals, shape_max
@@ -120,10 +122,8 @@ def _stall(scenario, world, plan, j_plan: Judgement) -> Stall | None:
     """The plan's first stall (``scoring.stall``), its tolerances the arrival and forming ones."""
     b = scenario.bounds
     lead = np.asarray(plan.p, float)[0]
-    offsets = offsets_of(scenario)
-    cross = float(np.hypot(offsets[:, 1], offsets[:, 2]).max()) if len(offsets) else 0.0
     to_go = distance_to_go(world, scenario.world, scenario.target.position, lead,
-                           scenario.terrain.clearance, cross)  # fmt: skip
+                           scenario.terrain.clearance, cross_radius(offsets_of(scenario)))  # fmt: skip
     return find_stall(plan.t, lead, scenario.target.position, j_plan.distance, b.stall_time,
                       b.arrival_within, b.formed_within, to_go)  # fmt: skip
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from contract.planning import FormationSpec
-from contract.slots import slot_offsets
+from contract.slots import cross_radius, slot_offsets
 
 __all__ = ["SHAPES", "Extent", "draw_shape", "extent_of", "placed"]
 
@@ -65,7 +65,7 @@ def extent_of(formation: dict, n_wingmen: int) -> Extent:
     least = float(gaps[np.triu_indices(len(everyone), k=1)].min()) if n_wingmen else math.inf
     return Extent(
         slots=slots,
-        cross_radius=float(np.max(np.hypot(slots[:, 1], slots[:, 2]), initial=0.0)),
+        cross_radius=cross_radius(slots),
         reach=float(np.max(np.linalg.norm(slots, axis=1), initial=0.0)),
         least=least,
         spacing=float(spec.spacing) if spec.shape == "herringbone" else least,
