@@ -46,14 +46,14 @@ CHECK_SHARE = 0.75
 # Those segments are checked (exact geometry) at points CHECK_STEP_SHARE of the smaller grid
 # cell apart: finer than the grid the path came from, at a cost linear in its length.
 CHECK_STEP_SHARE = 0.5
-# widest_passage: the bisection's steps (a 160 m margin to 2.5 m), and the share of the zone
-# gaps at a segment's ends that the shortened path keeps (a line of sight that would pull a
-# path centred in a gate toward one of its sides is not taken)
+# widest_passage: the bisection's steps (a 160 m margin to 2.5 m)
 WIDEST_STEPS = 6
 # widest_passage: a wider margin is taken only while its grid path is at most this much longer
 # than the first one found (a wider margin round another way, a ridge's farther saddle, is a
 # detour, not the middle of the same passage)
 WIDEST_DETOUR = 1.05
+# widest_passage: the share of the zone gaps at a segment's ends that the shortened path keeps
+# (a line of sight that would pull a path centred in a gate toward one of its sides is not taken)
 WIDEST_SHARE = 0.75
 ARC_TRIES = 8  # a corner's arc radius is halved at most this often to fit (300 m -> 2.3 m)
 STRAIGHT = 1e-3  # rad: a corner turning less is left as it is (an arc would be too flat)
@@ -118,13 +118,14 @@ def string_pull(world, clearance, poly: np.ndarray, margin, step: float, centre=
     """Greedy line-of-sight shortening of a polyline (M, 3).
 
     From each kept vertex, jump to the farthest later vertex whose straight segment keeps a gap
-    of at least min(margin, the gaps at both ends) (sampled every ``step`` m, exact geometry);
-    With ``centre`` (m, ``widest_passage``) the
-    segment also keeps a zone gap of WIDEST_SHARE x min(centre, the zone gaps at both ends):
-    the shortening does not pull a path centred in a gate back to one of its sides.
+    of at least min(margin, the gaps at both ends) (sampled every ``step`` m, exact geometry).
+    With ``centre`` (m, ``widest_passage``) the segment also keeps a zone gap of WIDEST_SHARE
+    x min(centre, the zone gaps at both ends): the shortening does not pull a path centred in a
+    gate back to one of its sides.
     """
-    gaps = np.minimum(constraint_gap(world, poly, clearance), margin)
-    zg = None if centre is None else WIDEST_SHARE * np.minimum(zone_gap(world, poly), centre)
+    zones = zone_gap(world, poly)
+    gaps = np.minimum(constraint_gap(world, poly, clearance, zones), margin)
+    zg = None if centre is None else WIDEST_SHARE * np.minimum(zones, centre)
     keep = [0]
     i, m = 0, len(poly)
     while i < m - 1:
@@ -199,10 +200,12 @@ def build_guide(
     arcs that round the corners. cruise_h, cruise_v m/s: the reference's horizontal and
     vertical cruise limits; accel m/s^2: its acceleration, used to brake to rest at the target.
     reach m: the formation's largest slot distance from the leader; with the speed limits v_h,
-    v_v m/s the cap also slows the reference in turns (``turn_cap``). widest: where the margin must shrink, the largest margin that still has a path (bisected,
-    the ``widest_passage`` remedy), the path's shortening keeping WIDEST_SHARE of it, instead
-    of the first halving that has one, kept to CHECK_SHARE: the path then runs through the
-    middle of a narrow gate instead of along one of its sides.
+    v_v m/s the cap also slows the reference in turns (``turn_cap``). widest (the
+    ``widest_passage`` remedy): the grid path's cost weighted by the zones' nearness
+    (``guide_grid.grid_path``'s ``centre``), and where the margin must shrink, the widest one
+    whose path is at most WIDEST_DETOUR longer (``_widest``) instead of the first halving that
+    has one, the shortening keeping WIDEST_SHARE of the zone gaps: the path then runs through
+    the middle of a narrow gate instead of along one of its sides.
     """
     start, target = np.asarray(start, float), np.asarray(target, float)
 

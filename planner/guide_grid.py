@@ -24,20 +24,18 @@ class NoPathError(RuntimeError):
     """No collision-free path from start to target on the grid."""
 
 
-def constraint_gap(world, points: np.ndarray, clearance: float) -> np.ndarray:
-    """(P,) m, the least gap of points (P, 3) to the obstacles: each zone's signed distance and
-    the height above terrain + clearance. Negative where a constraint is violated."""
-    gap = world.height_above_surface(points) - clearance
-    zd = np.asarray(world.zone_signed_distance(points))
-    if zd.size:
-        gap = np.minimum(gap, zd.min(axis=0))
-    return gap
-
-
 def zone_gap(world, points: np.ndarray) -> np.ndarray:
     """(P,) m, the least signed distance of points (P, 3) to the zones (inf: none)."""
     zd = np.asarray(world.zone_signed_distance(points))
     return zd.min(axis=0) if zd.size else np.full(len(points), np.inf)
+
+
+def constraint_gap(world, points: np.ndarray, clearance: float, zones=None) -> np.ndarray:
+    """(P,) m, the least gap of points (P, 3) to the obstacles: each zone's signed distance and
+    the height above terrain + clearance. Negative where a constraint is violated. zones: their
+    ``zone_gap`` at the points, where the caller has it already."""
+    zones = zone_gap(world, points) if zones is None else zones
+    return np.minimum(world.height_above_surface(points) - clearance, zones)
 
 
 def grid_path(
@@ -142,8 +140,8 @@ def segments_clear(world, clearance, a, bs, thresholds, step, zone_thresholds=No
     start = np.concatenate([[0], np.cumsum(counts)[:-1]])
     f = (np.arange(counts.sum()) - np.repeat(start, counts)) / np.repeat(counts - 1, counts)
     pts = a + f[:, None] * (bs[seg] - a)
-    gap = constraint_gap(world, pts, clearance)
-    bad = gap < thresholds[seg]
+    zones = zone_gap(world, pts)
+    bad = constraint_gap(world, pts, clearance, zones) < thresholds[seg]
     if zone_thresholds is not None:
-        bad = bad | (zone_gap(world, pts) < zone_thresholds[seg])
+        bad = bad | (zones < zone_thresholds[seg])
     return ~np.bincount(seg, weights=bad, minlength=len(bs)).astype(bool)
