@@ -47,14 +47,20 @@ GOLDEN = 2.399963229728653  # rad, the golden angle: a distinct fallback directi
 
 
 @njit(**INNER)
-def _designed(slot, u, o):
-    """The designed distance of UAVs u and o (0 the leader): their slots' distance."""
-    d2 = 0.0
-    for j in range(3):
-        a = slot[u - 1, j] if u > 0 else 0.0
-        b = slot[o - 1, j] if o > 0 else 0.0
-        d2 += (a - b) * (a - b)
-    return math.sqrt(d2)
+def _slot_pairs(prm, slot, out):
+    """slot_equilibrium's table, once a call: out (U, U, 2) each pair's designed distance (their
+    slots' distance, 0 the leader) and the UAVs' repulsion at it."""
+    for u in range(out.shape[0]):
+        for o in range(out.shape[1]):
+            d2 = 0.0
+            for j in range(3):
+                a = slot[u - 1, j] if u > 0 else 0.0
+                b = slot[o - 1, j] if o > 0 else 0.0
+                d2 += (a - b) * (a - b)
+            far = math.sqrt(d2)
+            out[u, o, 0] = far
+            out[u, o, 1] = _magnitude(far - prm.separation, prm.k_rep_uav, prm.l_rep_uav,
+                                      prm.d_safe_uav, prm.cap)  # fmt: skip
 
 
 @njit(**INNER)
@@ -173,14 +179,15 @@ def _proximity(prm, p, gap, normal, at, supplied, due, zones, gaps, fresh, tmp):
 
 @njit(**INNER)
 def _forces(prm, k, any_fresh, p, v, hist, ref, gaps, fresh, normal, e, es, fb, near, vel, acc,
-            qa, wa, an, slot, paper=True):  # fmt: skip
+            qa, wa, an, pairs, paper=True):  # fmt: skip
     """3-4. The references' motion, the potential and additional forces, the command an: with
     frozen_gain the frozen Riccati gain, else the paper's G(k) (``kernel_paper``). With
     goal_aware the obstacles' repulsion on a UAV is scaled by min(1, |p - r| / goal_radius)^2
     (Ge and Cui 2000: it vanishes at the UAV's own reference r, a point the planner chose clear
     of the obstacles: the guide point, T, or the wingman's target moved out of them). With
     slot_equilibrium a pair's repulsion is less its value at the pair's designed distance (the
-    slots' distance, from ``slot``) and 0 beyond it: the slots are the field's equilibrium."""
+    slots' distance; ``pairs``, ``_slot_pairs``) and 0 beyond it: the slots are the field's
+    equilibrium."""
     n_u, n_k = p.shape[0], gaps.shape[0]
     dt = prm.dt
     cap, ff = prm.cap, prm.ff
@@ -237,11 +244,7 @@ def _forces(prm, k, any_fresh, p, v, hist, ref, gaps, fresh, normal, e, es, fb, 
                 dist - prm.separation, prm.k_rep_uav, prm.l_rep_uav, prm.d_safe_uav, cap
             )
             if prm.slot_eq:
-                far = _designed(slot, u, o)
-                at_slot = _magnitude(
-                    far - prm.separation, prm.k_rep_uav, prm.l_rep_uav, prm.d_safe_uav, cap
-                )
-                mag = max(mag - at_slot, 0.0) if dist < far else 0.0
+                mag = max(mag - pairs[u, o, 1], 0.0) if dist < pairs[u, o, 0] else 0.0
             if dist < 1e-6:  # coincident: along the fallback, the other one the other way
                 sign = 1.0 if (u > o or o == 0) else -1.0
                 ux, uy, uz = sign * fb[u, 0], sign * fb[u, 1], sign * fb[u, 2]
@@ -332,6 +335,8 @@ def steps(prm, ist, p, v, a, frame, lead, fold, hist, gap, normal, at, supplied,
     )
     _copy(fold, fold_next)
     cand, cgap = np.empty(FOLD_STEPS + 1), np.empty(FOLD_STEPS + 1)
+    pairs = np.empty((n_u, n_u, 2))
+    _slot_pairs(prm, arms.slot, pairs)
     length = guide.s[guide.s.shape[0] - 1]
     if ist[INIT] == 0:
         start(prm, lead, frame, guide, tmp)
@@ -348,7 +353,7 @@ def steps(prm, ist, p, v, a, frame, lead, fold, hist, gap, normal, at, supplied,
             return
         ist[ZONEQ] += flags & 1
         _forces(prm, k, flags >= 2, p, v, hist, ref, gaps, fresh, normal, e, es, fb, near, vel,
-                acc, qa, wa, an, arms.slot, paper)  # fmt: skip
+                acc, qa, wa, an, pairs, paper)  # fmt: skip
         constrain(prm, p, v, a, gaps, normal, an, vn)
         got = _record(prm, k, length, p, v, an, ref, raw, moved, gaps, near, lead, rp, rv, ra, rt,
                       rr, ri)  # fmt: skip

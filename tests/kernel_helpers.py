@@ -3,8 +3,10 @@
 import numpy as np
 
 
-def FAR_SLOTS(n_uav: int) -> np.ndarray:
-    """(W, 3) slots for ``kernel._forces``, a million metres apart: no designed distance falls
-    inside the UAVs' repulsion range, so ``slot_equilibrium`` leaves the paper's field as it is."""
-    w = max(n_uav - 1, 1)
-    return np.stack([1.0e6 * np.arange(1, w + 1), np.zeros(w), np.zeros(w)], axis=1)
+def far_pairs(n_uav: int) -> np.ndarray:
+    """(U, U, 2) ``slot_equilibrium`` table for ``kernel._forces`` (``kernel._slot_pairs``):
+    every pair designed a million metres apart, the repulsion there 0, so the remedy leaves the
+    paper's field as it is."""
+    out = np.zeros((n_uav, n_uav, 2))
+    out[..., 0] = 1.0e6
+    return out

@@ -17,7 +17,7 @@ from planner.gain_schedule import paper_lq_gain
 from planner.kernel_paper import SINGULAR_ERROR
 from terrain.scenario_world import build_scenario_world
 from tests.interpreted import interpreted
-from tests.kernel_helpers import FAR_SLOTS
+from tests.kernel_helpers import far_pairs
 
 ROOT = Path(__file__).resolve().parents[1]
 PRM = PlannerParams()
@@ -127,7 +127,7 @@ def _potential(rec, p, target, gaps, normal):
     e, es, fb, vel, acc, qa, wa, an = (np.zeros((n, 3)) for _ in range(8))
     fresh = np.ones(gaps.shape, np.bool_)
     args = (rec, 0, True, p, np.zeros((n, 3)), np.zeros((3, n, 3)), target, gaps, fresh, normal,
-            e, es, fb, np.zeros(n), vel, acc, qa, wa, an, FAR_SLOTS(n))  # fmt: skip
+            e, es, fb, np.zeros(n), vel, acc, qa, wa, an, far_pairs(n))  # fmt: skip
     kernel._forces(*args)
     return qa, args
 

@@ -18,7 +18,7 @@ from planner import kernel, kernel_frame, kernel_hard, kmath
 from terrain.heightfield import Heightfield
 from terrain.scenario_world import build_scenario_world
 from tests.interpreted import interpreted
-from tests.kernel_helpers import FAR_SLOTS
+from tests.kernel_helpers import far_pairs
 
 ROOT = Path(__file__).resolve().parents[1]
 FLAT = Heightfield(np.array([-1e5, 1e5]), np.array([-1e5, 1e5]), np.zeros((2, 2))).record()
@@ -48,7 +48,7 @@ def _forces(prm, k, p, v, ref, hist, gaps=None):
     near = np.zeros(n)
     kernel._forces(prm, k, False, p, v, hist, ref, gaps, np.zeros(gaps.shape, np.bool_),
                    np.zeros((*gaps.shape, 3)), e, es, fb, near, vel, acc, qa, wa, an,
-                   FAR_SLOTS(n))  # fmt: skip
+                   far_pairs(n))  # fmt: skip
     return an, qa, vel, acc, near
 
 

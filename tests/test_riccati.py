@@ -19,7 +19,7 @@ from planner.riccati import (
     riccati_step,
     terminal_weight,
 )
-from tests.kernel_helpers import FAR_SLOTS
+from tests.kernel_helpers import far_pairs
 
 
 def test_recursion_converges_to_dare_for_the_frozen_paper_system():
@@ -216,7 +216,7 @@ def test_additional_force_is_the_clipped_eq25_control_plus_feed_forward():
     scratch = [np.zeros((n, 3)) for _ in range(8)]
     kernel._forces(rec, 5, False, p, v, hist, ref, np.full((1, n), 1e4),
                    np.zeros((1, n), np.bool_), np.zeros((1, n, 3)), *scratch[:3], np.zeros(n),
-                   *scratch[3:], FAR_SLOTS(n))  # fmt: skip
+                   *scratch[3:], far_pairs(n))  # fmt: skip
     vel, acc, an = scratch[3], scratch[4], scratch[7]
     np.testing.assert_allclose(vel, v_ref, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(acc, a_ref, rtol=1e-9, atol=1e-9)
