@@ -83,13 +83,14 @@ def main(argv=None) -> int:
             left = (time.time() - t0) / i * (len(jobs) - i)
             print(f"[{i}/{len(jobs)}] {r['mission']}: {'pass' if r['passed'] else 'FAIL ' + r['failed']}"
                   f"  ({fails} failed so far, ~{left:.0f} s left)", file=sys.stderr, flush=True)  # fmt: skip
-    keys = sorted(
-        {k for r in rows for k in r}, key=lambda k: list(rows[0]).index(k) if k in rows[0] else 99
-    )
-    with open(Path(a.out) / "missions.csv", "w", newline="") as f:
+    keys = list(dict.fromkeys(k for r in rows for k in r))  # every column, first seen first
+    table = Path(a.out) / "missions.csv"
+    part = table.with_suffix(".csv.part")  # written whole, then renamed: never half a table
+    with open(part, "w", newline="") as f:
         w = csv.DictWriter(f, keys)
         w.writeheader()
         w.writerows(rows)
+    part.replace(table)
     kinds = sorted({r["kind"] for r in rows}, key=[r["kind"] for r in rows].index)
     print("| kind | passed | failures (bound: reason) |\n| --- | --- | --- |")
     for k in kinds:
