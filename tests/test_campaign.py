@@ -19,6 +19,7 @@ from contract.flight import CampaignParams, Disturbances
 from contract.scenario import UAV, Scenario, Target
 from contract.setup import Setup
 from contract.world import WorldBox
+from harness.campaign import backends
 from harness.campaign import runner as campaign
 from harness.campaign.runner import CampaignError, draw_disturbances, run_campaign, run_scenario
 
@@ -188,7 +189,7 @@ def test_a_failed_plan_makes_its_runs_errors(tmp_path):
 
 def test_a_run_deaf_to_its_timeout_is_abandoned(tmp_path, monkeypatch):
     """The parent's deadline (timeout + grace) restarts the pool; the other runs still finish."""
-    monkeypatch.setattr(campaign, "HARD_GRACE", 6.0)  # > a loaded pool start-up
+    monkeypatch.setattr(backends, "HARD_GRACE", 6.0)  # > a loaded pool start-up
     run_campaign(
         fake_scenario(),
         runs=4,

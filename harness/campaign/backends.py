@@ -1,12 +1,13 @@
 """Where the runs of a campaign execute: a local process pool, or Ray tasks.
 
-Both backends run the same top-level worker function, ``run_task(context, task)``: the context
-(the run function, the world, the plans) is shipped once per worker (the pool's initializer,
-``ray.put``), each task carries only its run's scenario. A backend exposes ``slots`` (how many
-runs it executes at once), ``submit(task)``, ``wait(timeout)`` (the outcomes that arrived) and
-``abandon(indices)`` (kill runs that ran past their deadline); the loop that drives them, and
-keeps at most ``slots`` runs in flight so that a run's deadline counts from its start, is
-``harness.campaign``'s.
+Both backends run the same top-level worker function, ``context.execute(task)``: the context
+(a campaign's ``WorkerContext``: the run function, the world, the plans; a suite's
+``harness.suite.worker.SuiteContext``) is shipped once per worker (the pool's initializer,
+``ray.put``), each task carries only what is its own (an ``index`` and a run's scenario, a suite
+cell's names). A backend exposes ``slots`` (how many tasks it executes at once), ``submit(task)``,
+``wait(timeout)`` (the outcomes that arrived) and ``abandon(indices)`` (kill tasks that ran past
+their deadline); ``execute`` drives them, keeping at most ``slots`` tasks in flight so that a
+task's deadline (``context.timeout`` s) counts from its start.
 
 Timeouts, in two layers. In the worker, a run gets ``timeout`` seconds of wall time through
 ``SIGALRM`` (a Python-level interrupt: the planner and the flight loop return to Python at every
@@ -29,6 +30,7 @@ import re
 import signal
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -38,6 +40,7 @@ from harness.mujoco_log import mujoco_log_off
 log = logging.getLogger("uavform")
 
 RAY_MISSING = "the ray backend needs Ray: pip install 'uavform[ray]'"
+HARD_GRACE = 30.0  # s past the timeout before the parent abandons a task that does not answer
 
 
 class RunTimeout(BaseException):
@@ -53,6 +56,10 @@ class WorkerContext:
     plans: dict[str, Any]  # plan key -> planner.api.Plan
     timeout: float  # s of wall time per run
     classify: Callable[[dict], tuple[str, dict[str, Any]]]  # metrics -> (status, row values)
+
+    def execute(self, task: RunTask) -> dict[str, Any]:
+        """What a worker does with one task (``run_task``)."""
+        return run_task(self, task)
 
 
 @dataclass(frozen=True)
@@ -136,7 +143,7 @@ def _init_worker(blob: bytes) -> None:
 
 def _pool_entry(task: RunTask) -> dict[str, Any]:
     assert _CONTEXT is not None, "worker not initialised"
-    return run_task(_CONTEXT, task)
+    return _CONTEXT.execute(task)
 
 
 def default_workers() -> int:
@@ -211,8 +218,8 @@ class LocalBackend:
 # ---- ray: one task per run ----------------------------------------------------------------------
 
 
-def _ray_entry(context: WorkerContext, task: RunTask) -> dict[str, Any]:
-    return run_task(context, task)
+def _ray_entry(context, task) -> dict[str, Any]:
+    return context.execute(task)
 
 
 def import_ray():
@@ -284,3 +291,42 @@ class RayBackend:
         self._refs = {}
         if self._owned:
             self._ray.shutdown()
+
+
+# ---- the loop that drives either backend --------------------------------------------------------
+
+
+def execute(context, todo: list, backend: str, workers, address, record) -> int:
+    """Run ``todo`` (tasks with an ``index``) on ``backend`` ("local" or "ray"), keeping at most
+    ``slots`` in flight; ``record(task, outcome)`` as each ends (a task that does not answer
+    ``context.timeout`` + ``HARD_GRACE`` s after its start is recorded as a "timeout" failure and
+    abandoned). Returns the slots used."""
+    if backend == "local":
+        runner = LocalBackend(context, min(workers or default_workers(), len(todo)))
+    else:
+        runner = RayBackend(context, workers, address)
+    timeout = context.timeout
+    pending = deque(todo)
+    flying: dict[int, tuple[Any, float]] = {}  # index -> (task, deadline)
+    try:
+        while pending or flying:
+            while pending and len(flying) < runner.slots:
+                task = pending.popleft()
+                runner.submit(task)
+                flying[task.index] = (task, time.monotonic() + timeout + HARD_GRACE)
+            next_deadline = min(deadline for _, deadline in flying.values())
+            for index, outcome in runner.wait(min(next_deadline - time.monotonic(), 1.0)):
+                task, _ = flying.pop(index)
+                record(task, outcome)
+            now = time.monotonic()
+            expired = {i for i, (_, deadline) in flying.items() if deadline <= now}
+            if expired:
+                message = f"no answer {timeout + HARD_GRACE:g} s after the start; abandoned"
+                for index in sorted(expired):
+                    record(flying.pop(index)[0], failure("timeout", message))
+                for task in reversed(runner.abandon(expired)):
+                    del flying[task.index]
+                    pending.appendleft(task)
+        return runner.slots
+    finally:
+        runner.close()

@@ -35,7 +35,6 @@ import logging
 import math
 import time
 import zlib
-from collections import deque
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
@@ -52,11 +51,10 @@ from harness.run_folder import RunDirError, RunFolder
 
 from .backends import (
     RAY_MISSING,
-    LocalBackend,
-    RayBackend,
     RunTask,
     WorkerContext,
     default_workers,
+    execute,
     failure,
     import_ray,
     one_line,
@@ -69,7 +67,6 @@ Progress = Callable[[str, float], None]
 BACKENDS = ("local", "ray")
 # The Scenario fields the planner reads (besides the world, which every run shares).
 PLAN_FIELDS = ("world", "terrain", "zones", "uav", "target", "formation", "limits", "planner")
-HARD_GRACE = 30.0  # s past the timeout before the parent abandons a run that does not answer
 FILES = (RunFolder.SCENARIO, "runs.csv", "summary.json")
 
 
@@ -207,7 +204,7 @@ def run_campaign(
             classify=classify,
         )
         record = _recorder(out, header, rows, len(todo), progress)
-        slots = _execute(context, todo, backend, workers, address, record)
+        slots = execute(context, todo, backend, workers, address, record)
     summary = summarise(rows, backend=backend, workers=slots, out=out)
     summary.update(runs_this_call=len(todo), plan_s=t_plan, wall_s=time.perf_counter() - t_start)
     save_json(out / "summary.json", summary)
@@ -298,36 +295,3 @@ def _recorder(out: Path, header: list[str], rows: dict, total: int, progress: Pr
             progress("runs", done / total)
 
     return record
-
-
-def _execute(context, todo: list[RunTask], backend: str, workers, address, record) -> int:
-    """Run ``todo`` keeping at most ``slots`` in flight; ``record(task, outcome)`` as each ends."""
-    if backend == "local":
-        runner = LocalBackend(context, min(workers or default_workers(), len(todo)))
-    else:
-        runner = RayBackend(context, workers, address)
-    timeout = context.timeout
-    pending = deque(todo)
-    flying: dict[int, tuple[RunTask, float]] = {}  # index -> (task, deadline)
-    try:
-        while pending or flying:
-            while pending and len(flying) < runner.slots:
-                task = pending.popleft()
-                runner.submit(task)
-                flying[task.index] = (task, time.monotonic() + timeout + HARD_GRACE)
-            next_deadline = min(deadline for _, deadline in flying.values())
-            for index, outcome in runner.wait(min(next_deadline - time.monotonic(), 1.0)):
-                task, _ = flying.pop(index)
-                record(task, outcome)
-            now = time.monotonic()
-            expired = {i for i, (_, deadline) in flying.items() if deadline <= now}
-            if expired:
-                message = f"no answer {timeout + HARD_GRACE:g} s after the start; abandoned"
-                for index in sorted(expired):
-                    record(flying.pop(index)[0], failure("timeout", message))
-                for task in reversed(runner.abandon(expired)):
-                    del flying[task.index]
-                    pending.appendleft(task)
-        return runner.slots
-    finally:
-        runner.close()
