@@ -19,8 +19,11 @@ The flight lasts ``window(gains)``: a few settling times of the slowest designed
 failed ones. The design's own verdict (``flight.design``: no gains keep the margins at this
 control rate) is a row too. Only the sensing of ``[disturbances]`` is kept: the wind, the gusts,
 the true plant's errors and the start jitter are the mission's to score, not the controller's
-to be refused for. Deterministic: the copy's seed is drawn from the scenario's stream
-``STREAM``.
+to be refused for. Deterministic, and the mission's own: the copy's seed is ``SEED`` whatever the
+scenario's, and its digest (``inputs_digest``) leaves out the tables the check never reads (the
+target, the formation, the planner, the limits, the bounds, the campaign, the caps, the name), so
+that one verdict serves every mission of one airframe, controller, plant and sensing: a suite
+(``harness.suite``) checks each of those once, not each mission.
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ import numpy as np
 from contract.errors import ScenarioError
 
 __all__ = [
-    "STREAM",
+    "SEED",
     "TESTS",
     "Bounds",
     "Check",
@@ -52,7 +55,9 @@ __all__ = [
     "window",
 ]
 
-STREAM = "preflight"  # the scenario's random stream the check's seed is drawn from
+SEED = 20140  # the copy's seed, whatever the scenario's: its noise is the check's, not a mission's
+# the scenario's tables the check never reads: left out of its digest (``inputs_digest``)
+UNREAD = ("name", "target", "formation", "limits", "planner", "bounds", "campaign", "caps")
 KEY = "[flight] controller"  # the key a refusal names
 STEP = 1.0  # m, the position steps
 YAW_STEP = math.radians(30.0)  # rad, the yaw step
@@ -167,8 +172,8 @@ def _starts() -> np.ndarray:
 
 def check_scenario(scenario):
     """The copy of ``scenario`` the check flies: its five UAVs in a box around them, no zones,
-    the sensing of its ``[disturbances]`` alone, samples every control tick, and a seed drawn
-    from its stream ``STREAM``."""
+    the sensing of its ``[disturbances]`` alone, samples every control tick, and the seed
+    ``SEED``."""
     from contract.flight import Disturbances
     from contract.scenario import UAV
     from contract.world import WorldBox
@@ -183,10 +188,9 @@ def check_scenario(scenario):
         z=(0.0, 2 * ALTITUDE),
     )
     uavs = tuple(UAV(name=n, start=tuple(p)) for n, p in zip(_NAMES, starts, strict=True))
-    seed = int(scenario.rng(STREAM).integers(0, 2**53))
     fp = dataclasses.replace(scenario.flight, log_dt=scenario.flight.control_dt)
     return scenario.replace(
-        uav=uavs, zones=(), world=box, flight=fp, seed=seed,
+        uav=uavs, zones=(), world=box, flight=fp, seed=SEED,
         disturbances=Disturbances(**{k: getattr(dist, k) for k in sensing}),
     )  # fmt: skip
 
@@ -208,11 +212,13 @@ def step_plan(copy, seconds: float):
 
 
 def inputs_digest(copy) -> str:
-    """A digest of the flown copy's keys (every default filled in, paths absolute): a verdict
-    computed elsewhere (``harness.jit_warm``) is for this scenario only when it carries it."""
+    """A digest of the flown copy's keys (every default filled in, paths absolute) but the
+    tables it never reads (``UNREAD``): a verdict computed elsewhere (``harness.jit_warm``, an
+    earlier mission of a suite) is for this scenario only when it carries it."""
     from contract.scenario import scenario_to_dict
 
-    text = json.dumps(scenario_to_dict(copy), sort_keys=True, default=str)
+    keys = {k: v for k, v in scenario_to_dict(copy).items() if k not in UNREAD}
+    text = json.dumps(keys, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

@@ -5,6 +5,7 @@ foreground's, and determinism."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import subprocess
@@ -66,7 +67,7 @@ def test_the_ticks_see_a_step_in_the_reference_and_nothing_across_it(tmp_path):
     assert np.allclose(p[1:], jumped, rtol=1e-14, atol=0)  # then the step, held
 
 
-def test_the_copy_keeps_the_sensing_alone_and_draws_its_seed_from_its_stream(tmp_path):
+def test_the_copy_keeps_the_sensing_alone_and_its_own_seed(tmp_path):
     s = _setup(tmp_path).scenario
     loud = s.replace(
         disturbances=s.disturbances.__class__(wind=(5.0, 0.0, 0.0), mass_error=0.2, latency=0.04)
@@ -74,12 +75,16 @@ def test_the_copy_keeps_the_sensing_alone_and_draws_its_seed_from_its_stream(tmp
     copy = pf.check_scenario(loud)
     assert copy.disturbances.wind == (0.0, 0.0, 0.0) and copy.disturbances.mass_error == 0.0
     assert copy.disturbances.latency == 0.04  # the sensing is the flight's
-    assert copy.seed == int(s.rng(pf.STREAM).integers(0, 2**53)) != s.seed
+    assert copy.seed == pf.SEED != s.seed
     assert copy.names == ("hover", "yaw", "step_x", "step_y", "step_z")
     assert copy.flight.log_dt == copy.flight.control_dt
     assert pf.digest_for(s) == pf.digest_for(s)
-    assert pf.digest_for(s) != pf.digest_for(s.replace(seed=s.seed + 1))
-    assert pf.digest_for(s) != pf.digest_for(loud)
+    # one verdict for every mission of this airframe, controller, plant and sensing
+    other = s.replace(seed=s.seed + 1, name="other", target=s.target.__class__((1.0, 2.0, 3.0)))
+    assert pf.digest_for(s) == pf.digest_for(other)
+    assert pf.digest_for(s) != pf.digest_for(loud)  # its sensing differs
+    slower = s.replace(flight=dataclasses.replace(s.flight, control_dt=2 * s.flight.control_dt))
+    assert pf.digest_for(s) != pf.digest_for(slower)
 
 
 def test_the_window_is_two_settling_times_of_the_slowest_loop():
