@@ -14,7 +14,7 @@ from pathlib import Path
 
 from scoring.results import as_scores
 
-from . import cli_compare, cli_export, cli_missions, cli_set, cli_view
+from . import cli_compare, cli_export, cli_missions, cli_set, cli_suite, cli_view
 from .cli_guard import (
     OneLineParser,
     check_campaign_folder,
@@ -51,6 +51,7 @@ def _parser() -> argparse.ArgumentParser:
     _campaign_parser(sub)
     cli_compare.add_parser(sub)
     cli_missions.add_parser(sub)
+    cli_suite.add_parser(sub)
     b = sub.add_parser("bench", help="the performance figures, as JSON")
     b.add_argument("--out", type=Path, help="write the JSON here too")
     b.add_argument("--quick", action="store_true", help="smaller problem sizes")
@@ -331,6 +332,7 @@ _COMMANDS = {
     "view": cli_view.run,
     "compare": cli_compare.run,
     "missions": cli_missions.run,
+    "suite": cli_suite.run,
 }
 
 
