@@ -27,6 +27,7 @@ flyability accumulators); logged rotor speeds come from the actuator forces MuJo
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import time
@@ -97,6 +98,7 @@ def fly(
     timings: dict | None = None,
     controller=None,
     start_yaw=None,
+    model=None,
 ) -> Flight:
     """Fly ``plan`` (any object with t (N,), names (U,), p, v, a (U, N, 3)) in MuJoCo.
 
@@ -109,6 +111,9 @@ def fly(
     caller resolved it already (``Setup.controller``); None resolves it here.
     start_yaw: (U,) rad, each UAV's heading at the start (about world z; None: 0), e.g. the
     pre-flight check's yaw step (``flight.preflight``).
+    model: the compiled scene of this scenario over this world (``mjcf.scene.build_model``),
+    built once by a caller that flies it many times (a suite's runs of one mission); it is
+    copied, never changed; None builds it here.
     timings: a dict to receive wall seconds: "setup" (the scene built, the objects made),
     "loop" (the flight proper, from the first tick to the last sample), and "loop_cpu" (its
     process CPU seconds).
@@ -123,6 +128,7 @@ def fly(
         disturbed=disturbed,
         controller=controller,
         start_yaw=start_yaw,
+        model=model,
     )
     wall1, cpu1 = time.perf_counter(), time.process_time()
     _fly_chunks(comp, plan, counts, scenario.flight.yaw == "velocity", progress)
@@ -133,12 +139,12 @@ def fly(
 
 
 def prepare(scenario, plan, *, world, disturbed: bool | None = None, chunk: int | None = None,
-            controller=None, start_yaw=None):  # fmt: skip
+            controller=None, start_yaw=None, model=None):  # fmt: skip
     """``fly``'s steps before its first tick: the plan checked, the physics step resolved
     (``mjcf.timestep``: a scenario built without the loader), the scene built and started, the
     flight's objects and its compiled loop made. Returns (the ``CompiledTick``, the airframe,
-    the names, the counts); chunk: ticks per compiled call instead of fly's; controller and
-    start_yaw: as ``fly``'s."""
+    the names, the counts); chunk: ticks per compiled call instead of fly's; controller,
+    start_yaw and model: as ``fly``'s."""
     scenario = with_physics_dt(scenario)
     names = _names(scenario, plan)
     dist = scenario.disturbances
@@ -147,7 +153,7 @@ def prepare(scenario, plan, *, world, disturbed: bool | None = None, chunk: int 
     if chunk is not None:
         counts = dataclasses.replace(counts, chunk=int(chunk))
     frame = airframe(scenario.flight.quadrotor, resolve=scenario.resolve)
-    m, d, idx, uavs = _scene(scenario, world, frame, names, disturbed)
+    m, d, idx, uavs = _scene(scenario, world, frame, names, disturbed, model)
     _start(scenario, plan, m, d, uavs, disturbed, start_yaw)
     comp = _loop(scenario, plan, frame, m, d, idx, uavs, counts, disturbed, controller)
     return comp, frame, names, counts
@@ -161,10 +167,11 @@ def _names(scenario, plan) -> tuple[str, ...]:
     return names
 
 
-def _scene(scenario, world, frame, names, disturbed):
+def _scene(scenario, world, frame, names, disturbed, model=None):
     """The flight's model (``mjcf.prepare_for_flight``, the true plant's errors applied) and
-    data at the hover keyframe, the UAVs' index and views."""
-    m = build_model(scenario, world, frame=frame)
+    data at the hover keyframe, the UAVs' index and views; ``model``: the compiled scene to
+    copy (None: built here)."""
+    m = build_model(scenario, world, frame=frame) if model is None else copy.copy(model)
     idx = uav_index(m, names, frame)
     if not idx.contiguous:
         raise ValueError("the scene's UAVs are not laid out one after another")

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
-BENCHES = ("terrain", "planner", "flight", "preflight", "render", "campaign", "run")
+BENCHES = ("terrain", "planner", "flight", "preflight", "render", "campaign", "suite", "run")
 
 
 def row(

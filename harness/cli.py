@@ -15,6 +15,7 @@ from pathlib import Path
 from scoring.results import as_scores
 
 from . import cli_compare, cli_export, cli_missions, cli_set, cli_suite, cli_view
+from .bench import BENCHES
 from .cli_guard import (
     OneLineParser,
     check_campaign_folder,
@@ -55,6 +56,8 @@ def _parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="the performance figures, as JSON")
     b.add_argument("--out", type=Path, help="write the JSON here too")
     b.add_argument("--quick", action="store_true", help="smaller problem sizes")
+    b.add_argument("--only", action="append", choices=BENCHES, metavar="NAME",
+                   help=f"this benchmark alone (repeatable): {', '.join(BENCHES)}")  # fmt: skip
     cli_export.add_parser(sub)
     cli_view.add_parser(sub)
     return p
@@ -296,7 +299,8 @@ def _cmd_bench(args, bars) -> int:
         check_out_file(args.out)
     # --out is written after each benchmark (atomically), and the JSON is printed whatever
     # became of the file: a write that failed late is named in the report, not lost.
-    report = run_bench(quick=args.quick, out=args.out)
+    only = tuple(args.only) if args.only else BENCHES
+    report = run_bench(quick=args.quick, out=args.out, only=only)
     print(report_text(report), end="")
     if "out_error" in report:
         print(f"uavform: error: {report['out_error']}", file=sys.stderr)

@@ -198,3 +198,31 @@ def test_the_progress_line_says_cells_failures_and_time_left():
     lines = stream.getvalue().splitlines()
     assert len(lines) == 11  # the first cell, then one a tenth: not one a cell
     assert lines[-1] == "uavform: suite: 20/20 cells, 4 failed, about 0 s left (1 min 00 s elapsed)"
+
+
+def test_a_flight_of_a_given_model_is_the_flight_of_a_built_one_bit_for_bit(setup_of):
+    """The worker builds a mission's scene once and each flight copies it (``fly(model=)``):
+    the same flight, and the given model left as it was (a disturbed plant's errors applied to
+    the copy alone)."""
+    import dataclasses
+
+    import numpy as np
+
+    from flight.bench import synthetic_plan
+    from flight.loop import fly
+    from mjcf.quadrotor import airframe
+    from mjcf.scene import build_model
+
+    setup = setup_of(SMALL)
+    s = setup.scenario
+    s = s.replace(disturbances=dataclasses.replace(s.disturbances, mass_error=0.05))
+    plan = synthetic_plan(s, 6.0, distance=20.0)
+    base = build_model(s, setup.world, frame=airframe(s.flight.quadrotor, resolve=s.resolve))
+    masses = base.body_mass.copy()
+    built = fly(s, plan, world=setup.world)
+    given = fly(s, plan, world=setup.world, model=base)
+    again = fly(s, plan, world=setup.world, model=base)
+    for name in ("p", "v", "rpy", "rotor_speed"):
+        assert np.array_equal(getattr(built, name), getattr(given, name))
+        assert np.array_equal(getattr(given, name), getattr(again, name))
+    assert np.array_equal(base.body_mass, masses)  # the mass error went to the copies

@@ -161,6 +161,9 @@ class LocalBackend:
     def __init__(self, context: WorkerContext, workers: int):
         methods = multiprocessing.get_all_start_methods()
         self._mp = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+        preload = getattr(context, "preload", ())  # modules the forkserver imports before forking
+        if preload and "forkserver" in methods:  # (a forkserver already running keeps its own)
+            self._mp.set_forkserver_preload(list(preload))
         self._blob = pickle.dumps(context)
         self.slots = workers
         self._results: queue.SimpleQueue = queue.SimpleQueue()

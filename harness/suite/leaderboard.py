@@ -52,24 +52,31 @@ SUMMARY = (
 SCALE = {"path_length_total": 1e-3, "rotor_energy": 1e-3}
 
 
-def read_rows(out: Path, keys) -> list[dict[str, Any]]:
-    """The done cells' rows, in the keys' order (cells not done are left out)."""
-    rows = []
+def read_rows(out: Path, keys) -> dict[Any, dict[str, Any]]:
+    """The done cells' rows by key, in the keys' order (cells not done are left out)."""
+    rows = {}
     for key in keys:
-        folder = cell_folder(out, key)
-        cell = read_cell(folder)
-        if cell is None:
-            continue
-        metrics = _metrics(folder)
-        row = {c: cell.get(c) for c in IDENTITY}
-        row["controller"] = row["controller"] or SCENARIO_CONTROLLER
-        failed = [b["name"] for b in metrics.get("bounds", ()) if not b["pass"]]
-        row.update(outcome=cell["outcome"], failed_bounds=" ".join(failed), error=cell["error"])
-        row.update(flatten(metrics))
-        row.update({c: cell.get(c) for c in COSTS})
-        row["folder"] = str(folder.relative_to(out))
-        rows.append(row)
+        row = read_row(out, key)
+        if row is not None:
+            rows[key] = row
     return rows
+
+
+def read_row(out: Path, key) -> dict[str, Any] | None:
+    """The cell's row from its files (None: it is not done)."""
+    folder = cell_folder(out, key)
+    cell = read_cell(folder)
+    if cell is None:
+        return None
+    metrics = _metrics(folder)
+    row = {c: cell.get(c) for c in IDENTITY}
+    row["controller"] = row["controller"] or SCENARIO_CONTROLLER
+    failed = [b["name"] for b in metrics.get("bounds", ()) if not b["pass"]]
+    row.update(outcome=cell["outcome"], failed_bounds=" ".join(failed), error=cell["error"])
+    row.update(flatten(metrics))
+    row.update({c: cell.get(c) for c in COSTS})
+    row["folder"] = str(folder.relative_to(out))
+    return row
 
 
 def _metrics(folder: Path) -> dict[str, Any]:
@@ -110,9 +117,8 @@ def columns(rows: list[dict[str, Any]]) -> list[str]:
     return [*head, *middle, *tail]
 
 
-def write_csv(out: Path, keys) -> list[dict[str, Any]]:
-    """``leaderboard.csv`` of the cells done, written whole and renamed into place."""
-    rows = read_rows(out, keys)
+def write_csv(out: Path, rows: list[dict[str, Any]]) -> None:
+    """``leaderboard.csv`` of these rows, written whole and renamed into place."""
     header = columns(rows)
     buf = io.StringIO()
     writer = csv.DictWriter(buf, header, extrasaction="ignore", lineterminator="\n")
@@ -120,7 +126,6 @@ def write_csv(out: Path, keys) -> list[dict[str, Any]]:
     for row in rows:
         writer.writerow({k: _cell(row.get(k)) for k in header})
     save_text(out / CSV, buf.getvalue())
-    return rows
 
 
 def _cell(value: Any) -> Any:

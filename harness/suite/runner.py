@@ -32,7 +32,7 @@ from harness.run_folder import RunDirError
 
 from .cells import CellKey, cell_folder, read_cell
 from .figures import draw_leaderboard, draw_worst
-from .leaderboard import CSV, MD, PNG, markdown, worst_cell, write_csv
+from .leaderboard import CSV, MD, PNG, markdown, read_row, read_rows, worst_cell, write_csv
 from .leaderboard import planners as planners_of
 from .missions import SuiteError, SuiteMission, expand, write_generated
 from .worker import SuiteContext, SuiteTask, write_failure
@@ -99,7 +99,7 @@ def run_suite(
     t0 = time.perf_counter()
     used = 0
     if tasks:
-        record = _recorder(out, keys, len(keys) - len(todo), progress, write_csv)
+        record = _recorder(out, keys, progress)
         context = SuiteContext(timeout=timeout * max(len(t.cells) for t in tasks))
         used = execute(context, tasks, backend, workers, address, record)
     wall = time.perf_counter() - t0
@@ -183,38 +183,34 @@ def _tasks(suite: list[SuiteMission], todo: list[CellKey], runs: int, out: Path)
     return tasks
 
 
-def _recorder(out: Path, keys: list[CellKey], done_before: int, progress, write_csv):
+def _recorder(out: Path, keys: list[CellKey], progress):
     """``record(task, outcome)``: the task's cells that have no record get the failure's (a
-    task abandoned by the parent), ``leaderboard.csv`` is rewritten, progress is told."""
-    t0, ran, failed = time.perf_counter(), 0, 0
-    failed += sum(
-        1
-        for k in keys
-        if (r := read_cell(cell_folder(out, k))) is not None and r["outcome"] != "ok"
-    )
-    todo = len(keys) - done_before
+    task abandoned by the parent), ``leaderboard.csv`` is rewritten from the rows (each cell's
+    files read once), progress is told."""
+    rows = read_rows(out, keys)
+    done_before, t0, ran = len(rows), time.perf_counter(), 0
 
     def record(task: SuiteTask, outcome: dict[str, Any]) -> None:
-        nonlocal ran, failed
+        nonlocal ran
         for key in task.cells:
-            cell = read_cell(cell_folder(out, key))
-            if cell is None:
+            if read_cell(cell_folder(out, key)) is None:
                 write_failure(task, key, outcome["status"], outcome["error"])
-                cell = read_cell(cell_folder(out, key))
+            rows[key] = read_row(out, key)
             ran += 1
-            failed += cell["outcome"] != "ok"
-        write_csv(out, keys)
+        write_csv(out, [rows[k] for k in keys if k in rows])
         if progress is not None:
             elapsed = time.perf_counter() - t0
-            left = elapsed / ran * (todo - ran) if ran else None
-            progress(SuiteProgress(done_before + ran, len(keys), failed, elapsed, left))
+            left = elapsed / ran * (len(keys) - done_before - ran)
+            failed = sum(r["outcome"] != "ok" for r in rows.values())
+            progress(SuiteProgress(len(rows), len(keys), failed, elapsed, left))
 
     return record
 
 
 def finish(out: Path, keys: list[CellKey], *, figures: bool = True):
     """Every output of the suite from its cells' files: the rows and the files written."""
-    rows = write_csv(out, keys)
+    rows = list(read_rows(out, keys).values())
+    write_csv(out, rows)
     worst = {p: draw_worst(out, worst_cell(rows, p)) if figures else None
              for p in planners_of(rows)}  # fmt: skip
     save_text(out / MD, markdown(rows, worst))

@@ -7,7 +7,8 @@ campaign's runs share theirs) and flies and scores every run into its cell's fol
 ``uavform run --no-video`` would (``harness.pipeline``), without figures. What a worker keeps
 warm between tasks, in its own process: the planners loaded (a plug-in imported once), the
 numba kernels (compiled or read from numba's cache once), and the pre-flight verdicts
-(``flight.preflight``: one per airframe, controller, plant and sensing, whatever the mission).
+(``flight.preflight``: one per airframe, controller, plant and sensing, whatever the mission),
+and each mission's compiled MuJoCo scene, built once and copied by each of its flights.
 
 Each cell's ``cell.json`` (written last) holds its outcome and its costs: ``plan_cpu_s`` (process
 CPU seconds of the planner, shared by the runs of a cell), ``fly_loop_s`` / ``fly_loop_cpu_s``
@@ -50,12 +51,15 @@ class SuiteContext:
     """What every task of a suite shares (shipped once to each worker)."""
 
     timeout: float  # s of wall time per task
+    # modules the local pool's forkserver imports before forking the workers (harness.suite.preload)
+    preload: tuple[str, ...] = ("harness.suite.preload",)
 
     def execute(self, task: SuiteTask) -> dict[str, Any]:
         return run_task(task, self.timeout)
 
 
 _SETUPS: OrderedDict = OrderedDict()  # (path, controller) -> Setup
+_MODELS: OrderedDict = OrderedDict()  # (path, controller) -> its compiled scene (MjModel)
 _PLANNERS: dict[str, Any] = {}  # name -> planner.plugins.Planner
 _VERDICTS: dict[str, Any] = {}  # flight.preflight digest -> PreflightResult
 
@@ -138,6 +142,23 @@ def _setup(path: Path, controller: str | None):
     return setup
 
 
+def _model(path: Path, controller: str | None, setup):
+    """The mission's compiled scene (``mjcf.scene.build_model``), built once and copied by each
+    flight of it (``flight.loop.fly``'s ``model``): every planner's and every run's."""
+    key = (str(path), controller)
+    if key not in _MODELS:
+        from mjcf.quadrotor import airframe
+        from mjcf.scene import build_model
+
+        s = setup.scenario
+        _MODELS[key] = build_model(s, setup.world, frame=airframe(s.flight.quadrotor,
+                                                                  resolve=s.resolve))  # fmt: skip
+        while len(_MODELS) > SETUPS_KEPT:
+            _MODELS.popitem(last=False)
+    _MODELS.move_to_end(key)
+    return _MODELS[key]
+
+
 def _preflight(setup) -> None:
     """The pre-flight check (``harness.pipeline.preflight``), each verdict computed once per
     worker: its refusal raised."""
@@ -164,8 +185,9 @@ def _fly_cell(task: SuiteTask, key: CellKey, setup, plan, costs: dict[str, float
     folder.write_world(flown)
     folder.write_plan(plan)
     timings: dict[str, float] = {}
+    model = _model(task.mission.path, key.controller, flown)
     flight = fly(flown.scenario, plan, world=flown.world, controller=flown.controller,
-                 timings=timings)  # fmt: skip
+                 timings=timings, model=model)  # fmt: skip
     folder.write_flight(flight)
     c0 = time.process_time()
     metrics = pipeline.score(flown, plan, flight, folder)
