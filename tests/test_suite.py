@@ -5,6 +5,7 @@ before anything is written; the leaderboard's statistics from its rows alone."""
 from __future__ import annotations
 
 import csv
+import json
 import math
 import os
 import signal
@@ -140,13 +141,21 @@ def test_bad_input_is_refused_before_anything_is_written(planners, tmp_path, cap
     assert (other / "keep.txt").read_text() == "mine" and len(list(other.iterdir())) == 1
 
 
-def test_a_folder_of_another_suite_is_refused_and_left_as_it_is(planners, tmp_path, capsys):
+def test_a_suite_grows_by_a_planner_and_refuses_another_suites_folder(planners, tmp_path,
+                                                                        capsys):  # fmt: skip
     out = tmp_path / "s"
-    mine = ["-q", "suite", str(SMALL), "--planner", f"{planners}:plan", "--no-figures"]
-    assert main([*mine, "--out", str(out)]) in (0, 1)
+    mine = ["-q", "suite", str(SMALL), "--no-figures", "--out", str(out)]
+    assert main([*mine, "--planner", f"{planners}:plan"]) in (0, 1)
+    first = cell_folder(out, CellKey("small", f"{planners}:plan", None, 0)) / CELL
+    stamp = first.stat().st_mtime_ns
+    assert main([*mine, "--planner", f"{planners}:plan", "--planner", "uavform"]) in (0, 1)
+    assert first.stat().st_mtime_ns == stamp  # read back, not run again
+    assert [r["planner"] for r in _rows(out)] == [f"{planners}:plan", "uavform"]
+    held = json.loads((out / "suite.json").read_text())
+    assert held["planners"] == [f"{planners}:plan", "uavform"]
     before = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
-    assert main(["suite", str(SMALL), "--planner", "uavform", "--out", str(out)]) == 2
-    assert "holds another suite" in capsys.readouterr().err
+    assert main([*mine, "--planner", "uavform", "--runs", "2"]) == 2  # other runs: refused
+    assert "--runs 1" in capsys.readouterr().err
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()} == before
 
 

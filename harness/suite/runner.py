@@ -5,8 +5,10 @@ Order of work. Every input is checked before anything is written: the planners a
 resolve (``planner.plugins``, ``flight.controllers``), the missions exist or are drawn
 (``harness.suite.missions``), the cells' folder names are distinct. Then ``OUT`` is claimed:
 a new or empty folder gets ``suite.json`` (what the suite is); a folder holding ``suite.json``
-is resumed only when it is the same suite (the same missions, planners, controllers, runs),
-and refused otherwise (exit 2): its cells are never run twice nor overwritten. Then the
+is resumed, or grown (another planner, more missions), when the two suites fly the same runs
+and every mission name they share is the same mission (``_merged``), and refused otherwise
+(exit 2): its cells are never run twice nor overwritten. The leaderboard is this call's cells:
+those done before are read back. Then the
 generated missions are written under ``OUT/missions``, the cells not done yet are run, one task
 per mission (``harness.suite.worker``: the mission loaded once, each planner's plan shared by
 its runs), at most ``workers`` at a time, and ``leaderboard.csv`` is rewritten (atomically) as
@@ -155,20 +157,44 @@ def _description(suite: list[SuiteMission], planners, controllers, runs: int) ->
 
 
 def _claim(out: Path, description: dict) -> None:
-    """``out`` for this suite: new or empty (``suite.json`` written), or this very suite's."""
+    """``out`` for this suite: new or empty (``suite.json`` written), or a suite's whose cells
+    this one may share (``_merged``: ``suite.json`` then lists both)."""
     path = out / SUITE_FILE
     if path.is_file():
         held = json.loads(path.read_text(encoding="utf-8"))
-        if held != json.loads(json.dumps(description)):
-            raise SuiteError(
-                f"{path}: {out} holds another suite (other missions, planners, controllers or "
-                "runs); resume it with the same arguments, or give a new --out"
-            )
+        merged = _merged(held, json.loads(json.dumps(description)), path)
+        if merged != held:
+            save_json(path, merged)
         return
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise RunDirError(f"{out}: exists and is not empty (and holds no {SUITE_FILE})")
     out.mkdir(parents=True, exist_ok=True)
     save_json(path, description)
+
+
+def _merged(held: dict, new: dict, path: Path) -> dict:
+    """The suite of ``held`` grown by ``new``'s missions, planners and controllers: allowed
+    when both fly the same runs and every mission name they share is the same mission (its
+    kind, seed and file), so that a cell's folder means one thing; else ``SuiteError``."""
+    if held.get("runs") != new["runs"]:
+        raise SuiteError(
+            f"{path}: the suite there flies --runs {held.get('runs')}, this one {new['runs']}: "
+            "give a new --out"
+        )
+    missions = {m["name"]: m for m in held.get("missions", [])}
+    for m in new["missions"]:
+        if missions.setdefault(m["name"], m) != m:
+            raise SuiteError(
+                f"{path}: mission {m['name']!r} there is {missions[m['name']]['file']} "
+                f"(seed {missions[m['name']]['seed']}), here {m['file']} (seed {m['seed']}): "
+                "give a new --out"
+            )
+
+    def union(key: str) -> list:
+        return list(dict.fromkeys([*held.get(key, []), *new[key]]))
+
+    return {"missions": list(missions.values()), "planners": union("planners"),
+            "controllers": union("controllers"), "runs": new["runs"]}  # fmt: skip
 
 
 def _tasks(suite: list[SuiteMission], todo: list[CellKey], runs: int, out: Path) -> list:
