@@ -7,7 +7,7 @@ and the terrain grid (``terrain.npz``).
 
 - **Frame** (Eqs. 5-7): x along the leader's velocity (its yaw psi and inclination theta, no
   roll), the central difference of its saved positions (``leader_velocity``: a planner's own
-  ``v`` array is not read), while the leader moves at ``FRAME_SPEED`` or more; below that it holds its last direction,
+  ``v`` array is not read), while the leader moves at ``contract.slots.FRAME_SPEED`` or more; below that it holds its last direction,
   and before the leader first reaches that speed it is the direction from the leader's start to
   the target. Columns of R: x = (cos th cos psi, cos th sin psi, sin th), y = (-sin psi, cos psi, 0),
   z = (-sin th cos psi, -sin th sin psi, cos th).
@@ -36,44 +36,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from contract import slots as geometry
 from contract.errors import ScenarioError
-from contract.slots import slot_offsets
+from contract.slots import frame_rotations, rigid_slots, slot_offsets
 
 from .limits import excuse_radii
 
-FRAME_SPEED = 1.0  # m/s: at or above this, the slot frame follows the leader's velocity
 TIME_EPS = 1e-9  # s, float slack when comparing sample times with the hold
 REASONS = ("terrain", "zone", "uav", "box")
 
 
 def frame_directions(v_lead: np.ndarray, start: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """(N, 3) unit x axes of the slot frame, from the leader's velocity (N, 3)."""
-    v = np.asarray(v_lead, float)
-    speed = np.linalg.norm(v, axis=-1)
-    moving = speed >= FRAME_SPEED
-    initial = np.asarray(target, float) - np.asarray(start, float)
-    norm = float(np.linalg.norm(initial))
-    initial = initial / norm if norm > 0 else np.array([1.0, 0.0, 0.0])
-    last = np.maximum.accumulate(np.where(moving, np.arange(len(v)), -1))
-    unit = v / np.where(moving, speed, 1.0)[:, None]
-    return np.where((last >= 0)[:, None], unit[np.maximum(last, 0)], initial)
-
-
-def frame_rotations(directions: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) R(psi, theta) of Eqs. 5-7 for unit directions (N, 3); columns x, y, z."""
-    d = np.asarray(directions, float)
-    psi = np.arctan2(d[:, 1], d[:, 0])
-    theta = np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1]))
-    cp, sp, ct, st = np.cos(psi), np.sin(psi), np.cos(theta), np.sin(theta)
-    zero = np.zeros_like(cp)
-    cols = [np.stack([ct * cp, ct * sp, st], -1), np.stack([-sp, cp, zero], -1)]
-    cols.append(np.stack([-st * cp, -st * sp, ct], -1))
-    return np.stack(cols, axis=-1)
-
-
-def rigid_slots(p_lead: np.ndarray, rotations: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-    """(W, N, 3) T*_i = p_L + R S_i for leader positions (N, 3), R (N, 3, 3), slots (W, 3)."""
-    return np.asarray(p_lead, float)[None] + np.einsum("nij,wj->wni", rotations, offsets)
+    """(N, 3) unit x axes of the slot frame, from the leader's velocity (N, 3), its start and
+    the target (``contract.slots.frame_directions``)."""
+    return geometry.frame_directions(v_lead, geometry.initial_direction(start, target))
 
 
 def forming(t: np.ndarray, dist: np.ndarray, within: float, hold: float):
