@@ -25,6 +25,7 @@ _EXPORTS = {
     "Flight": "flight.record",
     "run": "harness.run",
     "RunResult": "harness.run",
+    "run_suite": "harness.suite",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -161,6 +161,9 @@ class LocalBackend:
     def __init__(self, context: WorkerContext, workers: int):
         methods = multiprocessing.get_all_start_methods()
         self._mp = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+        # tasks a worker runs before a fresh one replaces it (None: never), a bound on what a
+        # long-lived worker's native libraries keep (a suite's: harness.suite.worker.RECYCLE)
+        self._recycle = getattr(context, "recycle", None)
         preload = getattr(context, "preload", ())  # modules the forkserver imports before forking
         if preload and "forkserver" in methods:  # (a forkserver already running keeps its own)
             self._mp.set_forkserver_preload(list(preload))
@@ -175,7 +178,8 @@ class LocalBackend:
     def _start(self) -> None:
         self._generation += 1
         self._tasks = {}
-        self._pool = self._mp.Pool(self.slots, initializer=_init_worker, initargs=(self._blob,))
+        self._pool = self._mp.Pool(self.slots, initializer=_init_worker, initargs=(self._blob,),
+                                   maxtasksperchild=self._recycle)  # fmt: skip
 
     def submit(self, task: RunTask) -> None:
         generation, results = self._generation, self._results
@@ -257,7 +261,8 @@ class RayBackend:
                 ray.init(address=address, logging_level=logging.WARNING, log_to_driver=False)
         self.slots = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
         # Runs are deterministic: a retry after a lost worker or node gives the same row.
-        self._remote = ray.remote(num_cpus=1, max_retries=2)(_ray_entry)
+        recycle = getattr(context, "recycle", None)  # Ray's max_calls: 0 is never
+        self._remote = ray.remote(num_cpus=1, max_retries=2, max_calls=recycle or 0)(_ray_entry)
         self._context = ray.put(context)
         self._refs: dict[Any, int] = {}
 

@@ -33,6 +33,11 @@ from .cells import CellKey, cell_folder, clear_unfinished, write_cell
 from .missions import SuiteMission
 
 SETUPS_KEPT = 4  # (mission, controller) setups a worker keeps loaded
+# missions a worker runs before a fresh one (forked from the preloaded forkserver: a fraction of a
+# second, and one pre-flight check) replaces it: a worker's resident memory grows by about 12 MB
+# a mission that no Python object holds (MuJoCo's and numba's native allocations; measured with
+# tracemalloc flat over 10 missions while the process grew by 120 MB), so it is bounded here
+RECYCLE = 40
 
 
 @dataclass(frozen=True)
@@ -53,6 +58,7 @@ class SuiteContext:
     timeout: float  # s of wall time per task
     # modules the local pool's forkserver imports before forking the workers (harness.suite.preload)
     preload: tuple[str, ...] = ("harness.suite.preload",)
+    recycle: int = RECYCLE  # tasks (missions) a worker runs before a fresh one replaces it
 
     def execute(self, task: SuiteTask) -> dict[str, Any]:
         return run_task(task, self.timeout)
