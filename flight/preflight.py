@@ -21,7 +21,8 @@ control rate) is a row too. Only the sensing of ``[disturbances]`` is kept: the 
 the true plant's errors and the start jitter are the mission's to score, not the controller's
 to be refused for. Deterministic, and the mission's own: the copy's seed is ``SEED`` whatever the
 scenario's, and its digest (``inputs_digest``) leaves out the tables the check never reads (the
-target, the formation, the planner, the limits, the bounds, the campaign, the caps, the name), so
+target, the formation, the planner, the limits, the bounds, the campaign, the caps, the name, and
+of the terrain all but the flat ground's grid and height), so
 that one verdict serves every mission of one airframe, controller, plant and sensing: a suite
 (``harness.suite``) checks each of those once, not each mission.
 """
@@ -58,6 +59,7 @@ __all__ = [
 SEED = 20140  # the copy's seed, whatever the scenario's: its noise is the check's, not a mission's
 # the scenario's tables the check never reads: left out of its digest (``inputs_digest``)
 UNREAD = ("name", "target", "formation", "limits", "planner", "bounds", "campaign", "caps")
+TERRAIN_READ = ("resolution", "base")  # the [terrain] keys the check's flat ground reads
 KEY = "[flight] controller"  # the key a refusal names
 STEP = 1.0  # m, the position steps
 YAW_STEP = math.radians(30.0)  # rad, the yaw step
@@ -218,6 +220,8 @@ def inputs_digest(copy) -> str:
     from contract.scenario import scenario_to_dict
 
     keys = {k: v for k, v in scenario_to_dict(copy).items() if k not in UNREAD}
+    # of [terrain], the flat ground's grid and height alone (mjcf.flat): its relief is never flown
+    keys["terrain"] = {k: keys["terrain"][k] for k in TERRAIN_READ}
     text = json.dumps(keys, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 

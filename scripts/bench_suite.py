@@ -6,10 +6,12 @@ uavform --planner paper`` (24 cells) on 2 workers, against the sum of its cells'
   leaderboard's csv and md (``figures=False``: the worst cells' figures and leaderboard.png,
   timed apart afterwards, are drawing, not the suite's cells);
 - reference: each cell's planning CPU and scoring CPU (its ``cell.json``: process CPU seconds in
-  the worker), and its bare physics: ``mj_step(m, d)`` called once per physics step over the
-  cell's flown seconds, on the model its flight flew (``flight.bench.bare_loop``: the scene
-  built outside the timing, the UAVs hovering), timed in the same 2 worker processes two at a
-  time, so that the reference runs under the same sharing of the machine as the suite did;
+  the worker), and its bare physics: the very flight's ``mj_step`` calls replayed from compiled
+  code on its model, its recorded inputs written per tick, nothing else
+  (``harness.suite.bench.bare_times``: the replay's final state equals the flight's bit for
+  bit), timed in 2 worker processes two at a time, so that the reference shares the machine the
+  way the suite did; the hovering ``mj_step`` loop over the same seconds is reported beside it
+  (``ratio_to_hover``), the floor of a flight that never tilts;
 - ratio: suite wall / ((bare + plan CPU + score CPU) / 2); the aim is at most 1.3.
 
     python scripts/bench_suite.py [--quick]     # --quick: gen:open:1-4 (8 cells)
@@ -48,7 +50,9 @@ def measure(quick: bool = False) -> dict:
         figures_s = time.perf_counter() - t1
         from harness.suite.bench import bare_times
 
-        bare = bare_times(cells, WORKERS)
+        physics = bare_times(out, result.rows, WORKERS)
+    bare = [b["replay"] for b in physics]
+    hover = sum(b["hover"] for b in physics)
     plan = sum(c["plan_cpu_s"] for c in cells)
     score = sum(c["score_cpu_s"] for c in cells)
     loop = sum(c["fly_loop_s"] for c in cells)
@@ -63,6 +67,8 @@ def measure(quick: bool = False) -> dict:
         "score_cpu_s": score, "fly_loop_s": loop,
         "fly_setup_s": sum(c["fly_setup_s"] for c in cells), "figures_s": figures_s,
         "cells_ok": ok, "simulated_s": sum(c["flown_s"] for c in cells),
+        "hover_mj_step_s": hover, "replays_same": sum(b["same"] for b in physics),
+        "ratio_to_hover": suite_s / ((hover + plan + score) / WORKERS),
     }  # fmt: skip
 
 

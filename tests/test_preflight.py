@@ -80,7 +80,8 @@ def test_the_copy_keeps_the_sensing_alone_and_its_own_seed(tmp_path):
     assert copy.flight.log_dt == copy.flight.control_dt
     assert pf.digest_for(s) == pf.digest_for(s)
     # one verdict for every mission of this airframe, controller, plant and sensing
-    other = s.replace(seed=s.seed + 1, name="other", target=s.target.__class__((1.0, 2.0, 3.0)))
+    other = s.replace(seed=s.seed + 1, name="other", target=s.target.__class__((1.0, 2.0, 3.0)),
+                      terrain=dataclasses.replace(s.terrain, clearance=s.terrain.clearance + 5.0))  # fmt: skip
     assert pf.digest_for(s) == pf.digest_for(other)
     assert pf.digest_for(s) != pf.digest_for(loud)  # its sensing differs
     slower = s.replace(flight=dataclasses.replace(s.flight, control_dt=2 * s.flight.control_dt))

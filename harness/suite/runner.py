@@ -198,15 +198,38 @@ def _merged(held: dict, new: dict, path: Path) -> dict:
 
 
 def _tasks(suite: list[SuiteMission], todo: list[CellKey], runs: int, out: Path) -> list:
+    """One task per mission with cells to do, the costliest first (``_cost``): the workers'
+    last tasks are then short ones, and no worker idles long while another finishes."""
     by_mission: dict[str, list[CellKey]] = {}
     for key in todo:
         by_mission.setdefault(key.mission, []).append(key)
+    chosen = [m for m in suite if m.name in by_mission]
+    costs = {m.name: _cost(m) * len(by_mission[m.name]) for m in chosen}
+    chosen.sort(key=lambda m: -costs[m.name])  # stable: the given order among equals
     tasks = []
-    for m in suite:
-        if m.name in by_mission:
-            shipped = replace(m, path=m.path.resolve(), generated=None)
-            tasks.append(SuiteTask(len(tasks), shipped, tuple(by_mission[m.name]), runs, str(out)))
+    for m in chosen:
+        shipped = replace(m, path=m.path.resolve(), generated=None)
+        tasks.append(SuiteTask(len(tasks), shipped, tuple(by_mission[m.name]), runs, str(out)))
     return tasks
+
+
+def _cost(mission: SuiteMission) -> float:
+    """A mission's cost, roughly: its UAVs times its planning horizon ``[planner] t_max`` (a
+    planner that never arrives flies that long), from its file's keys alone."""
+    import tomllib
+
+    from contract.planning import PlannerParams
+
+    data = mission.generated.scenario if mission.generated is not None else None
+    if data is None:
+        try:
+            data = tomllib.loads(mission.path.read_text(encoding="utf-8"))
+        except (OSError, ValueError, UnicodeDecodeError):
+            data = {}  # a run's scenario.json, or unreadable: the loader will say
+    planner = data.get("planner") if isinstance(data.get("planner"), dict) else {}
+    t_max = planner.get("t_max", PlannerParams().t_max)
+    uavs = data.get("uav") if isinstance(data.get("uav"), list) else [None]
+    return float(t_max) * max(1, len(uavs)) if isinstance(t_max, int | float) else 0.0
 
 
 def _recorder(out: Path, keys: list[CellKey], progress):
