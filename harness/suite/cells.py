@@ -83,8 +83,3 @@ def clear_unfinished(folder: Path) -> None:
             part.unlink()
     with contextlib.suppress(OSError):
         (folder / RunFolder.CLAIM).rmdir()
-
-
-def worst(outcomes) -> str:
-    """The worst of some outcomes (``OUTCOMES``' order)."""
-    return min(outcomes, key=OUTCOMES.index)

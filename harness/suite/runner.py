@@ -242,9 +242,11 @@ def _recorder(out: Path, keys: list[CellKey], progress):
     def record(task: SuiteTask, outcome: dict[str, Any]) -> None:
         nonlocal ran
         for key in task.cells:
-            if read_cell(cell_folder(out, key)) is None:
+            row = read_row(out, key)
+            if row is None:  # abandoned by the parent: the failure is the cell's record
                 write_failure(task, key, outcome["status"], outcome["error"])
-            rows[key] = read_row(out, key)
+                row = read_row(out, key)
+            rows[key] = row
             ran += 1
         write_csv(out, [rows[k] for k in keys if k in rows])
         if progress is not None:

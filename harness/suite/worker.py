@@ -132,37 +132,40 @@ def _planned(path: Path, planner: str, controller: str | None):
 
 
 def _setup(path: Path, controller: str | None):
-    key = (str(path), controller)
-    if key in _SETUPS:
-        _SETUPS.move_to_end(key)
-        return _SETUPS[key]
-    from harness.compare import overridden
-    from harness.setup import load_setup
+    def load():
+        from harness.compare import overridden
+        from harness.setup import load_setup
 
-    setup = load_setup(path)
-    if controller is not None:
-        setup = overridden(setup, (("flight.controller", controller),))
-    _SETUPS[key] = setup
-    while len(_SETUPS) > SETUPS_KEPT:
-        _SETUPS.popitem(last=False)
-    return setup
+        setup = load_setup(path)
+        if controller is None:
+            return setup
+        return overridden(setup, (("flight.controller", controller),))
+
+    return _kept(_SETUPS, (str(path), controller), load)
+
+
+def _kept(cache: OrderedDict, key, make):
+    """``cache[key]``, made by ``make()`` when missing; the SETUPS_KEPT most recent kept."""
+    if key not in cache:
+        cache[key] = make()
+        while len(cache) > SETUPS_KEPT:
+            cache.popitem(last=False)
+    cache.move_to_end(key)
+    return cache[key]
 
 
 def _model(path: Path, controller: str | None, setup):
     """The mission's compiled scene (``mjcf.scene.build_model``), built once and copied by each
     flight of it (``flight.loop.fly``'s ``model``): every planner's and every run's."""
-    key = (str(path), controller)
-    if key not in _MODELS:
+
+    def build():
         from mjcf.quadrotor import airframe
         from mjcf.scene import build_model
 
         s = setup.scenario
-        _MODELS[key] = build_model(s, setup.world, frame=airframe(s.flight.quadrotor,
-                                                                  resolve=s.resolve))  # fmt: skip
-        while len(_MODELS) > SETUPS_KEPT:
-            _MODELS.popitem(last=False)
-    _MODELS.move_to_end(key)
-    return _MODELS[key]
+        return build_model(s, setup.world, frame=airframe(s.flight.quadrotor, resolve=s.resolve))
+
+    return _kept(_MODELS, (str(path), controller), build)
 
 
 def _preflight(setup) -> None:
