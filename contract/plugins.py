@@ -17,6 +17,7 @@ package's version (``package_version``: "unknown" where there is none), or raise
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.util
 import sys
@@ -114,12 +115,21 @@ def _import(module_name: str, name: str, kind: PluginKind, resolve) -> Any:
         raise kind.error(f"{kind.what} {name!r}: cannot import {module_name}: {err}") from None
 
 
+@functools.cache
 def package_version(module: str) -> str:
-    """The version of the installed package that provides ``module`` ("unknown": none)."""
-    top = module.split(".")[0]
-    for dist in packages_distributions().get(top, []):
+    """The version of the installed package that provides ``module`` ("unknown": none),
+    looked up once per module and process (``_distributions``)."""
+    for dist in _distributions().get(module.split(".")[0], []):
         try:
             return version(dist)
         except PackageNotFoundError:
             continue
     return "unknown"
+
+
+@functools.cache
+def _distributions() -> dict[str, list[str]]:
+    """``importlib.metadata.packages_distributions()``, read once per process: it parses every
+    installed distribution's metadata (0.3 s on this project's environment), and a suite's
+    worker asked for a version once per mission it flew."""
+    return packages_distributions()
