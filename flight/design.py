@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import pickle
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -195,7 +196,26 @@ def _search(holds: Callable[[float, float], bool], cap: float, zeta0: float, flo
 
 def design(frame, plant: LoopPlant, mode: str = "default", *, integral: bool = False) -> Design:
     """The ``Design`` of the module doc for ``frame`` (an ``mjcf.quadrotor.Airframe``) on
-    ``plant``; mode "paper" keeps ``Gains()`` (its margins reported, never a problem)."""
+    ``plant``; mode "paper" keeps ``Gains()`` (its margins reported, never a problem).
+
+    A pure function of its arguments' values, remembered (``_DESIGNS``, the last ``KEPT``):
+    a search costs about 0.1 s, and every flight, pre-flight check and setup of one airframe,
+    plant and law asks it the same question."""
+    key = pickle.dumps((frame, plant, mode, integral))  # their values, arrays' bytes included
+    found = _DESIGNS.pop(key, None)
+    if found is None:
+        found = _design(frame, plant, mode, integral)
+    _DESIGNS[key] = found  # the newest last
+    while len(_DESIGNS) > KEPT:
+        del _DESIGNS[next(iter(_DESIGNS))]
+    return found
+
+
+KEPT = 16  # designs remembered (per process)
+_DESIGNS: dict[bytes, Design] = {}
+
+
+def _design(frame, plant: LoopPlant, mode: str, integral: bool) -> Design:
     today = Gains()
     if mode == "paper":
         return Design(today, margins(frame, today, plant, mode, integral=integral))
