@@ -21,8 +21,8 @@ control rate) is a row too. Only the sensing of ``[disturbances]`` is kept: the 
 the true plant's errors and the start jitter are the mission's to score, not the controller's
 to be refused for. Deterministic, and the mission's own: the copy's seed is ``SEED`` whatever the
 scenario's, and its digest (``inputs_digest``) leaves out the tables the check never reads (the
-target, the formation, the planner, the limits, the bounds, the campaign, the caps, the name, and
-of the terrain all but the flat ground's grid and height), so
+target, the formation, the planner, the limits, the bounds, the campaign, the caps, the name and
+the terrain: the test UAVs fly over a flat ground at height 0 of the check's own), so
 that one verdict serves every mission of one airframe, controller, plant and sensing: a suite
 (``harness.suite``) checks each of those once, not each mission.
 """
@@ -58,8 +58,9 @@ __all__ = [
 
 SEED = 20140  # the copy's seed, whatever the scenario's: its noise is the check's, not a mission's
 # the scenario's tables the check never reads: left out of its digest (``inputs_digest``)
-UNREAD = ("name", "target", "formation", "limits", "planner", "bounds", "campaign", "caps")
-TERRAIN_READ = ("resolution", "base")  # the [terrain] keys the check's flat ground reads
+# (the terrain too: the test UAVs fly over a flat ground of the check's own, ``preflight``)
+UNREAD = ("name", "target", "formation", "limits", "planner", "bounds", "campaign", "caps",
+          "terrain")  # fmt: skip
 KEY = "[flight] controller"  # the key a refusal names
 STEP = 1.0  # m, the position steps
 YAW_STEP = math.radians(30.0)  # rad, the yaw step
@@ -220,8 +221,6 @@ def inputs_digest(copy) -> str:
     from contract.scenario import scenario_to_dict
 
     keys = {k: v for k, v in scenario_to_dict(copy).items() if k not in UNREAD}
-    # of [terrain], the flat ground's grid and height alone (mjcf.flat): its relief is never flown
-    keys["terrain"] = {k: keys["terrain"][k] for k in TERRAIN_READ}
     text = json.dumps(keys, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -257,12 +256,11 @@ def _start_yaw() -> np.ndarray:
     return yaw
 
 
-def preflight(scenario, *, world=None, bounds: Bounds = Bounds()) -> PreflightResult:
-    """The pre-flight check of ``scenario``'s controller on its airframe (module doc).
-
-    world: what the test UAVs fly over (anything with ``.surface``); None: a flat ground under
-    the check's box (``mjcf.flat``). Raises what the flight raises for a refused model or
-    controller (``ScenarioError``); a failed check is no exception: ``refusal()``.
+def preflight(scenario, *, bounds: Bounds = Bounds()) -> PreflightResult:
+    """The pre-flight check of ``scenario``'s controller on its airframe (module doc), flown
+    over a flat ground at height 0 under the check's box (``mjcf.flat``), whatever the
+    scenario's terrain. Raises what the flight raises for a refused model or controller
+    (``ScenarioError``); a failed check is no exception: ``refusal()``.
     """
     from mjcf.flat import flat_surface, flat_world
     from mjcf.quadrotor import airframe
@@ -279,8 +277,7 @@ def preflight(scenario, *, world=None, bounds: Bounds = Bounds()) -> PreflightRe
     law = make_law(frame, mode="paper" if paper else "default", gains=gains)
     seconds = window(gains, paper=paper, yaw_max=law.yaw_err_max)
     copy = check_scenario(scenario)
-    if world is None:
-        world = flat_world(copy, flat_surface(copy.world, SPACING / 2, 0.0))
+    world = flat_world(copy, flat_surface(copy.world, SPACING / 2, 0.0))
     flight = fly(copy, step_plan(copy, seconds), world=world, start_yaw=_start_yaw())
     checks = measure(flight, copy, seconds, bounds)
     skipped = ()

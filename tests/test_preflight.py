@@ -88,6 +88,20 @@ def test_the_copy_keeps_the_sensing_alone_and_its_own_seed(tmp_path):
     assert pf.digest_for(s) != pf.digest_for(slower)
 
 
+def test_the_check_never_reads_the_terrain(tmp_path):
+    """The digest leaves [terrain] out because the check flies over its own flat ground: two
+    missions whose terrain differs in every key (base, grid, relief) get the same checks, value
+    for value, as well as the same digest."""
+    s = _setup(tmp_path).scenario
+    t = s.terrain
+    other = s.replace(terrain=dataclasses.replace(
+        t, base=t.base + 300.0, resolution=2 * t.resolution, count=t.count + 3))  # fmt: skip
+    assert pf.digest_for(s) == pf.digest_for(other)
+    here, there = pf.preflight(s), pf.preflight(other)
+    assert here.inputs == there.inputs
+    assert [(c.name, c.value) for c in here.checks] == [(c.name, c.value) for c in there.checks]
+
+
 def test_the_window_is_two_settling_times_of_the_slowest_loop():
     from flight.control import Gains
 
