@@ -47,6 +47,11 @@ def add_parser(sub):
 
 
 def run(args, bars) -> int:
+    if args.backend == "local":  # the workers' forkserver imports while this process does
+        from .campaign.backends import start_forkserver
+        from .suite.worker import PRELOAD
+
+        start_forkserver(PRELOAD)
     from .suite import run_suite
     from .suite.leaderboard import summary_lines
 

@@ -153,6 +153,20 @@ def default_workers() -> int:
     return max(1, os.cpu_count() or 1)
 
 
+def start_forkserver(preload) -> None:
+    """Start the local pool's forkserver now, importing the modules ``preload`` names before it
+    forks any worker (``multiprocessing``'s ``set_forkserver_preload``; a forkserver already
+    running keeps its own): called early, its imports overlap what the caller does before the
+    pool starts. Nothing where there is no forkserver (the pool spawns)."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return
+    from multiprocessing import forkserver
+
+    if preload:
+        multiprocessing.get_context("forkserver").set_forkserver_preload(list(preload))
+    forkserver.ensure_running()
+
+
 class LocalBackend:
     """A ``multiprocessing`` pool of ``workers`` processes (forkserver where available)."""
 
@@ -164,9 +178,7 @@ class LocalBackend:
         # tasks a worker runs before a fresh one replaces it (None: never), a bound on what a
         # long-lived worker's native libraries keep (a suite's: harness.suite.worker.RECYCLE)
         self._recycle = getattr(context, "recycle", None)
-        preload = getattr(context, "preload", ())  # modules the forkserver imports before forking
-        if preload and "forkserver" in methods:  # (a forkserver already running keeps its own)
-            self._mp.set_forkserver_preload(list(preload))
+        start_forkserver(getattr(context, "preload", ()))
         self._blob = pickle.dumps(context)
         self.slots = workers
         self._results: queue.SimpleQueue = queue.SimpleQueue()

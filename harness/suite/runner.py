@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from contract.atomic import save_json, save_text
-from harness.campaign.backends import RAY_MISSING, execute, import_ray
+from harness.campaign.backends import RAY_MISSING, execute, import_ray, start_forkserver
 from harness.run_folder import RunDirError
 
 from .cells import CellKey, cell_folder, read_cell
@@ -37,7 +37,7 @@ from .figures import draw_leaderboard, draw_worst
 from .leaderboard import CSV, MD, PNG, markdown, read_row, read_rows, worst_cell, write_csv
 from .leaderboard import planners as planners_of
 from .missions import SuiteError, SuiteMission, expand, write_generated
-from .worker import SuiteContext, SuiteTask, write_failure
+from .worker import PRELOAD, SuiteContext, SuiteTask, write_failure
 
 BACKENDS = ("local", "ray")
 SUITE_FILE = "suite.json"
@@ -89,6 +89,8 @@ def run_suite(
     out = Path(out)
     planners = [_absolute(p) for p in (planners or ["uavform"])]
     conts: list[str | None] = [_absolute(c) for c in controllers] if controllers else [None]
+    if backend == "local":  # its imports overlap the checks, the missions' drawing, the claim
+        start_forkserver(PRELOAD)
     _check(planners, conts, runs, backend)
     suite = expand(missions, out)
     keys = [CellKey(m.name, p, c, r) for m in suite for p in planners for c in conts

@@ -38,6 +38,8 @@ SETUPS_KEPT = 4  # (mission, controller) setups a worker keeps loaded
 # a mission that no Python object holds (MuJoCo's and numba's native allocations; measured with
 # tracemalloc flat over 10 missions while the process grew by 120 MB), so it is bounded here
 RECYCLE = 40
+# the modules the local pool's forkserver imports before forking the workers
+PRELOAD = ("harness.suite.preload",)
 
 
 @dataclass(frozen=True)
@@ -56,8 +58,7 @@ class SuiteContext:
     """What every task of a suite shares (shipped once to each worker)."""
 
     timeout: float  # s of wall time per task
-    # modules the local pool's forkserver imports before forking the workers (harness.suite.preload)
-    preload: tuple[str, ...] = ("harness.suite.preload",)
+    preload: tuple[str, ...] = PRELOAD  # what the local pool's forkserver imports first
     recycle: int = RECYCLE  # tasks (missions) a worker runs before a fresh one replaces it
 
     def execute(self, task: SuiteTask) -> dict[str, Any]:
