@@ -235,3 +235,19 @@ def test_a_flight_of_a_given_model_is_the_flight_of_a_built_one_bit_for_bit(setu
         assert np.array_equal(getattr(built, name), getattr(given, name))
         assert np.array_equal(getattr(given, name), getattr(again, name))
     assert np.array_equal(base.body_mass, masses)  # the mass error went to the copies
+
+
+def test_the_bench_replays_each_cells_physics_and_keeps_its_recording(planners, tmp_path):
+    """``uavform bench``'s reference (``harness.suite.bench.Replays``): each cell's flight
+    replayed, ``mj_step`` alone, to its recording's final state bit for bit; asked again (the
+    next round) it replays the recording it kept, to the same state; hovering on request."""
+    from harness.suite import run_suite
+    from harness.suite.bench import Replays
+
+    out = tmp_path / "s"
+    rows = run_suite([str(SMALL)], [f"{planners}:plan"], out=out, workers=1, figures=False).rows
+    with Replays(1) as replays:
+        first = replays.times(out, rows, hover=True)
+        again = replays.times(out, rows)
+    assert [b["same"] for b in first + again] == [True, True]
+    assert first[0]["replay"] > 0 and first[0]["hover"] > 0 and again[0]["hover"] is None
