@@ -239,6 +239,23 @@ def test_se3_shares_the_default_design():
     assert design(frame, plant, "se3") == design(frame, plant, "default")
 
 
+def test_a_remembered_design_is_the_search_for_those_values():
+    """``design`` remembers its answers by its arguments' values: asked again it gives the
+    search's own answer, and another airframe or plant (an equal value in a new object too)
+    is its own question."""
+    import flight.design as fd
+
+    frame, plant = airframe("os4"), plant_of("realistic", 0.002)
+    fd._DESIGNS.clear()
+    first = design(frame, plant)
+    assert design(airframe("os4"), plant_of("realistic", 0.002)) is first  # equal values
+    assert first == fd._design(frame, plant, "default", False)  # the search itself, again
+    heavy = dataclasses.replace(frame, mass=2.0 * frame.mass)
+    assert design(heavy, plant) == fd._design(heavy, plant, "default", False)
+    assert design(frame, dataclasses.replace(plant, rotor_tau=0.06)) != first
+    assert len(fd._DESIGNS) == 3
+
+
 @pytest.mark.parametrize(
     "plant, words",
     [(LoopPlant(0.03, 0.1, 0.002, 0.1, filtered=True), "position loop keeps at most 33."),
