@@ -216,14 +216,23 @@ def plan(
     return result
 
 
-def fly(setup: Setup, plan: Any, folder: RunFolder | None = None, progress: Progress | None = None):
-    """The flight of ``plan`` in MuJoCo (``flight.loop.fly``); ``flight.npz``."""
+def fly(
+    setup: Setup,
+    plan: Any,
+    folder: RunFolder | None = None,
+    progress: Progress | None = None,
+    *,
+    timings: dict | None = None,
+    model: Any = None,
+):
+    """The flight of ``plan`` in MuJoCo (``flight.loop.fly``); ``flight.npz``. timings: filled
+    with the flight's seconds; model: the scene compiled already (each flight flies a copy)."""
     from flight.loop import fly as fly_plan
 
     with stage("fly"):
         flight = fly_plan(
             setup.scenario, plan, world=setup.world, progress=stage_progress(progress, "fly"),
-            controller=getattr(setup, "controller", None),
+            controller=getattr(setup, "controller", None), timings=timings, model=model,
         )  # fmt: skip
         if folder is not None:
             folder.write_flight(flight)

@@ -181,7 +181,6 @@ def _preflight(setup) -> None:
 
 
 def _fly_cell(task: SuiteTask, key: CellKey, setup, plan, costs: dict[str, float]) -> None:
-    from flight.loop import fly
     from harness import pipeline
     from harness.campaign.runner import run_setup
     from harness.campaign.table import classify
@@ -196,9 +195,7 @@ def _fly_cell(task: SuiteTask, key: CellKey, setup, plan, costs: dict[str, float
     folder.write_plan(plan)
     timings: dict[str, float] = {}
     model = _model(task.mission.path, key.controller, flown)
-    flight = fly(flown.scenario, plan, world=flown.world, controller=flown.controller,
-                 timings=timings, model=model)  # fmt: skip
-    folder.write_flight(flight)
+    flight = pipeline.fly(flown, plan, folder, timings=timings, model=model)
     c0 = time.process_time()
     metrics = pipeline.score(flown, plan, flight, folder)
     score_cpu = time.process_time() - c0
