@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib.metadata import entry_points
@@ -92,7 +93,18 @@ def plan_with(planner: Planner, scenario, world, *, progress=None) -> Plan:
     except Exception as err:
         raise PlanningError(f"planner {planner.name}: {type(err).__name__}: {err}") from err
     check_plan(result, scenario, planner.name)
-    return dataclasses.replace(result, provenance=provenance(planner, scenario))
+    recorded = provenance(planner, scenario)
+    if planner.method is None and result.provenance:  # a plug-in's own account of its run
+        recorded["reported"] = _as_json(result.provenance)
+    return dataclasses.replace(result, provenance=recorded)
+
+
+def _as_json(value):
+    """``value`` as ``plan.npz`` can write it: JSON, anything else in words (``str``)."""
+    try:
+        return json.loads(json.dumps(value, default=str, allow_nan=True))
+    except (TypeError, ValueError):
+        return str(value)
 
 
 def _parameters(func) -> set[str]:
@@ -103,7 +115,10 @@ def _parameters(func) -> set[str]:
 
 
 def provenance(planner: Planner, scenario) -> dict:
-    """What ``plan.npz`` records of the planner that made it."""
+    """What ``plan.npz`` records of the planner that made it: its name, target and version as
+    the harness found them (whatever the plan says), a built-in's method and remedies; for a
+    plug-in, what its plan said of itself is kept beside, under ``reported`` (``plan_with``),
+    for reading: no score reads it."""
     if planner.method is not None:
         return {
             "planner": planner.name,

@@ -43,6 +43,14 @@ USER_PLANNER = textwrap.dedent(
 
     def not_a_plan(scenario, world):
         return {"p": 0}
+
+
+    def boastful(scenario, world):
+        import dataclasses
+
+        made = plan(scenario, world)
+        claim = {"planner": "uavform", "version": "99.0", "qp_fallbacks": 0, "odd": {1, 2}}
+        return dataclasses.replace(made, provenance=claim)
     """
 )
 
@@ -128,3 +136,15 @@ def test_compare_writes_one_table_for_planners_and_remedy_sets(user_file, tmp_pa
         assert float(r["mission_time"]) == pytest.approx(m["mission_time"], rel=1e-5)
     table = (out / "compare.md").read_text()
     assert table.count("\n") == 2 + len(rows) and (out / "compare.png").stat().st_size > 0
+
+
+def test_a_plugins_own_provenance_is_kept_beside_and_never_replaces_the_harness(user_file):
+    """What a plug-in's plan says of itself is recorded under ``reported``; its name, target
+    and version are the ones the harness found, whatever it claims."""
+    found = plugins.load_planner(f"{user_file}:boastful")
+    s = load_scenario(SMALL)
+    prov = plugins.plan_with(found, s, build_scenario_world(s)).provenance
+    assert prov["planner"] == f"{user_file}:boastful" and prov["version"] != "99.0"
+    assert prov["reported"]["planner"] == "uavform" and prov["reported"]["qp_fallbacks"] == 0
+    assert prov["reported"]["odd"] == "{1, 2}"  # not JSON: kept in words
+    json.dumps(prov)  # plan.npz writes it
