@@ -123,7 +123,7 @@ SOURCES = (
     "flight/se3_kernel.py",
     "flight/tick_kernel.py",
 )
-SOURCES_DIGEST = "80c1e5ecae6f3c2b"
+SOURCES_DIGEST = "342fc7b7fafa63e8"
 
 
 @njit(cache=True, error_model="numpy", nogil=True)

@@ -21,18 +21,27 @@ import ctypes
 import functools
 import glob
 import os
+import weakref
 
 import numba
 
 __all__ = ["INTERPRETED", "int32_at", "mj_step", "mj_step_address", "ncon_offset", "register"]
 
 INTERPRETED = bool(numba.config.DISABLE_JIT)
-_MODELS: dict[tuple[int, int], tuple] = {}  # (mjModel*, mjData*) -> (MjModel, MjData)
+# interpreted: (mjModel*, mjData*) -> weak references to their (MjModel, MjData)
+_MODELS: dict[tuple[int, int], tuple[weakref.ref, weakref.ref]] = {}
 
 
 def register(m, d) -> None:
-    """Make ``(m, d)`` reachable by their addresses (the interpreted ``mj_step``)."""
-    _MODELS[(m._address, d._address)] = (m, d)
+    """Make ``(m, d)`` reachable by their addresses for the interpreted ``mj_step``, held
+    weakly (the flight that registers them keeps them alive while its kernel runs); compiled,
+    nothing: the kernel calls MuJoCo by address. (It once held every flight's model and data
+    for the process's life, about 6 MB a flight.)"""
+    if not INTERPRETED:
+        return
+    for key in [k for k, (wm, wd) in _MODELS.items() if wm() is None or wd() is None]:
+        del _MODELS[key]
+    _MODELS[(m._address, d._address)] = (weakref.ref(m), weakref.ref(d))
 
 
 if INTERPRETED:
@@ -45,7 +54,7 @@ if INTERPRETED:
         """``mujoco.mj_step`` of the registered model and data at addresses m, d."""
         import mujoco
 
-        model, data = _MODELS[(m, d)]
+        model, data = (ref() for ref in _MODELS[(m, d)])
         mujoco.mj_step(model, data)
 
 else:

@@ -45,3 +45,25 @@ def test_five_uavs_follow_the_planners_simple_plan_within_half_a_metre():
     flight = loop.fly(scenario, plan, world=world)
     assert flight.crash_reason == ("",) * len(scenario.uav)
     assert flight.tracking_error().max() < 0.5
+
+
+def test_the_seam_keeps_no_flights_model_or_data():
+    """The compiled kernel calls MuJoCo by address: the seam registers a flight's MjModel and
+    MjData for the interpreted ``mj_step`` alone, and weakly, so that nothing outlives the
+    flight (it once kept every flight's, about 6 MB each, for the process's life)."""
+    import gc
+    import weakref
+
+    import mujoco
+
+    from flight import seam
+
+    xml = "<mujoco><worldbody><body><freejoint/><geom size='1'/></body></worldbody></mujoco>"
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    seam.register(m, d)
+    assert len(seam._MODELS) == (1 if seam.INTERPRETED else 0)
+    refs = weakref.ref(m), weakref.ref(d)
+    del m, d
+    gc.collect()
+    assert [r() for r in refs] == [None, None]

@@ -34,9 +34,9 @@ from .missions import SuiteMission
 
 SETUPS_KEPT = 4  # (mission, controller) setups a worker keeps loaded
 # missions a worker runs before a fresh one (forked from the preloaded forkserver: a fraction of a
-# second, and one pre-flight check) replaces it: a worker's resident memory grows by about 12 MB
-# a mission that no Python object holds (MuJoCo's and numba's native allocations; measured with
-# tracemalloc flat over 10 missions while the process grew by 120 MB), so it is bounded here
+# second, and one pre-flight check) replaces it: a bound on what a plug-in planner or controller
+# may keep between missions. (The flight itself once kept each flight's MuJoCo model and data,
+# about 6 MB a flight, in flight.seam's registry; a worker's memory is now flat over 24 missions.)
 RECYCLE = 40
 # the modules the local pool's forkserver imports before forking the workers
 PRELOAD = ("harness.suite.preload",)
