@@ -4,7 +4,8 @@ The scenario schema (``contract.scenario.Scenario`` and the parameter dataclasse
 table: ``world``, ``planning``, ``flight``, ``scoring``), its reader (``read_scenario``, key
 checks only; the one complete loader is ``harness.setup.load_setup``), the checked ``Setup``
 (scenario, world, airframe) it returns (``contract.setup``), the one error for bad input
-(``contract.errors.ScenarioError``) and atomic file writes (``contract.atomic``).
+(``contract.errors.ScenarioError``), atomic file writes (``contract.atomic``) and a small
+memo (``contract.memo``).
 Standard library and numpy only: every stage may import it, it imports no stage.
 
 Each key of a table is documented beside its field: the field's trailing comment, or else the

@@ -30,6 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from contract.memo import kept
+
 from .control import Gains
 from .margins import PM_REQUIRED, LoopMargin, LoopPlant, attitude_loop, loop_margin, outer_loop
 
@@ -202,13 +204,7 @@ def design(frame, plant: LoopPlant, mode: str = "default", *, integral: bool = F
     a search costs about 0.1 s, and every flight, pre-flight check and setup of one airframe,
     plant and law asks it the same question."""
     key = pickle.dumps((frame, plant, mode, integral))  # their values, arrays' bytes included
-    found = _DESIGNS.pop(key, None)
-    if found is None:
-        found = _design(frame, plant, mode, integral)
-    _DESIGNS[key] = found  # the newest last
-    while len(_DESIGNS) > KEPT:
-        del _DESIGNS[next(iter(_DESIGNS))]
-    return found
+    return kept(_DESIGNS, key, lambda: _design(frame, plant, mode, integral), KEPT)
 
 
 KEPT = 16  # designs remembered (per process)

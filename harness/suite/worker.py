@@ -22,11 +22,11 @@ runs past its timeout records ``timeout`` for the cells it did not finish.
 from __future__ import annotations
 
 import time
-from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from contract.memo import kept
 from harness.campaign.backends import RunTimeout, failure, one_line, soft_timeout
 
 from .cells import CellKey, cell_folder, clear_unfinished, write_cell
@@ -65,8 +65,8 @@ class SuiteContext:
         return run_task(task, self.timeout)
 
 
-_SETUPS: OrderedDict = OrderedDict()  # (path, controller) -> Setup
-_MODELS: OrderedDict = OrderedDict()  # (path, controller) -> its compiled scene (MjModel)
+_SETUPS: dict = {}  # (path, controller) -> Setup, the most recent last (contract.memo.kept)
+_MODELS: dict = {}  # (path, controller) -> its compiled scene (MjModel), the same way
 _PLANNERS: dict[str, Any] = {}  # name -> planner.plugins.Planner
 _VERDICTS: dict[str, Any] = {}  # flight.preflight digest -> PreflightResult
 
@@ -142,17 +142,7 @@ def _setup(path: Path, controller: str | None):
             return setup
         return overridden(setup, (("flight.controller", controller),))
 
-    return _kept(_SETUPS, (str(path), controller), load)
-
-
-def _kept(cache: OrderedDict, key, make):
-    """``cache[key]``, made by ``make()`` when missing; the SETUPS_KEPT most recent kept."""
-    if key not in cache:
-        cache[key] = make()
-        while len(cache) > SETUPS_KEPT:
-            cache.popitem(last=False)
-    cache.move_to_end(key)
-    return cache[key]
+    return kept(_SETUPS, (str(path), controller), load, SETUPS_KEPT)
 
 
 def _model(path: Path, controller: str | None, setup):
@@ -166,7 +156,7 @@ def _model(path: Path, controller: str | None, setup):
         s = setup.scenario
         return build_model(s, setup.world, frame=airframe(s.flight.quadrotor, resolve=s.resolve))
 
-    return _kept(_MODELS, (str(path), controller), build)
+    return kept(_MODELS, (str(path), controller), build, SETUPS_KEPT)
 
 
 def _preflight(setup) -> None:
