@@ -153,6 +153,13 @@ def default_workers() -> int:
     return max(1, os.cpu_count() or 1)
 
 
+def mp_context():
+    """The ``multiprocessing`` context of the project's worker processes: forkserver where the
+    platform has it (no fork of a process with threads), else spawn."""
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+
+
 def start_forkserver(preload) -> None:
     """Start the local pool's forkserver now, importing the modules ``preload`` names before it
     forks any worker (``multiprocessing``'s ``set_forkserver_preload``; a forkserver already
@@ -173,8 +180,7 @@ class LocalBackend:
     name = "local"
 
     def __init__(self, context: WorkerContext, workers: int):
-        methods = multiprocessing.get_all_start_methods()
-        self._mp = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+        self._mp = mp_context()
         # tasks a worker runs before a fresh one replaces it (None: never), a bound on what a
         # long-lived worker's native libraries keep (a suite's: harness.suite.worker.RECYCLE)
         self._recycle = getattr(context, "recycle", None)

@@ -18,7 +18,6 @@ without recording it again, so a benchmark can alternate suite and reference rou
 
 from __future__ import annotations
 
-import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -46,9 +45,9 @@ class Replays:
     """``workers`` replay processes (module doc); a context manager that closes them."""
 
     def __init__(self, workers: int):
-        methods = multiprocessing.get_all_start_methods()
-        context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-        self._pools = [ProcessPoolExecutor(1, mp_context=context) for _ in range(workers)]
+        from harness.campaign.backends import mp_context
+
+        self._pools = [ProcessPoolExecutor(1, mp_context=mp_context()) for _ in range(workers)]
         self._owner: dict[str, int] = {}  # a cell's folder name -> the process that keeps it
         self._load = [0.0] * workers  # simulated seconds given to each process
 
