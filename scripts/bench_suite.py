@@ -46,12 +46,13 @@ def measure(quick: bool = False) -> dict:
     from harness.suite.bench import Replays
 
     spec = "gen:open:1-4" if quick else "gen:open:1-12"
-    rounds = []
+    rounds, digests = [], set()
     with tempfile.TemporaryDirectory(prefix="bench_suite-") as tmp, Replays(WORKERS) as replays:
         for r in range(2 if quick else ROUNDS):
             out = Path(tmp) / f"suite-{r}"
             suite_s, rows = _suite_round(spec, out)
-            rounds.append(_reference(out, rows, suite_s, replays.times(out, rows, hover=r == 0)))
+            rounds.append(_reference(rows, suite_s, replays.times(out, rows, hover=r == 0)))
+            digests.add(_digest(rows))
         figures_s = _figures(out, rows)
     first = rounds[0]
     ratio = statistics.median(r["ratio"] for r in rounds)
@@ -62,7 +63,7 @@ def measure(quick: bool = False) -> dict:
         "spec": spec, "planners": list(PLANNERS), "cells": len(rows), "workers": WORKERS,
         "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
         "load_average_1min": os.getloadavg()[0], "ratio": ratio, **median,
-        "rounds": rounds, "rounds_same_rows": len({r.pop("rows_digest") for r in rounds}) == 1,
+        "rounds": rounds, "rounds_same_rows": len(digests) == 1,
         "figures_s": figures_s, "cells_ok": sum(r["outcome"] == "ok" for r in rows),
         "hover_mj_step_s": first["hover_mj_step_s"],
         "ratio_to_hover": first["suite_s"] / first["hover_reference_s"],
@@ -89,28 +90,31 @@ def _round(spec: str, out: str) -> int:
     return 0 if result.passed else 1
 
 
-def _reference(out: Path, rows: list[dict], suite_s: float, physics: list[dict]) -> dict:
-    """A round's figures: the suite's wall, the reference and their ratio."""
-    from harness.suite.cells import read_cell
-    from harness.suite.leaderboard import TIMING_COLUMNS
-
-    cells = [read_cell(out / r["folder"]) for r in rows]
+def _reference(rows: list[dict], suite_s: float, physics: list[dict]) -> dict:
+    """A round's figures: the suite's wall, the reference and their ratio (the cells' costs
+    from their rows: ``cell.json``'s, as the leaderboard reads them)."""
+    total = {k: sum(r[k] for r in rows) for k in
+             ("plan_cpu_s", "score_cpu_s", "fly_loop_s", "fly_setup_s", "flown_s")}  # fmt: skip
     bare = sum(b["replay"] for b in physics)
-    plan = sum(c["plan_cpu_s"] for c in cells)
-    score = sum(c["score_cpu_s"] for c in cells)
+    plan, score = total["plan_cpu_s"], total["score_cpu_s"]
     reference = (bare + plan + score) / WORKERS
     hover = sum(b["hover"] for b in physics) if physics[0]["hover"] is not None else None
-    kept = [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
     return {
         "suite_s": suite_s, "reference_s": reference, "ratio": suite_s / reference,
         "bare_mj_step_s": bare, "plan_cpu_s": plan, "score_cpu_s": score,
-        "fly_loop_s": sum(c["fly_loop_s"] for c in cells),
-        "fly_setup_s": sum(c["fly_setup_s"] for c in cells),
-        "simulated_s": sum(c["flown_s"] for c in cells),
+        "fly_loop_s": total["fly_loop_s"], "fly_setup_s": total["fly_setup_s"],
+        "simulated_s": total["flown_s"],
         "replays_same": sum(b["same"] for b in physics), "hover_mj_step_s": hover,
         "hover_reference_s": None if hover is None else (hover + plan + score) / WORKERS,
-        "rows_digest": json.dumps(kept, sort_keys=True, default=str),
     }  # fmt: skip
+
+
+def _digest(rows: list[dict]) -> str:
+    """The rows without their timing columns, as one text (equal rows, equal texts)."""
+    from harness.suite.leaderboard import TIMING_COLUMNS
+
+    kept = [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
+    return json.dumps(kept, sort_keys=True, default=str)
 
 
 def _figures(out: Path, rows: list[dict]) -> float:
